@@ -10,7 +10,10 @@
   Joints and actuators are named after the Bioloid type-A servo IDs 1..18;
   the actuators are listed in servo-ID order.
 
-  Servos (AX-12A): position actuators, stall torque 1.5 N m (forcerange);
+  Servos (AX-12A): position actuators, stall torque 1.5 N m (forcerange),
+  kp 40 N m/rad with joint damping 5 N m s/rad: the gearbox's (254:1) heavy
+  damping, which makes a posture change settle within about 0.2 s instead
+  of rocking the body on one foot for a second (measured in issue 3);
   the speed limit (59 rpm) is applied by the servo model in the robot crate,
   which moves each actuator's commanded position toward its goal no faster.
   Foot sensors: each corner pad (a small sphere, the only part of the foot
@@ -28,8 +31,8 @@
   <default>
     <default class="bioloid">
       <geom contype="2" conaffinity="0" rgba="0.75 0.75 0.78 1" friction="1.0 0.02 0.001"/>
-      <joint type="hinge" damping="0.6" armature="0.006" frictionloss="0.01"/>
-      <position kp="15" forcerange="-1.5 1.5"/>
+      <joint type="hinge" damping="5" armature="0.006" frictionloss="0.01"/>
+      <position kp="40" forcerange="-1.5 1.5"/>
       <site rgba="1 0.2 0.2 0.4"/>
       <default class="frame">
         <geom rgba="0.25 0.25 0.28 1"/>

@@ -35,6 +35,11 @@ pub struct SceneArgs {
 
 impl SceneArgs {
     fn robot(&self) -> Result<Robot> {
+        self.robot_with(RobotConfig::default())
+    }
+
+    /// The robot of `--terrain` and `--payload-kg`, with `config`'s other settings.
+    pub fn robot_with(&self, config: RobotConfig) -> Result<Robot> {
         if !(self.payload_kg >= 0.0 && self.payload_kg <= 2.0) {
             bail!(
                 "--payload-kg {}: expected a mass in [0, 2] kg",
@@ -44,20 +49,26 @@ impl SceneArgs {
         let terrain: Terrain = self.terrain.parse().map_err(anyhow::Error::msg)?;
         let config = RobotConfig {
             payload_kg: self.payload_kg,
-            ..RobotConfig::default()
+            ..config
         };
         Ok(Robot::load(&model_files(), &terrain, config)?)
     }
 }
 
-fn print(json: bool, value: &serde_json::Value, text: impl FnOnce() -> String) {
-    if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(value).expect("JSON values serialise")
-        );
+/// Prints a command's result: `value` as JSON, or `text()` for a person.
+/// A closed pipe (`biped ... | head`) ends the output quietly.
+pub fn print(json: bool, value: &serde_json::Value, text: impl FnOnce() -> String) {
+    use std::io::Write;
+    let out = if json {
+        serde_json::to_string_pretty(value).unwrap_or_default()
     } else {
-        println!("{}", text());
+        text()
+    };
+    if let Err(error) = writeln!(std::io::stdout().lock(), "{out}") {
+        if error.kind() != std::io::ErrorKind::BrokenPipe {
+            eprintln!("error: writing the output: {error}");
+            std::process::exit(1);
+        }
     }
 }
 

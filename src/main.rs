@@ -2,7 +2,10 @@
 //! balance by Q-learning on its ZMP, in MuJoCo.
 
 mod commands;
+mod hardware_cli;
 mod plots;
+mod render;
+mod train;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -33,6 +36,16 @@ enum Command {
     Calibrate(commands::CalibrateArgs),
     /// Physics steps per second of the training loop against a bare `mj_step` loop.
     Bench(commands::BenchArgs),
+    /// Film the robot headless (MuJoCo's renderer on EGL) into an MP4, a GIF or PNG frames.
+    Render(render::RenderArgs),
+    /// Learn by Q-learning over many seeds; write the tables, metrics and figures.
+    Train(train::TrainArgs),
+    /// Run a saved Q-table greedily against a random policy on the same starts.
+    Eval(train::EvalArgs),
+    /// The real robot: ping, read or turn off its servos, calibrate its foot sensors, hold a posture.
+    Robot(hardware_cli::RobotArgs),
+    /// Serve the simulated robot on two pseudo-terminals (servo bus and foot sensors) for the hardware path.
+    Emulate(hardware_cli::EmulateArgs),
 }
 
 fn main() {
@@ -42,6 +55,11 @@ fn main() {
         Command::Stand(args) => commands::stand(&args),
         Command::Calibrate(args) => commands::calibrate(&args),
         Command::Bench(args) => commands::bench(&args),
+        Command::Train(args) => train::train(&args),
+        Command::Eval(args) => train::eval(&args),
+        Command::Robot(args) => hardware_cli::robot(&args),
+        Command::Emulate(args) => hardware_cli::emulate(&args),
+        Command::Render(args) => render::render(&args),
     };
     if let Err(error) = result {
         eprintln!("error: {error:#}");

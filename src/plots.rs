@@ -1,26 +1,29 @@
 //! Figures (PNG) drawn with plotters.
 
 use anyhow::{anyhow, Result};
+use learner::episode::EpisodeRecord;
 use plotters::prelude::*;
 use robot::actions::MeasuredShift;
 use std::path::Path;
-use std::sync::Once;
+use std::sync::OnceLock;
 
 /// Debian's DejaVu Sans (package fonts-dejavu-core), the figures' font.
 const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 
-fn register_font() -> Result<()> {
-    static ONCE: Once = Once::new();
-    let mut result = Ok(());
-    ONCE.call_once(|| {
-        result = std::fs::read(FONT_PATH)
-            .map_err(|e| anyhow!("{FONT_PATH}: {e} (install it with `apt-get install fonts-dejavu-core`, or run `cargo xtask setup`)"))
-            .and_then(|bytes| {
-                plotters::style::register_font("sans-serif", FontStyle::Normal, Box::leak(bytes.into_boxed_slice()))
-                    .map_err(|_| anyhow!("{FONT_PATH}: not a usable TrueType font"))
-            });
-    });
-    result
+/// Registers the figures' font with plotters (once per process; a failure
+/// is reported to every caller).
+pub fn register_font() -> Result<()> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            let bytes = std::fs::read(FONT_PATH).map_err(|e| {
+                format!("{FONT_PATH}: {e} (install it with `apt-get install fonts-dejavu-core`, or run `cargo xtask setup`)")
+            })?;
+            plotters::style::register_font("sans-serif", FontStyle::Normal, Box::leak(bytes.into_boxed_slice()))
+                .map_err(|_| format!("{FONT_PATH}: not a usable TrueType font"))
+        })
+        .clone()
+        .map_err(|message| anyhow!(message))
 }
 
 /// The paper's Figure 6: each action's ZMP shift as an arrow from the sole's
@@ -62,6 +65,214 @@ pub fn action_shifts(path: &Path, shifts: &[MeasuredShift]) -> Result<()> {
             (x, y),
             ("sans-serif", 13),
         )])?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// The sole (mm): half its length and width, and the centre region's.
+fn sole_outline<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (half_l, half_w) = (robot::FOOT_LENGTH_M * 500.0, robot::FOOT_WIDTH_M * 500.0);
+    let region = learner::IdealRegion::sole_center();
+    let (rl, rw) = (region.half_length_m * 1e3, region.half_width_m * 1e3);
+    chart.draw_series([Rectangle::new(
+        [(-half_w, -half_l), (half_w, half_l)],
+        BLACK.stroke_width(2),
+    )])?;
+    chart
+        .draw_series([Rectangle::new(
+            [(-rw, -rl), (rw, rl)],
+            RGBColor(0, 150, 0).mix(0.15).filled(),
+        )])?
+        .label("ideal region (centre)")
+        .legend(|(x, y)| {
+            Rectangle::new(
+                [(x, y - 5), (x + 10, y + 5)],
+                RGBColor(0, 150, 0).mix(0.3).filled(),
+            )
+        });
+    Ok(())
+}
+
+/// The ZMP on the stance sole over `episodes`: every sample as a dot (or,
+/// with `trajectories`, each episode as a line), each episode's initial ZMP
+/// as a red cross (the paper's Figures 15 to 18).
+pub fn zmp_scatter(
+    path: &Path,
+    title: &str,
+    episodes: &[EpisodeRecord],
+    trajectories: bool,
+) -> Result<()> {
+    register_font()?;
+    let root = BitMapBackend::new(path, (560, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (half_l, half_w) = (robot::FOOT_LENGTH_M * 500.0, robot::FOOT_WIDTH_M * 500.0);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 15))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(-half_w - 5.0..half_w + 5.0, -half_l - 5.0..half_l + 5.0)?;
+    chart
+        .configure_mesh()
+        .x_desc("toward the robot's right (mm)")
+        .y_desc("toward the toe (mm)")
+        .draw()?;
+    sole_outline(&mut chart)?;
+    let point = |z: &robot::Zmp| (z.right * 1e3, z.forward * 1e3);
+    let colours = [
+        BLUE,
+        RGBColor(200, 120, 0),
+        RGBColor(130, 0, 160),
+        RGBColor(0, 130, 130),
+        MAGENTA,
+    ];
+    for (i, episode) in episodes.iter().enumerate() {
+        if trajectories {
+            let colour = colours[i % colours.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    episode.zmp.iter().map(point),
+                    colour.stroke_width(1),
+                ))?
+                .label(format!("episode {}", i + 1))
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], colour));
+            chart.draw_series(
+                episode
+                    .zmp
+                    .iter()
+                    .map(|z| Circle::new(point(z), 2, colour.filled())),
+            )?;
+        } else {
+            chart.draw_series(
+                episode
+                    .zmp
+                    .iter()
+                    .skip(1)
+                    .map(|z| Circle::new(point(z), 1, BLUE.mix(0.15).filled())),
+            )?;
+        }
+    }
+    chart
+        .draw_series(
+            episodes
+                .iter()
+                .filter_map(|e| e.zmp.first())
+                .map(|z| Cross::new(point(z), 5, RED.stroke_width(2))),
+        )?
+        .label("initial ZMP")
+        .legend(|(x, y)| Cross::new((x + 5, y), 5, RED.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerRight)
+        .label_font(("sans-serif", 12))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Episodes of the moving average in the learning curve.
+const SMOOTHING: usize = 20;
+
+/// The learning curve over seeds: actions until the ZMP first reaches the
+/// centre, and the fall rate, each a moving average over 20 episodes, mean
+/// over seeds with the band between the lowest and the highest seed.
+pub fn learning_curve(
+    path: &Path,
+    title: &str,
+    runs: &[&[EpisodeRecord]],
+    max_steps: usize,
+) -> Result<()> {
+    register_font()?;
+    let root = BitMapBackend::new(path, (900, 700)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, bottom) = root.split_vertically(350);
+    let episodes = runs.iter().map(|r| r.len()).min().unwrap_or(0);
+    let smooth = |values: Vec<f64>| -> Vec<f64> {
+        (0..values.len())
+            .map(|i| {
+                let from = (i + 1).saturating_sub(SMOOTHING);
+                values[from..=i].iter().sum::<f64>() / (i + 1 - from) as f64
+            })
+            .collect()
+    };
+    type Measure = fn(&EpisodeRecord, usize) -> f64;
+    let to_center: Measure = |r, max_steps| r.steps_to_center.unwrap_or(max_steps) as f64;
+    let fell: Measure = |r, _| if r.fell { 1.0 } else { 0.0 };
+    let panels = [
+        (
+            &top,
+            "actions to reach the centre",
+            max_steps as f64,
+            to_center,
+        ),
+        (&bottom, "falls (fraction of episodes)", 1.0, fell),
+    ];
+    for (i, (area, label, y_max, value)) in panels.into_iter().enumerate() {
+        let curves: Vec<Vec<f64>> = runs
+            .iter()
+            .map(|run| {
+                smooth(
+                    run[..episodes]
+                        .iter()
+                        .map(|r| value(r, max_steps))
+                        .collect(),
+                )
+            })
+            .collect();
+        let at =
+            |e: usize, f: fn(f64, f64) -> f64, init: f64| curves.iter().map(|c| c[e]).fold(init, f);
+        let mean: Vec<(f64, f64)> = (0..episodes)
+            .map(|e| {
+                (
+                    e as f64,
+                    curves.iter().map(|c| c[e]).sum::<f64>() / curves.len() as f64,
+                )
+            })
+            .collect();
+        let mut chart = ChartBuilder::on(area)
+            .caption(if i == 0 { title } else { "" }, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(35)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..episodes.max(1) as f64, 0.0..y_max)?;
+        chart
+            .configure_mesh()
+            .x_desc("episode")
+            .y_desc(format!("{label}, {SMOOTHING}-episode mean"))
+            .draw()?;
+        let band: Vec<(f64, f64)> = (0..episodes)
+            .map(|e| (e as f64, at(e, f64::max, f64::MIN)))
+            .chain(
+                (0..episodes)
+                    .rev()
+                    .map(|e| (e as f64, at(e, f64::min, f64::MAX))),
+            )
+            .collect();
+        chart
+            .draw_series([Polygon::new(band, BLUE.mix(0.15).filled())])?
+            .label("range over seeds")
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], BLUE.mix(0.2).filled()));
+        chart
+            .draw_series(LineSeries::new(mean, BLUE.stroke_width(2)))?
+            .label("mean over seeds")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()?;
     }
     root.present()?;
     Ok(())

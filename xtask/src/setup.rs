@@ -12,6 +12,22 @@ const PACKAGES: &[(&str, &str)] = &[
     ("libmujoco-dev", "the MuJoCo 2.2.2 library and headers"),
     ("libclang-dev", "bindgen, for `cargo xtask codegen`"),
     ("fonts-dejavu-core", "the font of the figures"),
+    (
+        "libegl1",
+        "EGL, loaded at run time for headless rendering (`biped render`)",
+    ),
+    (
+        "libegl-mesa0",
+        "Mesa's EGL: the surfaceless platform (no display needed)",
+    ),
+    (
+        "libgl1-mesa-dri",
+        "Mesa's OpenGL drivers (llvmpipe renders on the CPU)",
+    ),
+    (
+        "ffmpeg",
+        "MP4 output of `biped render`, and ffprobe for its tests",
+    ),
 ];
 
 fn installed(package: &str) -> bool {

@@ -64,10 +64,59 @@ fn run_tests() -> Result<()> {
     Ok(())
 }
 
-/// Setup, build, then the default training.
+/// The default training: one-leg balance with the paper's parameters, as
+/// many seeds as finish in about 5 minutes on 2 cores. `--resume` makes a
+/// second call finish an interrupted run, or just rewrite a finished one's
+/// outputs.
+const DEFAULT_TRAINING: [&str; 8] = [
+    "--scenario",
+    "balance",
+    "--reward",
+    "continuous",
+    "--seeds",
+    "2",
+    "--out",
+    "runs/balance",
+];
+
+/// Setup, build, then a training (the default one without `extra`), timed.
 pub fn train(extra: &[String]) -> Result<()> {
     setup::run()?;
+    let started = std::time::Instant::now();
     let mut args = vec!["run", "--release", "--bin", "biped", "--", "train"];
-    args.extend(extra.iter().map(String::as_str));
-    run("cargo", &args)
+    if extra.is_empty() {
+        args.extend(DEFAULT_TRAINING);
+        args.push("--resume");
+    } else {
+        args.extend(extra.iter().map(String::as_str));
+    }
+    run("cargo", &args)?;
+    if extra.is_empty() {
+        // A clip of the first seed's table balancing from the south start.
+        let clip = [
+            "run",
+            "--release",
+            "--quiet",
+            "--bin",
+            "biped",
+            "--",
+            "render",
+            "--q",
+            "runs/balance/qtables/seed-0000.json",
+            "--start",
+            "4",
+            "--steps",
+            "50",
+            "--out",
+            "runs/balance/balance.mp4",
+        ];
+        if let Err(error) = run("cargo", &clip) {
+            eprintln!("warning: no clip: {error:#}");
+        }
+    }
+    eprintln!(
+        "cargo xtask train: done in {:.0} s (build included)",
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
 }

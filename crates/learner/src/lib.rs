@@ -4,12 +4,23 @@
 //!   per gait phase, plus one terminal fallen state.
 //! - [`Reward`]: the discrete (eq. 3) and continuous (eq. 4) rewards.
 //! - [`Exploration`]: constant epsilon, or the logistic schedule of eq. (5).
-//! - [`QTable`] and [`Agent`]: the table, the update of eq. (1), and
-//!   epsilon-greedy choice from an explicitly seeded generator, so a seed
-//!   fixes a run bit for bit.
-//!
-//! The episode runner and the scenarios build on these (issue 3, in progress).
+//! - [`QTable`] and [`epsilon_greedy`]: the table, the update of eq. (1),
+//!   and epsilon-greedy choice from explicitly seeded generators (one
+//!   stream per seed, episode and purpose: [`episode_rng`]), so a seed fixes
+//!   a run bit for bit whatever the thread count or where it was resumed.
+//! - [`episode`]: the episode runner (one action per control interval, up
+//!   to a step limit, ending at a fall) and the paper's metrics.
+//! - [`balance`]: the one-leg balance scenario and its 8 start postures.
+//! - [`config`]: every parameter of a run, with validation.
+//! - [`train`]: learning one seed, the random baseline, greedy evaluation.
+//! - [`qfile`]: the versioned, checksummed Q-table file.
 #![deny(missing_docs)]
+
+pub mod balance;
+pub mod config;
+pub mod episode;
+pub mod qfile;
+pub mod train;
 
 use ndarray::Array2;
 use rand::{RngExt, SeedableRng};
@@ -181,32 +192,33 @@ impl QTable {
     }
 }
 
-/// An epsilon-greedy agent with its own seeded generator.
-#[derive(Clone, Debug)]
-pub struct Agent {
-    /// What it has learned.
-    pub table: QTable,
-    rng: ChaCha8Rng,
+/// Epsilon-greedy choice: a random action with probability `epsilon`,
+/// else the table's best.
+pub fn epsilon_greedy(table: &QTable, rng: &mut ChaCha8Rng, state: usize, epsilon: f64) -> usize {
+    if rng.random::<f64>() < epsilon {
+        rng.random_range(0..table.values.ncols())
+    } else {
+        table.greedy(state)
+    }
 }
 
-impl Agent {
-    /// A fresh agent whose every random choice follows from `seed`.
-    pub fn new(table: QTable, seed: u64) -> Agent {
-        Agent {
-            table,
-            rng: ChaCha8Rng::seed_from_u64(seed),
-        }
-    }
+/// What a random stream is for: each gets its own, so that the start
+/// postures are the same whichever policy runs.
+#[derive(Clone, Copy, Debug)]
+pub enum Stream {
+    /// The start posture of an episode.
+    Start,
+    /// The random actions of an episode.
+    Actions,
+}
 
-    /// A random action with probability `epsilon`, else the greedy one.
-    pub fn choose(&mut self, state: usize, epsilon: f64) -> usize {
-        let actions = self.table.values.ncols();
-        if self.rng.random::<f64>() < epsilon {
-            self.rng.random_range(0..actions)
-        } else {
-            self.table.greedy(state)
-        }
-    }
+/// The generator of one seed's episode and purpose. Every episode has its
+/// own stream, so a run resumed at any episode draws what an uninterrupted
+/// one would, whatever ran before it on the thread.
+pub fn episode_rng(seed: u64, episode: usize, stream: Stream) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(2 * episode as u64 + stream as u64);
+    rng
 }
 
 #[cfg(test)]
@@ -257,11 +269,15 @@ mod tests {
         table.values[[1, 1]] = 2.0;
         table.update(0, 0, -1.0, Some(1), 0.9, 0.9);
         assert!((table.values[[0, 0]] - 0.9 * (-1.0 + 0.9 * 2.0)).abs() < 1e-12);
-        let picks = |seed| {
-            let mut agent = Agent::new(QTable::zeros(3, 24), seed);
-            (0..50).map(|_| agent.choose(0, 0.5)).collect::<Vec<_>>()
+        let picks = |seed, episode| {
+            let mut rng = episode_rng(seed, episode, Stream::Actions);
+            let table = QTable::zeros(3, 24);
+            (0..50)
+                .map(|_| epsilon_greedy(&table, &mut rng, 0, 0.5))
+                .collect::<Vec<_>>()
         };
-        assert_eq!(picks(7), picks(7));
-        assert_ne!(picks(7), picks(8));
+        assert_eq!(picks(7, 3), picks(7, 3));
+        assert_ne!(picks(7, 3), picks(8, 3));
+        assert_ne!(picks(7, 3), picks(7, 4));
     }
 }

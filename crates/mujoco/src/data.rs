@@ -129,6 +129,12 @@ impl<M: Deref<Target = Model>> Data<M> {
         &self.model
     }
 
+    /// The raw pointer, for MuJoCo functions that take a non-const
+    /// `mjData*` but only read the state (the visualiser).
+    pub(crate) fn as_mut_ptr(&self) -> *mut sys::mjData {
+        self.ptr.as_ptr()
+    }
+
     fn raw(&self) -> &sys::mjData {
         // SAFETY: `ptr` is valid for our lifetime.
         unsafe { self.ptr.as_ref() }

@@ -11,13 +11,20 @@
 //!   [`SimError`]s from [`Data::step`] instead of silent resets; its fatal
 //!   error handler is replaced by one that reports and aborts without
 //!   unwinding into C.
+//! - [`render`]: offscreen images of a simulation through MuJoCo's own
+//!   renderer on a headless OpenGL context (EGL, Mesa's surfaceless platform),
+//!   with extra marker geoms; `libEGL` is loaded at run time, so a machine
+//!   without it gets an error naming the packages to install.
 #![deny(missing_docs)]
 
 mod data;
+mod egl;
 mod model;
+pub mod render;
 
 pub use data::{Contact, Data, SimError};
 pub use model::{LoadError, Model, ObjKind};
+pub use render::{Camera, Image, Marker, RenderError, RenderSettings, Renderer};
 
 use biped_sys as sys;
 use std::sync::Once;

@@ -103,6 +103,9 @@ pub struct JointAction {
 /// The components the table is built from, for a right-foot stance: each
 /// direction's action is the sum of its north/south and east/west parts
 /// (the paper's south-east example is exactly S + E), times the level's scale.
+/// North and south are exact inverses; east and west invert the hip but
+/// each spreads its own arm, so alternating them spreads both arms until
+/// the shoulders reach their joint limits, after which they too cancel.
 const NORTH: ActionAngles = [0.0, 13.0, 0.0, -20.0, 0.0, 0.0, 0.0];
 const SOUTH: ActionAngles = [0.0, -13.0, 0.0, 20.0, 0.0, 0.0, 0.0];
 const EAST: ActionAngles = [-10.5, 0.0, 0.0, 0.0, 0.0, 25.0, 0.0];

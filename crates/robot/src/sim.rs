@@ -34,16 +34,18 @@ pub enum RobotError {
 #[serde(deny_unknown_fields, default)]
 pub struct RobotConfig {
     /// Time between two decisions of a controller (s). Long enough for the
-    /// servos to reach an action's posture (13 degrees take 37 ms at 59 rpm)
-    /// and for the body to settle before the ZMP is read.
+    /// servos to reach an action's posture and for most of the sway to die
+    /// before the ZMP is read: at 0.1 s the reading is still dominated by
+    /// the motion's reaction and one-leg balance is not learned; 0.3 s
+    /// learns faster per episode but costs half as much again.
     pub control_interval_s: f64,
     /// Servo speed limit (rad/s): 59 rpm, the AX-12A's no-load speed. No
     /// commanded position moves faster.
     pub servo_max_speed_rad_s: f64,
     /// The moving speed the controller asks of the servos (rad/s, at most
     /// the limit), as the paper's controller sends a velocity with each
-    /// position. Slow moves keep the inertial part of the ZMP small, so an
-    /// action's ZMP shift is mostly the static one.
+    /// position. The servos' damping already smooths each move, so the
+    /// default is the limit.
     pub moving_speed_rad_s: f64,
     /// Samples in the median filter of each force sensor (the paper's 8).
     pub median_window: usize,
@@ -51,12 +53,15 @@ pub struct RobotConfig {
     pub payload_kg: f64,
 }
 
+/// The AX-12A's no-load speed, 59 rpm (rad/s).
+const MAX_SPEED_RAD_S: f64 = 59.0 * std::f64::consts::TAU / 60.0;
+
 impl Default for RobotConfig {
     fn default() -> Self {
         RobotConfig {
-            control_interval_s: 0.1,
-            servo_max_speed_rad_s: 59.0 * std::f64::consts::TAU / 60.0,
-            moving_speed_rad_s: 0.5,
+            control_interval_s: 0.2,
+            servo_max_speed_rad_s: MAX_SPEED_RAD_S,
+            moving_speed_rad_s: MAX_SPEED_RAD_S,
             median_window: 8,
             payload_kg: 0.0,
         }
@@ -413,6 +418,27 @@ impl Robot {
     /// The shared model, for building more robots in it (one per thread).
     pub fn shared_model(&self) -> Arc<Model> {
         Arc::clone(self.data.model_handle())
+    }
+
+    /// The simulation state, read-only (for rendering or inspection).
+    pub fn data(&self) -> &Data<Arc<Model>> {
+        &self.data
+    }
+
+    /// World pose of a sole's frame (the `r_sole`/`l_sole` site, on the pads'
+    /// contact plane, centred): its origin and row-major rotation, whose
+    /// columns are the sole's x (toward the toe), y (left) and z (up). A
+    /// [`Zmp`] `(forward, right)` of that foot lies at
+    /// `origin + forward * x - right * y`.
+    pub fn sole_frame(&self, foot: Foot) -> ([f64; 3], [f64; 9]) {
+        let site = self.layout.sole_site[foot_index(foot)];
+        (self.data.site_xpos(site), self.data.site_xmat(site))
+    }
+
+    /// Index of the torso body, the root of the robot's subtree (a tracking
+    /// camera on it follows the robot's centre of mass).
+    pub fn torso_body(&self) -> usize {
+        self.layout.torso
     }
 
     /// The settings.

@@ -1,0 +1,34 @@
+//! One controller interface over the simulated and the real Bioloid.
+//!
+//! - [`Backend`]: what a controller needs of a robot (set a goal posture,
+//!   wait a control interval, read the 8 filtered foot forces and the ZMP,
+//!   know whether it fell or failed, cut the torque), implemented by the
+//!   MuJoCo [`robot::Robot`] and by [`HardwareRobot`].
+//! - [`HardwareRobot`]: 18 AX-12A servos on a Dynamixel Protocol 1.0 bus
+//!   ([`dynamixel`]) and the 8 foot sensors on a serial link, with wall-clock
+//!   control intervals and the safety stops of [`SafetyConfig`] and
+//!   [`signals`]; the bus sequences are in [`servos`].
+//! - [`emulator`]: hardware in the loop. A MuJoCo robot served on two
+//!   pseudo-terminals, one speaking the servo protocol, one streaming sensor
+//!   frames, so that [`HardwareRobot`] and `biped robot` run unchanged
+//!   against the simulation.
+//!
+//! No `unsafe` here: pseudo-terminals come from `nix`'s safe API, serial
+//! ports from `serialport`, signals from `signal-hook`.
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+mod backend;
+pub mod emulator;
+pub mod pty;
+mod real;
+pub mod sensor;
+pub mod servos;
+pub mod signals;
+
+pub use backend::{foot_zmp, Backend, BackendError, MIN_FOOT_FORCE_N};
+pub use real::{
+    open_port, FallCheck, HardwareConfig, HardwareRobot, SafetyConfig, StopHandle,
+    DEFAULT_SENSOR_BAUD,
+};
+pub use sensor::{LinkStats, SensorReader};

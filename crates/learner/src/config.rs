@@ -1,0 +1,308 @@
+//! Every parameter of a training run, as read from TOML and the command
+//! line, and its validation.
+
+use crate::{Exploration, Reward};
+use robot::{RobotConfig, Terrain};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// Which task is learned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scenario {
+    /// Balance on one leg (the paper's section 4.1).
+    Balance,
+}
+
+/// Which reward of the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RewardKind {
+    /// Eq. (3).
+    Discrete,
+    /// Eq. (4).
+    Continuous,
+}
+
+/// Which exploration schedule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ExplorationKind {
+    /// `epsilon` in every episode.
+    Constant,
+    /// Eq. (5) with `temperature`.
+    Logistic,
+}
+
+macro_rules! named_enum {
+    ($ty:ty, $what:literal, $($name:literal => $value:expr),+) => {
+        impl FromStr for $ty {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, String> {
+                match s {
+                    $($name => Ok($value),)+
+                    _ => Err(format!(
+                        concat!("unknown ", $what, " `{}`: expected one of {}"),
+                        s,
+                        [$($name),+].join(", ")
+                    )),
+                }
+            }
+        }
+        impl fmt::Display for $ty {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                $(if *self == $value { return f.write_str($name); })+
+                unreachable!()
+            }
+        }
+    };
+}
+
+named_enum!(Scenario, "scenario", "balance" => Scenario::Balance);
+named_enum!(RewardKind, "reward", "discrete" => RewardKind::Discrete, "continuous" => RewardKind::Continuous);
+named_enum!(ExplorationKind, "exploration", "constant" => ExplorationKind::Constant, "logistic" => ExplorationKind::Logistic);
+
+/// A training run's parameters. Defaults are the paper's Table 1 where it
+/// gives them (alpha, gamma, episodes, steps); the rest are ours, documented
+/// per field.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// The task.
+    pub scenario: Scenario,
+    /// The reward.
+    pub reward: RewardKind,
+    /// Eq. (4)'s penalty per centimetre of distance from the ideal point.
+    pub psi_per_cm: f64,
+    /// Learning rate of eq. (1), in (0, 1].
+    pub alpha: f64,
+    /// Discount of eq. (1), in [0, 1).
+    pub gamma: f64,
+    /// Episodes per seed.
+    pub episodes: usize,
+    /// Actions per episode at most.
+    pub max_steps: usize,
+    /// The exploration schedule. The paper gives none for one-leg balance;
+    /// eq. (5) with a temperature of 100 explores early (0.5, 0.12 at
+    /// episode 200) and is all but greedy in the last 100 of 1000 episodes.
+    pub exploration: ExplorationKind,
+    /// Epsilon of the constant schedule.
+    pub epsilon: f64,
+    /// Temperature T of eq. (5), in episodes.
+    pub temperature: f64,
+    /// Independent runs, seeded `first_seed`, `first_seed + 1`, ...
+    pub seeds: usize,
+    /// The first seed.
+    pub first_seed: u64,
+    /// The terrain: `plain`, `seesaw`, `slope:DEG`, or an MJCF file.
+    pub terrain: String,
+    /// Episodes between two checkpoints of a seed (resume granularity).
+    pub checkpoint_every: usize,
+    /// The simulated robot.
+    pub robot: RobotConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            scenario: Scenario::Balance,
+            reward: RewardKind::Continuous,
+            psi_per_cm: 0.35,
+            alpha: 0.9,
+            gamma: 0.9,
+            episodes: 1000,
+            max_steps: 100,
+            exploration: ExplorationKind::Logistic,
+            epsilon: 0.05,
+            temperature: 100.0,
+            seeds: 20,
+            first_seed: 0,
+            terrain: "plain".into(),
+            checkpoint_every: 50,
+            robot: RobotConfig::default(),
+        }
+    }
+}
+
+/// A parameter out of its range.
+#[derive(Debug, thiserror::Error)]
+#[error("{field} = {value}: expected {expected}")]
+pub struct ConfigError {
+    /// The parameter.
+    pub field: &'static str,
+    /// Its value.
+    pub value: String,
+    /// What is allowed.
+    pub expected: String,
+}
+
+impl TrainConfig {
+    /// Checks every parameter.
+    ///
+    /// # Errors
+    /// The first bad one, named.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        fn check(
+            ok: bool,
+            field: &'static str,
+            value: impl fmt::Display,
+            expected: &str,
+        ) -> Result<(), ConfigError> {
+            if ok {
+                Ok(())
+            } else {
+                Err(ConfigError {
+                    field,
+                    value: value.to_string(),
+                    expected: expected.into(),
+                })
+            }
+        }
+        check(
+            self.alpha > 0.0 && self.alpha <= 1.0,
+            "alpha",
+            self.alpha,
+            "a learning rate in (0, 1]",
+        )?;
+        check(
+            self.gamma >= 0.0 && self.gamma < 1.0,
+            "gamma",
+            self.gamma,
+            "a discount in [0, 1)",
+        )?;
+        check(
+            self.psi_per_cm > 0.0 && self.psi_per_cm.is_finite(),
+            "psi_per_cm",
+            self.psi_per_cm,
+            "a positive penalty per cm",
+        )?;
+        check(self.episodes > 0, "episodes", self.episodes, "at least 1")?;
+        check(
+            (1..=100_000).contains(&self.max_steps),
+            "max_steps",
+            self.max_steps,
+            "1 to 100000 actions",
+        )?;
+        check(
+            (0.0..=1.0).contains(&self.epsilon),
+            "epsilon",
+            self.epsilon,
+            "a probability in [0, 1]",
+        )?;
+        check(
+            self.temperature > 0.0 && self.temperature.is_finite(),
+            "temperature",
+            self.temperature,
+            "a positive number of episodes",
+        )?;
+        check(
+            (1..=10_000).contains(&self.seeds),
+            "seeds",
+            self.seeds,
+            "1 to 10000 runs",
+        )?;
+        check(
+            self.first_seed.checked_add(self.seeds as u64).is_some(),
+            "first_seed",
+            self.first_seed,
+            "a seed that leaves room for every run",
+        )?;
+        check(
+            self.checkpoint_every > 0,
+            "checkpoint_every",
+            self.checkpoint_every,
+            "at least 1 episode",
+        )?;
+        if let Err(message) = self.terrain.parse::<Terrain>() {
+            return Err(ConfigError {
+                field: "terrain",
+                value: self.terrain.clone(),
+                expected: message,
+            });
+        }
+        self.robot.validate().map_err(|error| match error {
+            robot::RobotError::Setting {
+                field,
+                value,
+                expected,
+            } => ConfigError {
+                field,
+                value: value.to_string(),
+                expected: expected.trim_start_matches("expected ").into(),
+            },
+            other => ConfigError {
+                field: "robot",
+                value: String::new(),
+                expected: other.to_string(),
+            },
+        })
+    }
+
+    /// The reward function.
+    pub fn reward_fn(&self) -> Reward {
+        match self.reward {
+            RewardKind::Discrete => Reward::Discrete,
+            RewardKind::Continuous => Reward::Continuous {
+                psi: self.psi_per_cm,
+            },
+        }
+    }
+
+    /// The exploration schedule.
+    pub fn schedule(&self) -> Exploration {
+        match self.exploration {
+            ExplorationKind::Constant => Exploration::Constant {
+                epsilon: self.epsilon,
+            },
+            ExplorationKind::Logistic => Exploration::Logistic {
+                temperature: self.temperature,
+            },
+        }
+    }
+
+    /// The seeds of the runs.
+    pub fn seed_list(&self) -> impl Iterator<Item = u64> + '_ {
+        (0..self.seeds as u64).map(|k| self.first_seed + k)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_are_valid_and_survive_toml() {
+        let config = TrainConfig::default();
+        config.validate().unwrap();
+        let text = toml::to_string(&config).unwrap();
+        assert_eq!(toml::from_str::<TrainConfig>(&text).unwrap(), config);
+    }
+
+    #[test]
+    fn out_of_range_values_are_named() {
+        let field = |change: fn(&mut TrainConfig)| {
+            let mut config = TrainConfig::default();
+            change(&mut config);
+            config.validate().unwrap_err().field
+        };
+        assert_eq!(field(|c| c.alpha = 0.0), "alpha");
+        assert_eq!(field(|c| c.alpha = 1.01), "alpha");
+        assert_eq!(field(|c| c.gamma = 1.0), "gamma");
+        assert_eq!(field(|c| c.gamma = -0.1), "gamma");
+        assert_eq!(field(|c| c.episodes = 0), "episodes");
+        assert_eq!(field(|c| c.epsilon = 2.0), "epsilon");
+        assert_eq!(field(|c| c.temperature = 0.0), "temperature");
+        assert_eq!(field(|c| c.terrain = "moon".into()), "terrain");
+        assert_eq!(field(|c| c.robot.payload_kg = -1.0), "payload_kg");
+        assert_eq!(field(|c| c.seeds = 0), "seeds");
+        assert!("sparse"
+            .parse::<RewardKind>()
+            .unwrap_err()
+            .contains("discrete, continuous"));
+        assert_eq!(
+            "continuous".parse::<RewardKind>(),
+            Ok(RewardKind::Continuous)
+        );
+    }
+}

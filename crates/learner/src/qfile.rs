@@ -1,0 +1,286 @@
+//! The Q-table file: JSON that records, beside the values, the state and
+//! action spaces and the configuration they were learned with, and a
+//! checksum of the values.
+//!
+//! ```json
+//! { "format": "biped-qtable", "version": 1, "scenario": "balance",
+//!   "state_space": { "grid": 10, "phases": 1, "states": 101 },
+//!   "action_space": { "actions": 24, "angles_deg": [[0, 13, 0, -20, 0, 0, 0], ...] },
+//!   "seed": 0, "episodes": 1000, "config": { ...the resolved config.toml... },
+//!   "values": [[...24 numbers...], ...101 rows...],
+//!   "checksum": "fnv1a64:0123456789abcdef" }
+//! ```
+//!
+//! Rows are states (row-major labels `row * 10 + column` per phase, the
+//! fallen state last), columns the actions in `angles_deg` order. The
+//! checksum is FNV-1a (64 bits) over the values' little-endian IEEE bytes,
+//! row by row. Numbers are written so that they read back bit for bit.
+
+use crate::config::{Scenario, TrainConfig};
+use crate::{QTable, StateEncoder, GRID};
+use robot::actions::{self, ActionAngles};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The `format` field of every Q-table file.
+pub const FORMAT: &str = "biped-qtable";
+/// The format version this code writes and reads.
+pub const VERSION: u32 = 1;
+
+/// The state space a table was learned on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StateSpace {
+    /// Labels along each axis of the sole.
+    pub grid: usize,
+    /// Learned gait phases.
+    pub phases: usize,
+    /// Rows of the table.
+    pub states: usize,
+}
+
+impl StateSpace {
+    /// The space of an encoder.
+    pub fn of(encoder: &StateEncoder) -> StateSpace {
+        StateSpace {
+            grid: GRID,
+            phases: encoder.phases,
+            states: encoder.state_count(),
+        }
+    }
+}
+
+/// The action space a table was learned on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ActionSpace {
+    /// Columns of the table.
+    pub actions: usize,
+    /// Each action's relative angles for a right-foot stance (degrees).
+    pub angles_deg: Vec<ActionAngles>,
+}
+
+impl ActionSpace {
+    /// The 24 joint actions of `robot::actions`.
+    pub fn joint_actions() -> ActionSpace {
+        let table = actions::table();
+        ActionSpace {
+            actions: table.len(),
+            angles_deg: table.iter().map(|a| a.angles_deg).collect(),
+        }
+    }
+}
+
+/// A Q-table with what it was learned on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QFile {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Always [`VERSION`].
+    pub version: u32,
+    /// The task.
+    pub scenario: Scenario,
+    /// The states.
+    pub state_space: StateSpace,
+    /// The actions.
+    pub action_space: ActionSpace,
+    /// The seed of the run.
+    pub seed: u64,
+    /// Episodes learned.
+    pub episodes: usize,
+    /// The configuration of the run.
+    pub config: TrainConfig,
+    /// The values, one row per state.
+    pub values: Vec<Vec<f64>>,
+    /// See the module documentation.
+    pub checksum: String,
+}
+
+/// Why a Q-table file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum QFileError {
+    /// It could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// It is not a readable Q-table file.
+    #[error("{path}: not a complete Q-table file (truncated or corrupt?): {detail}")]
+    Malformed {
+        /// The file.
+        path: String,
+        /// What the parser said.
+        detail: String,
+    },
+    /// It is a Q-table file, but not one this code can use.
+    #[error("{path}: {detail}")]
+    Incompatible {
+        /// The file.
+        path: String,
+        /// What differs.
+        detail: String,
+    },
+}
+
+/// FNV-1a over the values' little-endian bytes, row by row.
+pub fn checksum(values: &[Vec<f64>]) -> String {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for byte in values.iter().flatten().flat_map(|v| v.to_le_bytes()) {
+        hash ^= u64::from(byte);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("fnv1a64:{hash:016x}")
+}
+
+impl QFile {
+    /// Wraps a learned table.
+    pub fn new(
+        table: &QTable,
+        encoder: &StateEncoder,
+        config: &TrainConfig,
+        seed: u64,
+        episodes: usize,
+    ) -> QFile {
+        let values: Vec<Vec<f64>> = table
+            .values
+            .rows()
+            .into_iter()
+            .map(|r| r.to_vec())
+            .collect();
+        QFile {
+            format: FORMAT.into(),
+            version: VERSION,
+            scenario: config.scenario,
+            state_space: StateSpace::of(encoder),
+            action_space: ActionSpace::joint_actions(),
+            seed,
+            episodes,
+            config: config.clone(),
+            checksum: checksum(&values),
+            values,
+        }
+    }
+
+    /// The table.
+    pub fn table(&self) -> QTable {
+        let (rows, columns) = (self.values.len(), self.action_space.actions);
+        let flat: Vec<f64> = self.values.iter().flatten().copied().collect();
+        QTable {
+            values: ndarray::Array2::from_shape_vec((rows, columns), flat)
+                .expect("checked by `parse`"),
+        }
+    }
+
+    /// Parses and checks a file's text against the spaces this code uses
+    /// for `encoder`'s scenario.
+    ///
+    /// # Errors
+    /// Malformed JSON, another format or version, other spaces, rows of the
+    /// wrong length, or a checksum that does not match.
+    pub fn parse(text: &str, path: &str, encoder: &StateEncoder) -> Result<QFile, QFileError> {
+        let malformed = |detail: String| QFileError::Malformed {
+            path: path.into(),
+            detail,
+        };
+        let incompatible = |detail: String| QFileError::Incompatible {
+            path: path.into(),
+            detail,
+        };
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| malformed(e.to_string()))?;
+        match value.get("format").and_then(|f| f.as_str()) {
+            Some(FORMAT) => {}
+            other => {
+                return Err(incompatible(format!(
+                    "format is {other:?}, expected \"{FORMAT}\""
+                )))
+            }
+        }
+        match value.get("version").and_then(|v| v.as_u64()) {
+            Some(v) if v == u64::from(VERSION) => {}
+            other => {
+                return Err(incompatible(format!(
+                    "version {other:?}, this build reads version {VERSION}"
+                )))
+            }
+        }
+        let file: QFile = serde_json::from_value(value).map_err(|e| malformed(e.to_string()))?;
+        let states = StateSpace::of(encoder);
+        if file.state_space != states {
+            return Err(incompatible(format!(
+                "state space {:?}, expected {states:?}",
+                file.state_space
+            )));
+        }
+        if file.action_space != ActionSpace::joint_actions() {
+            return Err(incompatible(format!(
+                "action space of {} actions with other angles than this build's {} joint actions",
+                file.action_space.actions,
+                actions::ACTION_COUNT
+            )));
+        }
+        if file.values.len() != states.states
+            || file
+                .values
+                .iter()
+                .any(|row| row.len() != file.action_space.actions)
+        {
+            return Err(malformed(format!(
+                "values are not {} rows of {} numbers",
+                states.states, file.action_space.actions
+            )));
+        }
+        let sum = checksum(&file.values);
+        if sum != file.checksum {
+            return Err(malformed(format!(
+                "checksum {} does not match the values ({sum})",
+                file.checksum
+            )));
+        }
+        Ok(file)
+    }
+
+    /// Reads and checks a file (see [`QFile::parse`]).
+    ///
+    /// # Errors
+    /// As [`QFile::parse`], or the file cannot be read.
+    pub fn load(path: &Path, encoder: &StateEncoder) -> Result<QFile, QFileError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| QFileError::Io {
+            path: name.clone(),
+            source,
+        })?;
+        QFile::parse(&text, &name, encoder)
+    }
+
+    /// Writes the file atomically.
+    ///
+    /// # Errors
+    /// The file cannot be written.
+    pub fn save(&self, path: &Path) -> Result<(), QFileError> {
+        let text = serde_json::to_string(self).expect("a Q-table serialises");
+        write_atomic(path, text.as_bytes()).map_err(|source| QFileError::Io {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+}
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it over
+/// `path`: a reader (or a run killed mid-write) sees the old file or the
+/// new one, never half of one.
+///
+/// # Errors
+/// The file cannot be written or renamed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp);
+    let mut file = std::fs::File::create(&tmp)?;
+    file.write_all(bytes)?;
+    file.sync_all()?;
+    drop(file);
+    std::fs::rename(&tmp, path)
+}

@@ -1,0 +1,112 @@
+//! The one-leg balance scenario in the real MuJoCo model: its start
+//! postures, the episode runner and the Q-table file.
+
+use learner::balance::{start_posture, Balance, STANCE, START_POSTURES};
+use learner::config::TrainConfig;
+use learner::episode::{Environment, Metrics, Policy};
+use learner::qfile::{QFile, QFileError};
+use learner::train::{run_policy, train_seed, SeedRun};
+use robot::{ModelFiles, Robot, RobotConfig, RobotError, Terrain};
+
+fn scenario(config: RobotConfig) -> Balance {
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let robot = Robot::load(&files, &Terrain::Plain, config).expect("the plain loads");
+    Balance::new(&robot).expect("every start posture stands")
+}
+
+#[test]
+fn each_start_puts_the_zmp_off_centre_in_its_own_direction_and_holds() {
+    let balance = scenario(RobotConfig::default());
+    assert_eq!(balance.start_count(), 8);
+    for (index, (direction, _)) in START_POSTURES.iter().enumerate() {
+        let mut episode = balance.episode(index);
+        let start = episode.observe();
+        let zmp = start.zmp.expect("standing on one foot");
+        assert!(
+            !start.in_region(),
+            "start {index} ({direction:?}) begins in the centre: {zmp:?}"
+        );
+        // Off the centre toward its direction: within 45 degrees of it,
+        // measured from the settled one-leg stance's own ZMP.
+        let mut base = episode.robot.clone();
+        base.reset_to(&robot::posture::one_leg_stance(STANCE), Some(STANCE))
+            .unwrap();
+        base.wait(learner::balance::START_SETTLE_S).unwrap();
+        let origin = base.zmp(STANCE).unwrap();
+        let (north, east) = direction.unit();
+        let (df, dr) = (zmp.forward - origin.forward, zmp.right - origin.right);
+        let cos = (df * north + dr * east) / df.hypot(dr);
+        assert!(
+            cos > std::f64::consts::FRAC_1_SQRT_2,
+            "start {index} ({direction:?}) shifts the ZMP by ({df}, {dr})"
+        );
+        // Holding the start posture for 2 s loses nothing.
+        episode.robot.wait(2.0).unwrap();
+        assert!(
+            episode.observe().zmp.is_some(),
+            "start {index} ({direction:?}) falls when held"
+        );
+    }
+    assert_ne!(start_posture(0), start_posture(4));
+}
+
+#[test]
+fn a_learned_table_falls_less_and_centres_faster_than_random() {
+    let balance = scenario(RobotConfig::default());
+    let config = TrainConfig {
+        episodes: 200,
+        max_steps: 20,
+        temperature: 30.0,
+        ..TrainConfig::default()
+    };
+    let mut run = SeedRun::new(3, &balance);
+    train_seed::<RobotError>(&balance, &config, &mut run, false, |_| Ok(())).unwrap();
+    let later = 200..230;
+    let greedy = run_policy(
+        &balance,
+        &run.table,
+        Policy::Greedy,
+        &config,
+        3,
+        later.clone(),
+    )
+    .unwrap();
+    let random = run_policy(&balance, &run.table, Policy::Random, &config, 3, later).unwrap();
+    let (g, r) = (Metrics::of(&greedy, 20), Metrics::of(&random, 20));
+    assert!(g.falls <= r.falls, "greedy {g:?}, random {r:?}");
+    assert!(
+        g.steps_to_center < 0.5 * r.steps_to_center,
+        "greedy {g:?}, random {r:?}"
+    );
+}
+
+#[test]
+fn a_table_file_reads_back_bit_for_bit_and_refuses_damage() {
+    let balance = scenario(RobotConfig::default());
+    let config = TrainConfig {
+        episodes: 3,
+        max_steps: 10,
+        ..TrainConfig::default()
+    };
+    let mut run = SeedRun::new(1, &balance);
+    train_seed::<RobotError>(&balance, &config, &mut run, false, |_| Ok(())).unwrap();
+    assert!(run
+        .table
+        .values
+        .iter()
+        .any(|&v| v != 0.0 && v.fract() != 0.0));
+    let file = QFile::new(&run.table, &balance.encoder(), &config, 1, 3);
+    let text = serde_json::to_string(&file).unwrap();
+    let back = QFile::parse(&text, "t.json", &balance.encoder()).unwrap();
+    assert_eq!(back.table(), run.table, "values changed in the round trip");
+    assert_eq!(back.config, config);
+    let other = learner::StateEncoder { phases: 4 };
+    assert!(matches!(
+        QFile::parse(&text, "t.json", &other),
+        Err(QFileError::Incompatible { .. })
+    ));
+    assert!(matches!(
+        QFile::parse(&text[..text.len() - 10], "t.json", &balance.encoder()),
+        Err(QFileError::Malformed { .. })
+    ));
+}

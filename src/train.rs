@@ -1,0 +1,611 @@
+//! `biped train` and `biped eval`: the training pipeline over the learner
+//! crate. Seeds run in parallel; each checkpoints atomically and a run
+//! resumes from its checkpoints bit for bit.
+
+use crate::commands::{model_files, print};
+use crate::plots;
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use learner::balance::Balance;
+use learner::config::{RewardKind, Scenario, TrainConfig};
+use learner::episode::{EpisodeRecord, Metrics, Policy};
+use learner::qfile::{write_atomic, QFile};
+use learner::train::{run_policy, train_seed, SeedRun};
+use rayon::prelude::*;
+use robot::{Robot, Terrain};
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Episodes the summary's windows span (the paper's "last 100").
+const WINDOW: usize = 100;
+
+/// Options of `biped train`: flags override `--config`, which overrides the defaults.
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    /// Output directory (created; refused if it holds another run unless --resume).
+    #[arg(long)]
+    out: PathBuf,
+    /// TOML file with any parameters of config.toml (see README).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Continue the run in --out from its checkpoints.
+    #[arg(long)]
+    resume: bool,
+    /// Worker threads (default: every core). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Task: balance.
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Reward: discrete (eq. 3) or continuous (eq. 4).
+    #[arg(long)]
+    reward: Option<String>,
+    /// Episodes per seed.
+    #[arg(long)]
+    episodes: Option<usize>,
+    /// Actions per episode at most.
+    #[arg(long)]
+    max_steps: Option<usize>,
+    /// Independent runs.
+    #[arg(long)]
+    seeds: Option<usize>,
+    /// First seed.
+    #[arg(long)]
+    first_seed: Option<u64>,
+    /// Learning rate, in (0, 1].
+    #[arg(long, allow_negative_numbers = true)]
+    alpha: Option<f64>,
+    /// Discount, in [0, 1).
+    #[arg(long, allow_negative_numbers = true)]
+    gamma: Option<f64>,
+    /// Terrain: plain, seesaw, slope:DEG or an MJCF file.
+    #[arg(long)]
+    terrain: Option<String>,
+    /// Mass carried on the torso's back (kg): the paper's item is 0.2.
+    #[arg(long, allow_negative_numbers = true)]
+    payload_kg: Option<f64>,
+}
+
+impl TrainArgs {
+    /// Defaults, then the file, then the flags; validated.
+    fn resolve(&self) -> Result<TrainConfig> {
+        let mut config = match &self.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("reading {}", path.display()))?;
+                toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
+            }
+            None => TrainConfig::default(),
+        };
+        if let Some(s) = &self.scenario {
+            config.scenario = s.parse::<Scenario>().map_err(anyhow::Error::msg)?;
+        }
+        if let Some(r) = &self.reward {
+            config.reward = r.parse::<RewardKind>().map_err(anyhow::Error::msg)?;
+        }
+        macro_rules! set {
+            ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };
+        }
+        set!(episodes => config.episodes, max_steps => config.max_steps, seeds => config.seeds,
+             first_seed => config.first_seed, alpha => config.alpha, gamma => config.gamma,
+             terrain => config.terrain, payload_kg => config.robot.payload_kg);
+        config.validate()?;
+        Ok(config)
+    }
+}
+
+/// What a seed's checkpoint file holds.
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    qtable: QFile,
+    records: Vec<EpisodeRecord>,
+    /// The random policy on the last window's episodes, once learning is done.
+    random: Option<Vec<EpisodeRecord>>,
+}
+
+/// The files of a run directory.
+struct RunDir(PathBuf);
+
+impl RunDir {
+    fn config(&self) -> PathBuf {
+        self.0.join("config.toml")
+    }
+    fn checkpoint(&self, seed: u64) -> PathBuf {
+        self.0
+            .join("checkpoints")
+            .join(format!("seed-{seed:04}.json"))
+    }
+    fn qtable(&self, seed: u64) -> PathBuf {
+        self.0.join("qtables").join(format!("seed-{seed:04}.json"))
+    }
+    fn file(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+
+    /// Creates the directory for a new run, or checks that `--resume` meets
+    /// the same configuration.
+    fn prepare(&self, config: &TrainConfig, resume: bool) -> Result<()> {
+        let stored = self.config();
+        if stored.exists() {
+            if !resume {
+                bail!(
+                    "{} holds a run already: pass --resume to continue it, or choose another --out",
+                    self.0.display()
+                );
+            }
+            let text = std::fs::read_to_string(&stored)
+                .with_context(|| format!("reading {}", stored.display()))?;
+            let before: TrainConfig =
+                toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", stored.display()))?;
+            if &before != config {
+                let differing = differing_fields(&before, config);
+                bail!(
+                    "{}: the run was started with other parameters ({}); resume it with the same ones, or choose another --out",
+                    stored.display(),
+                    differing.join(", ")
+                );
+            }
+        } else if self.0.exists() && std::fs::read_dir(&self.0)?.next().is_some() && !resume {
+            bail!(
+                "{} exists and is not empty: choose another --out",
+                self.0.display()
+            );
+        }
+        for dir in ["checkpoints", "qtables"] {
+            std::fs::create_dir_all(self.0.join(dir))
+                .with_context(|| format!("creating {}", self.0.join(dir).display()))?;
+        }
+        let text = toml::to_string(config).context("serialising the configuration")?;
+        write_atomic(&stored, text.as_bytes())
+            .with_context(|| format!("writing {}", stored.display()))
+    }
+
+    fn load_checkpoint(&self, seed: u64, scenario: &Balance) -> Result<Option<Checkpoint>> {
+        let path = self.checkpoint(seed);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {name}"))?;
+        let mut value: Value = serde_json::from_str(&text).with_context(|| {
+            format!("{name}: not a complete checkpoint (truncated or corrupt?)")
+        })?;
+        let table = value
+            .get_mut("qtable")
+            .map(Value::take)
+            .with_context(|| format!("{name}: no `qtable`"))?;
+        let qtable = QFile::parse(&table.to_string(), &name, &scenario.encoder())?;
+        let mut checkpoint: Checkpoint = serde_json::from_value(json!({
+            "qtable": serde_json::to_value(&qtable)?,
+            "records": value["records"].take(),
+            "random": value["random"].take(),
+        }))
+        .with_context(|| format!("{name}: not a complete checkpoint"))?;
+        checkpoint.qtable = qtable;
+        Ok(Some(checkpoint))
+    }
+
+    fn save_checkpoint(&self, checkpoint: &Checkpoint) -> Result<()> {
+        let path = self.checkpoint(checkpoint.qtable.seed);
+        let text = serde_json::to_string(checkpoint)?;
+        write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
+    }
+}
+
+fn differing_fields(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
+    let (a, b) = (
+        serde_json::to_value(a).unwrap_or_default(),
+        serde_json::to_value(b).unwrap_or_default(),
+    );
+    let mut fields = Vec::new();
+    fn walk(prefix: &str, a: &Value, b: &Value, out: &mut Vec<String>) {
+        match (a, b) {
+            (Value::Object(x), Value::Object(y)) => {
+                for (key, value) in x {
+                    let name = if prefix.is_empty() {
+                        key.clone()
+                    } else {
+                        format!("{prefix}.{key}")
+                    };
+                    walk(&name, value, y.get(key).unwrap_or(&Value::Null), out);
+                }
+            }
+            _ if a != b => out.push(format!("{prefix}: {a} then, {b} now")),
+            _ => {}
+        }
+    }
+    walk("", &a, &b, &mut fields);
+    fields
+}
+
+/// Builds the scenario's robot and start states.
+fn scenario_for(config: &TrainConfig) -> Result<Balance> {
+    let terrain: Terrain = config.terrain.parse().map_err(anyhow::Error::msg)?;
+    let robot = Robot::load(&model_files(), &terrain, config.robot.clone())?;
+    Ok(Balance::new(&robot)?)
+}
+
+/// The episodes of the last window of a run of `episodes`.
+fn last_window(episodes: usize) -> std::ops::Range<usize> {
+    episodes.saturating_sub(WINDOW)..episodes
+}
+
+/// One seed: resume or start, learn with checkpoints, then the baseline.
+fn run_seed(
+    dir: &RunDir,
+    config: &TrainConfig,
+    seed: u64,
+    record_zmp: bool,
+    bar: &ProgressBar,
+) -> Result<(Checkpoint, usize)> {
+    let scenario = scenario_for(config)?;
+    let encoder = scenario.encoder();
+    let mut run = SeedRun::new(seed, &scenario);
+    let mut random = None;
+    if let Some(checkpoint) = dir.load_checkpoint(seed, &scenario)? {
+        run.table = checkpoint.qtable.table();
+        run.records = checkpoint.records;
+        random = checkpoint.random;
+    }
+    bar.inc(run.records.len() as u64 + random.as_ref().map_or(0, |r| r.len() as u64));
+    let mut actions = 0;
+    let checkpoint = |run: &SeedRun, random: Option<Vec<EpisodeRecord>>| Checkpoint {
+        qtable: QFile::new(&run.table, &encoder, config, run.seed, run.records.len()),
+        records: run.records.clone(),
+        random,
+    };
+    train_seed(
+        &scenario,
+        config,
+        &mut run,
+        record_zmp,
+        |run| -> Result<()> {
+            bar.inc(1);
+            actions += run.records.last().map_or(0, |r| r.steps);
+            if run.records.len() % config.checkpoint_every == 0 {
+                dir.save_checkpoint(&checkpoint(run, None))?;
+            }
+            Ok(())
+        },
+    )?;
+    let random = match random {
+        Some(done) => done,
+        None => {
+            let records = run_policy(
+                &scenario,
+                &run.table,
+                Policy::Random,
+                config,
+                seed,
+                last_window(config.episodes),
+            )?;
+            bar.inc(records.len() as u64);
+            actions += records.iter().map(|r| r.steps).sum::<usize>();
+            records
+        }
+    };
+    let done = checkpoint(&run, Some(random));
+    dir.save_checkpoint(&done)?;
+    done.qtable.save(&dir.qtable(seed))?;
+    Ok((done, actions))
+}
+
+/// `biped train`.
+pub fn train(args: &TrainArgs) -> Result<()> {
+    let config = args.resolve()?;
+    let dir = RunDir(args.out.clone());
+    dir.prepare(&config, args.resume)?;
+    let threads = match args.threads {
+        Some(0) => bail!("--threads 0: expected at least one thread"),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("starting the worker threads")?;
+    let per_seed = config.episodes + last_window(config.episodes).len();
+    let bar = ProgressBar::new((per_seed * config.seeds) as u64).with_style(
+        ProgressStyle::with_template(
+            "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes (eta {eta})",
+        )
+        .expect("a valid template"),
+    );
+    bar.set_message(format!("{} seeds", config.seeds));
+    let started = Instant::now();
+    let seeds: Vec<u64> = config.seed_list().collect();
+    let results: Vec<(Checkpoint, usize)> = pool.install(|| {
+        seeds
+            .par_iter()
+            .map(|&seed| run_seed(&dir, &config, seed, seed == config.first_seed, &bar))
+            .collect::<Result<_>>()
+    })?;
+    bar.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+    let actions: usize = results.iter().map(|(_, a)| a).sum();
+    let runs: Vec<Checkpoint> = results.into_iter().map(|(c, _)| c).collect();
+    write_outputs(
+        &dir,
+        &config,
+        &runs,
+        elapsed,
+        actions as f64 / elapsed.max(1e-9),
+    )?;
+    println!(
+        "trained {} seeds x {} episodes in {:.0} s ({:.0} actions/s); results in {}",
+        config.seeds,
+        config.episodes,
+        elapsed,
+        actions as f64 / elapsed.max(1e-9),
+        dir.0.display()
+    );
+    println!("  summary: {}", dir.file("summary.json").display());
+    for figure in FIGURES {
+        println!("  figure:  {}", dir.file(figure).display());
+    }
+    Ok(())
+}
+
+/// The PNG files `biped train` writes.
+const FIGURES: [&str; 3] = [
+    "zmp_all_episodes.png",
+    "zmp_last_5_episodes.png",
+    "learning_curve.png",
+];
+
+/// The summary metrics of one window of records.
+fn window_json(metrics: &Metrics, suffix: &str) -> Value {
+    json!({
+        format!("falls_{suffix}"): metrics.falls,
+        format!("steps_to_center_{suffix}"): metrics.steps_to_center,
+        format!("stay_fraction_{suffix}"): metrics.stay_fraction,
+        format!("mean_return_{suffix}"): metrics.mean_return,
+    })
+}
+
+fn merge(mut a: Value, b: Value) -> Value {
+    if let (Value::Object(x), Value::Object(y)) = (&mut a, b) {
+        x.extend(y);
+    }
+    a
+}
+
+/// Means over seeds of each numeric field (nulls skipped).
+fn mean_of(rows: &[Value]) -> Value {
+    let mut out = serde_json::Map::new();
+    let Some(Value::Object(first)) = rows.first() else {
+        return Value::Object(out);
+    };
+    for key in first.keys() {
+        let values: Vec<f64> = rows.iter().filter_map(|r| r[key].as_f64()).collect();
+        if key == "seed" || values.is_empty() {
+            continue;
+        }
+        out.insert(
+            key.clone(),
+            json!(values.iter().sum::<f64>() / values.len() as f64),
+        );
+    }
+    Value::Object(out)
+}
+
+fn write_outputs(
+    dir: &RunDir,
+    config: &TrainConfig,
+    runs: &[Checkpoint],
+    elapsed_s: f64,
+    actions_per_s: f64,
+) -> Result<()> {
+    let steps = config.max_steps;
+    let first = 0..WINDOW.min(config.episodes);
+    let last = last_window(config.episodes);
+    let per_seed: Vec<Value> = runs
+        .iter()
+        .map(|run| {
+            let records = &run.records;
+            merge(
+                merge(
+                    json!({"seed": run.qtable.seed}),
+                    window_json(&Metrics::of(&records[last.clone()], steps), "last_100"),
+                ),
+                window_json(&Metrics::of(&records[first.clone()], steps), "first_100"),
+            )
+        })
+        .collect();
+    let random: Vec<Value> = runs
+        .iter()
+        .map(|run| {
+            let records = run.random.as_deref().unwrap_or_default();
+            merge(
+                json!({"seed": run.qtable.seed}),
+                window_json(&Metrics::of(records, steps), "last_100"),
+            )
+        })
+        .collect();
+    let max_falls = per_seed
+        .iter()
+        .filter_map(|s| s["falls_last_100"].as_u64())
+        .max();
+    let summary = json!({
+        "scenario": config.scenario.to_string(),
+        "reward": config.reward.to_string(),
+        "terrain": config.terrain,
+        "payload_kg": config.robot.payload_kg,
+        "episodes": config.episodes,
+        "max_steps": config.max_steps,
+        "seeds": config.seeds,
+        "window_episodes": last.len(),
+        "elapsed_s": elapsed_s,
+        "actions_per_s": actions_per_s,
+        "threads": rayon::current_num_threads(),
+        "mean": merge(mean_of(&per_seed), json!({"falls_last_100_max": max_falls})),
+        "random_policy": merge(mean_of(&random), json!({"per_seed": random})),
+        "per_seed": per_seed,
+    });
+    write_atomic(
+        &dir.file("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    let mut csv =
+        String::from("seed,episode,start,steps,fell,return,steps_to_center,stay_fraction\n");
+    for run in runs {
+        for (episode, r) in run.records.iter().enumerate() {
+            csv += &format!(
+                "{},{episode},{},{},{},{},{},{}\n",
+                run.qtable.seed,
+                r.start,
+                r.steps,
+                r.fell,
+                r.total_reward,
+                r.steps_to_center.map_or(String::new(), |s| s.to_string()),
+                r.stay_fraction(steps)
+                    .map_or(String::new(), |s| s.to_string()),
+            );
+        }
+    }
+    write_atomic(&dir.file("episodes.csv"), csv.as_bytes())?;
+    let shown = runs
+        .iter()
+        .find(|r| r.records.iter().any(|e| !e.zmp.is_empty()))
+        .unwrap_or(&runs[0]);
+    let mut zmp = String::from("seed,episode,step,forward_mm,right_mm\n");
+    for (episode, r) in shown.records.iter().enumerate() {
+        for (step, z) in r.zmp.iter().enumerate() {
+            zmp += &format!(
+                "{},{episode},{step},{:.3},{:.3}\n",
+                shown.qtable.seed,
+                z.forward * 1e3,
+                z.right * 1e3
+            );
+        }
+    }
+    write_atomic(&dir.file("zmp.csv"), zmp.as_bytes())?;
+    let payload = if config.robot.payload_kg > 0.0 {
+        format!(", carrying {} kg", config.robot.payload_kg)
+    } else {
+        String::new()
+    };
+    let (all_fig, last_fig) = if config.robot.payload_kg > 0.0 {
+        (17, 18)
+    } else {
+        (15, 16)
+    };
+    let episodes = &shown.records;
+    plots::zmp_scatter(
+        &dir.file(FIGURES[0]),
+        &format!(
+            "ZMP over all {} episodes, seed {}{payload} (paper Fig. {all_fig})",
+            episodes.len(),
+            shown.qtable.seed
+        ),
+        episodes,
+        false,
+    )?;
+    let tail = &episodes[episodes.len().saturating_sub(5)..];
+    plots::zmp_scatter(
+        &dir.file(FIGURES[1]),
+        &format!(
+            "ZMP in the last {} episodes, seed {}{payload} (paper Fig. {last_fig})",
+            tail.len(),
+            shown.qtable.seed
+        ),
+        tail,
+        true,
+    )?;
+    let curves: Vec<&[EpisodeRecord]> = runs.iter().map(|r| r.records.as_slice()).collect();
+    plots::learning_curve(
+        &dir.file(FIGURES[2]),
+        &format!(
+            "One-leg balance, {} reward{payload}: {} seeds",
+            config.reward,
+            runs.len()
+        ),
+        &curves,
+        steps,
+    )?;
+    Ok(())
+}
+
+/// Options of `biped eval`.
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    /// A Q-table file written by `biped train` (qtables/seed-NNNN.json).
+    #[arg(long)]
+    q: PathBuf,
+    /// Episodes to run greedily.
+    #[arg(long, default_value_t = 100)]
+    episodes: usize,
+    /// Seed of the start postures (and of the random baseline).
+    #[arg(long, default_value_t = 1_000_000)]
+    seed: u64,
+    /// Terrain (default: the one the table was learned on).
+    #[arg(long)]
+    terrain: Option<String>,
+    /// Mass carried on the torso's back (default: the table's).
+    #[arg(long, allow_negative_numbers = true)]
+    payload_kg: Option<f64>,
+    /// Machine-readable output (JSON on stdout).
+    #[arg(long)]
+    json: bool,
+}
+
+/// `biped eval`: a saved table, greedily, against the random policy on the
+/// same start postures.
+pub fn eval(args: &EvalArgs) -> Result<()> {
+    if args.episodes == 0 {
+        bail!("--episodes 0: expected at least one episode");
+    }
+    // The spaces do not depend on the terrain, so any scenario checks the file.
+    let probe = learner::StateEncoder { phases: 1 };
+    let file = QFile::load(&args.q, &probe)?;
+    let mut config = file.config.clone();
+    if let Some(t) = &args.terrain {
+        config.terrain = t.clone();
+    }
+    if let Some(p) = args.payload_kg {
+        config.robot.payload_kg = p;
+    }
+    config.validate()?;
+    let scenario = scenario_for(&config)?;
+    let table = file.table();
+    let range = 0..args.episodes;
+    let greedy = run_policy(
+        &scenario,
+        &table,
+        Policy::Greedy,
+        &config,
+        args.seed,
+        range.clone(),
+    )?;
+    let random = run_policy(&scenario, &table, Policy::Random, &config, args.seed, range)?;
+    let (g, r) = (
+        Metrics::of(&greedy, config.max_steps),
+        Metrics::of(&random, config.max_steps),
+    );
+    let value = json!({
+        "q": args.q,
+        "scenario": config.scenario.to_string(),
+        "terrain": config.terrain,
+        "payload_kg": config.robot.payload_kg,
+        "episodes": args.episodes,
+        "greedy": window_json(&g, "all"),
+        "random_policy": window_json(&r, "all"),
+    });
+    print(args.json, &value, || {
+        let stay = |m: &Metrics| m.stay_fraction.map_or("-".into(), |s| format!("{s:.3}"));
+        format!(
+            "{} episodes from {}\n          falls  steps_to_center  stay_fraction\ngreedy   {:>5}  {:>15.1}  {:>13}\nrandom   {:>5}  {:>15.1}  {:>13}",
+            args.episodes,
+            args.q.display(),
+            g.falls,
+            g.steps_to_center,
+            stay(&g),
+            r.falls,
+            r.steps_to_center,
+            stay(&r)
+        )
+    });
+    Ok(())
+}

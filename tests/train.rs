@@ -1,0 +1,306 @@
+//! `biped train` and `biped eval` end to end: determinism across thread
+//! counts, kill -9 and resume, refusals of bad input, and a learned table
+//! beating the random policy.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn biped(args: &[&str]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_biped"));
+    command.args(args).current_dir(std::env::temp_dir());
+    command
+}
+
+fn run(args: &[&str]) -> Output {
+    biped(args).output().expect("the biped binary runs")
+}
+
+fn succeeds(args: &[&str]) -> Output {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "biped {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn fails_naming(args: &[&str], needle: &str) {
+    let out = run(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "biped {args:?} should fail: {stderr}"
+    );
+    assert!(
+        stderr.contains(needle),
+        "biped {args:?}: `{stderr}` does not name `{needle}`"
+    );
+    assert!(
+        !stderr.contains("panicked"),
+        "biped {args:?} panicked: {stderr}"
+    );
+}
+
+/// A fresh, empty directory under the system's temporary one.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("biped-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// A short run's flags.
+const SMALL: [&str; 6] = ["--episodes", "12", "--max-steps", "15", "--seeds", "2"];
+
+fn train(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["train", "--out", out.to_str().unwrap()];
+    args.extend(SMALL);
+    args.extend(extra);
+    succeeds(&args)
+}
+
+fn summary_without_timings(dir: &Path) -> Value {
+    let mut summary: Value = serde_json::from_str(&read(&dir.join("summary.json"))).unwrap();
+    for key in ["elapsed_s", "actions_per_s", "threads"] {
+        summary.as_object_mut().unwrap().remove(key);
+    }
+    summary
+}
+
+#[test]
+fn one_thread_and_two_threads_write_identical_tables() {
+    let (one, two) = (scratch("threads-1"), scratch("threads-2"));
+    train(&one, &["--threads", "1"]);
+    train(&two, &["--threads", "2"]);
+    for seed in ["seed-0000.json", "seed-0001.json"] {
+        let (a, b) = (
+            read(&one.join("qtables").join(seed)),
+            read(&two.join("qtables").join(seed)),
+        );
+        assert_eq!(a, b, "{seed} differs between 1 and 2 threads");
+    }
+    assert_eq!(
+        read(&one.join("episodes.csv")),
+        read(&two.join("episodes.csv"))
+    );
+    assert_eq!(summary_without_timings(&one), summary_without_timings(&two));
+    for file in [
+        "config.toml",
+        "zmp.csv",
+        "zmp_all_episodes.png",
+        "zmp_last_5_episodes.png",
+        "learning_curve.png",
+    ] {
+        assert!(one.join(file).exists(), "{file} missing");
+    }
+}
+
+#[test]
+fn a_run_killed_and_resumed_equals_an_uninterrupted_one() {
+    let dir = scratch("resume");
+    let config = dir.join("often.toml");
+    std::fs::write(&config, "checkpoint_every = 2\n").unwrap();
+    let (whole, killed) = (dir.join("whole"), dir.join("killed"));
+    let flags = |out: &Path| {
+        let mut args: Vec<String> = [
+            "train",
+            "--threads",
+            "2",
+            "--episodes",
+            "30",
+            "--max-steps",
+            "20",
+            "--seeds",
+            "2",
+            "--config",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        args.push(config.to_str().unwrap().into());
+        args.push("--out".into());
+        args.push(out.to_str().unwrap().into());
+        args
+    };
+    let whole_args = flags(&whole);
+    succeeds(&whole_args.iter().map(String::as_str).collect::<Vec<_>>());
+
+    let killed_args = flags(&killed);
+    let args: Vec<&str> = killed_args.iter().map(String::as_str).collect();
+    let mut child = biped(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    // Kill it (SIGKILL) as soon as the first checkpoint is on disk.
+    let first = killed.join("checkpoints").join("seed-0000.json");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !first.exists() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().expect("kill");
+    let status = child.wait().expect("wait");
+    assert!(first.exists(), "no checkpoint was written");
+    assert!(
+        !status.success(),
+        "the run finished before it could be killed"
+    );
+    assert!(!killed.join("summary.json").exists());
+
+    // Without --resume the directory is refused; with it, the run finishes.
+    let mut refused = biped(&args).output().unwrap();
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&std::mem::take(&mut refused.stderr)).contains("--resume"));
+    let mut resumed = args.clone();
+    resumed.push("--resume");
+    succeeds(&resumed);
+    for seed in ["seed-0000.json", "seed-0001.json"] {
+        assert_eq!(
+            read(&whole.join("qtables").join(seed)),
+            read(&killed.join("qtables").join(seed)),
+            "{seed}: resumed table differs"
+        );
+    }
+    assert_eq!(
+        summary_without_timings(&whole),
+        summary_without_timings(&killed)
+    );
+
+    // Resuming with other parameters is refused, naming them.
+    let mut other = resumed.clone();
+    other.extend(["--alpha", "0.5"]);
+    fails_naming(&other, "alpha");
+}
+
+#[test]
+fn bad_parameters_are_refused_by_name() {
+    let dir = scratch("bad");
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    fails_naming(&["train", "--out", out, "--alpha", "1.5"], "alpha");
+    fails_naming(&["train", "--out", out, "--alpha", "0"], "alpha");
+    fails_naming(&["train", "--out", out, "--gamma", "1"], "gamma");
+    fails_naming(&["train", "--out", out, "--episodes", "0"], "episodes");
+    fails_naming(
+        &["train", "--out", out, "--reward", "sparse"],
+        "reward `sparse`",
+    );
+    fails_naming(
+        &["train", "--out", out, "--scenario", "juggle"],
+        "scenario `juggle`",
+    );
+    fails_naming(&["train", "--out", out, "--payload-kg", "-1"], "payload_kg");
+    let toml = dir.join("bad.toml");
+    std::fs::write(&toml, "alpha = 0.9\nlearning_rate = 0.5\n").unwrap();
+    fails_naming(
+        &["train", "--out", out, "--config", toml.to_str().unwrap()],
+        "learning_rate",
+    );
+    std::fs::write(&toml, "reward = \"dense\"\n").unwrap();
+    fails_naming(
+        &["train", "--out", out, "--config", toml.to_str().unwrap()],
+        "dense",
+    );
+    fails_naming(
+        &["train", "--out", out, "--config", "/nonexistent/x.toml"],
+        "/nonexistent/x.toml",
+    );
+    assert!(!Path::new(out).exists(), "a refused run left files");
+}
+
+#[test]
+fn bad_q_table_files_are_refused_by_name() {
+    let dir = scratch("qfiles");
+    let out = dir.join("run");
+    succeeds(&[
+        "train",
+        "--out",
+        out.to_str().unwrap(),
+        "--episodes",
+        "2",
+        "--max-steps",
+        "5",
+        "--seeds",
+        "1",
+    ]);
+    let good = read(&out.join("qtables").join("seed-0000.json"));
+    let write = |name: &str, text: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let eval = |path: &str| vec!["eval", "--q", path.to_string().leak(), "--episodes", "1"];
+    let truncated = write("truncated.json", &good[..good.len() / 2]);
+    fails_naming(&eval(&truncated), "truncated.json");
+    fails_naming(&eval(&truncated), "truncated or corrupt");
+    // One value changed: the checksum no longer matches.
+    let mut value: Value = serde_json::from_str(&good).unwrap();
+    value["values"][3][4] = Value::from(1.25);
+    let corrupt = write("corrupt.json", &value.to_string());
+    fails_naming(&eval(&corrupt), "checksum");
+    let mut other: Value = serde_json::from_str(&good).unwrap();
+    other["state_space"]["grid"] = Value::from(8);
+    let other = write("other.json", &other.to_string());
+    fails_naming(&eval(&other), "state space");
+    let mut actions: Value = serde_json::from_str(&good).unwrap();
+    actions["action_space"]["actions"] = Value::from(12);
+    let actions = write("actions.json", &actions.to_string());
+    fails_naming(&eval(&actions), "action space");
+    let mut version: Value = serde_json::from_str(&good).unwrap();
+    version["version"] = Value::from(99);
+    let version = write("version.json", &version.to_string());
+    fails_naming(&eval(&version), "version");
+    fails_naming(&eval("/nonexistent/q.json"), "/nonexistent/q.json");
+}
+
+#[test]
+fn a_learned_table_beats_the_random_policy() {
+    let dir = scratch("learned");
+    let config = dir.join("quick.toml");
+    // Short episodes and a quick decay of exploration: a small run that
+    // still learns.
+    std::fs::write(&config, "temperature = 30.0\n").unwrap();
+    let out = dir.join("run");
+    succeeds(&[
+        "train",
+        "--out",
+        out.to_str().unwrap(),
+        "--config",
+        config.to_str().unwrap(),
+        "--episodes",
+        "300",
+        "--max-steps",
+        "20",
+        "--seeds",
+        "1",
+    ]);
+    let q = out.join("qtables").join("seed-0000.json");
+    let eval = succeeds(&[
+        "eval",
+        "--q",
+        q.to_str().unwrap(),
+        "--episodes",
+        "30",
+        "--json",
+    ]);
+    let value: Value = serde_json::from_slice(&eval.stdout).expect("JSON");
+    let (greedy, random) = (&value["greedy"], &value["random_policy"]);
+    let falls = |m: &Value| m["falls_all"].as_u64().unwrap();
+    let steps = |m: &Value| m["steps_to_center_all"].as_f64().unwrap();
+    assert!(
+        falls(greedy) <= falls(random),
+        "greedy {greedy} vs random {random}"
+    );
+    assert!(
+        steps(greedy) < 0.5 * steps(random),
+        "greedy {greedy} vs random {random}"
+    );
+}
