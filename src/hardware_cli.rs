@@ -15,6 +15,7 @@ use dynamixel::{
     RobotCalibration, StatusErrors, CHANNEL_COUNT, CHANNEL_NAMES, JOINT_NAMES,
 };
 use hardware::emulator::{EmulatorConfig, EmulatorHandle, SensorMode};
+use hardware::serialport;
 use hardware::servos;
 use hardware::{Backend, HardwareConfig, HardwareRobot, DEFAULT_SENSOR_BAUD};
 use robot::{posture, Foot, Robot, RobotConfig, Terrain};
@@ -34,7 +35,8 @@ enum RobotCommand {
     /// Ping every servo of the calibration; report its model and firmware.
     Ping(PortArgs),
     /// Read every servo (torque, goal, position, speed, load, voltage,
-    /// temperature) and, with --sensor-port, the foot forces and ZMP.
+    /// temperature) and, with --sensor-port, the foot forces and ZMP (only
+    /// those when --servo-port is not given).
     Read(ReadArgs),
     /// Turn the torque off on every servo (broadcast), then check each.
     TorqueOff(PortArgs),
@@ -43,15 +45,60 @@ enum RobotCommand {
     /// Hold a posture with torque on and report the ZMP; torque off at the
     /// end, on Ctrl-C or SIGTERM, and on any safety stop.
     Hold(HoldArgs),
+    /// Write a robot calibration file to edit: servo IDs 1 to 18, directions,
+    /// zero offsets, and the model's joint ranges as limits.
+    InitCalibration(InitCalibrationArgs),
 }
 
-/// The ports and files every `biped robot` subcommand takes.
+/// Options of `biped robot init-calibration`.
 #[derive(clap::Args)]
-struct PortArgs {
+struct InitCalibrationArgs {
+    /// Where to write the file (TOML, written atomically).
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+    /// Serial port of the servo bus to record in the file.
+    #[arg(long, default_value = "/dev/ttyUSB0")]
+    servo_port: String,
+    /// Overwrite an existing file.
+    #[arg(long)]
+    force: bool,
+}
+
+/// `biped robot init-calibration`.
+fn init_calibration(args: &InitCalibrationArgs) -> Result<()> {
+    if args.out.exists() && !args.force {
+        bail!(
+            "{} exists: pass --force to overwrite it",
+            args.out.display()
+        );
+    }
+    let robot = Robot::load(&model_files(), &Terrain::Plain, RobotConfig::default())?;
+    let mut calibration = RobotCalibration {
+        port: args.servo_port.clone(),
+        ..RobotCalibration::default()
+    };
+    for (joint, [lo, hi]) in calibration.joints.iter_mut().zip(robot.joint_ranges()) {
+        // Whole degrees inside the model's range, within the AX-12A's 300 degrees.
+        joint.min_deg = lo.to_degrees().ceil().max(-150.0);
+        joint.max_deg = hi.to_degrees().floor().min(150.0);
+    }
+    write_atomic(&args.out, calibration.to_toml_string().as_bytes())
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    eprintln!(
+        "wrote {}: check each joint's id, direction and zero_offset (docs/HARDWARE.md)",
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// The ports and calibration files of a real robot (or of `biped emulate`).
+#[derive(clap::Args)]
+pub struct LinkArgs {
     /// Serial port of the servo bus (default: the calibration file's `port`).
     #[arg(long)]
     servo_port: Option<String>,
-    /// Serial port of the foot sensors (Bluetooth serial, USB adapter...).
+    /// Serial port of the foot sensors (a Bluetooth serial port, a USB
+    /// serial adapter...).
     #[arg(long)]
     sensor_port: Option<String>,
     /// Baud rate of the servo bus (default: the calibration file's, 1000000).
@@ -67,6 +114,13 @@ struct PortArgs {
     /// Foot sensor calibration file (TOML: gain and offset per channel).
     #[arg(long, value_name = "FILE")]
     sensor_calibration: Option<PathBuf>,
+}
+
+/// The ports and files every `biped robot` subcommand takes.
+#[derive(clap::Args)]
+struct PortArgs {
+    #[command(flatten)]
+    link: LinkArgs,
     /// Print the packets that would be sent (hex, one per line) and open no port.
     #[arg(long)]
     dry_run: bool,
@@ -75,7 +129,37 @@ struct PortArgs {
     json: bool,
 }
 
-impl PortArgs {
+impl std::ops::Deref for PortArgs {
+    type Target = LinkArgs;
+    fn deref(&self) -> &LinkArgs {
+        &self.link
+    }
+}
+
+impl LinkArgs {
+    /// Connects to the robot with these ports and files, `control_interval_s`
+    /// apart (wall clock).
+    pub fn connect(&self, control_interval_s: f64) -> Result<HardwareRobot> {
+        let calibration = self.calibration()?;
+        let config = HardwareConfig {
+            foot: self.foot()?,
+            servo_baud: self.baud,
+            sensor_baud: self.sensor_baud,
+            control_interval_s,
+            ..HardwareConfig::default()
+        };
+        let servo_port = self.servo_port(&calibration);
+        let config = HardwareConfig {
+            calibration,
+            ..config
+        };
+        Ok(HardwareRobot::connect(
+            &servo_port,
+            self.sensor_port()?,
+            config,
+        )?)
+    }
+
     fn calibration(&self) -> Result<RobotCalibration> {
         match &self.calibration {
             Some(path) => RobotCalibration::load(path)
@@ -124,7 +208,12 @@ impl PortArgs {
         if self.sensor_baud == 0 {
             bail!("--sensor-baud 0: expected a positive baud rate");
         }
-        let port = hardware::open_port(&path, self.sensor_baud, Duration::from_millis(10), "sensor link")?;
+        let port = hardware::open_port(
+            &path,
+            self.sensor_baud,
+            Duration::from_millis(10),
+            "sensor link",
+        )?;
         port.clear(serialport::ClearBuffer::Input)
             .with_context(|| format!("{path}: cannot flush the sensor link"))?;
         Ok((port, path))
@@ -134,13 +223,17 @@ impl PortArgs {
 /// Prints a dry run's packets.
 fn print_packets(json: bool, what: &str, port: &DryRunPort) {
     let packets: Vec<String> = port.packets().iter().map(|p| to_hex(p)).collect();
-    print(json, &json!({ "dry_run": what, "packets": packets }), || {
-        format!(
-            "# {what}: {} packets (a dry run: answers are faked, reads give zeros)\n{}",
-            packets.len(),
-            port.hex().trim_end()
-        )
-    });
+    print(
+        json,
+        &json!({ "dry_run": what, "packets": packets }),
+        || {
+            format!(
+                "# {what}: {} packets (a dry run: answers are faked, reads give zeros)\n{}",
+                packets.len(),
+                port.hex().trim_end()
+            )
+        },
+    );
 }
 
 fn dry_bus() -> Bus<DryRunPort> {
@@ -155,6 +248,7 @@ pub fn robot(args: &RobotArgs) -> Result<()> {
         RobotCommand::TorqueOff(a) => torque_off(a),
         RobotCommand::CalibrateSensors(a) => calibrate_sensors(a),
         RobotCommand::Hold(a) => hold(a),
+        RobotCommand::InitCalibration(a) => init_calibration(a),
     }
 }
 
@@ -213,7 +307,10 @@ fn ping(args: &PortArgs) -> Result<()> {
             if row.get("error").is_none() {
                 text += &format!(
                     "\n  servo {:>3} {:<17} model {} firmware {}",
-                    row["id"], row["joint"].as_str().unwrap_or(""), row["model"], row["firmware"]
+                    row["id"].as_u64().unwrap_or(0),
+                    row["joint"].as_str().unwrap_or(""),
+                    row["model"],
+                    row["firmware"]
                 );
             }
         }
@@ -274,7 +371,8 @@ fn read_each<P: Port>(
 
 fn zmp_json(forces: &[f64; 8]) -> Value {
     let zmp = |foot| {
-        hardware::foot_zmp(forces, foot).map(|z| json!({ "forward_m": z.forward, "right_m": z.right }))
+        hardware::foot_zmp(forces, foot)
+            .map(|z| json!({ "forward_m": z.forward, "right_m": z.right }))
     };
     json!({ "right": zmp(Foot::Right), "left": zmp(Foot::Left) })
 }
@@ -293,13 +391,14 @@ fn read(args: &ReadArgs) -> Result<()> {
         return Ok(());
     }
     let foot = args.ports.foot()?;
-    let (servo_rows, failures, servo_port) = if args.ports.servo_port.is_some() || args.ports.sensor_port.is_none() {
-        let (mut bus, port) = args.ports.open_bus(&calibration)?;
-        let (rows, failures) = read_each(&mut bus, &calibration, &port);
-        (rows, failures, Some(port))
-    } else {
-        (Vec::new(), Vec::new(), None)
-    };
+    let (servo_rows, failures, servo_port) =
+        if args.ports.servo_port.is_some() || args.ports.sensor_port.is_none() {
+            let (mut bus, port) = args.ports.open_bus(&calibration)?;
+            let (rows, failures) = read_each(&mut bus, &calibration, &port);
+            (rows, failures, Some(port))
+        } else {
+            (Vec::new(), Vec::new(), None)
+        };
     let sensors = match &args.ports.sensor_port {
         None => Value::Null,
         Some(_) => {
@@ -330,20 +429,26 @@ fn read(args: &ReadArgs) -> Result<()> {
     print(args.ports.json, &value, || {
         let mut text = String::new();
         if let Some(port) = &servo_port {
-            text += &format!("{port}:\n  servo joint              torque  angle(deg) goal  pos  speed load  V    C");
+            text += &format!(
+                "{port}:\n  servo joint              torque angle(deg)  goal  pos speed load    V   C"
+            );
             for r in servo_rows.iter().filter(|r| r.get("error").is_none()) {
                 text += &format!(
-                    "\n  {:>5} {:<18} {:<6} {:>9.1} {:>5} {:>4} {:>5} {:>4} {:>4.1} {:>3}",
-                    r["id"],
+                    "\n  {:>5} {:<18} {:<6} {:>10.1} {:>5} {:>4} {:>5} {:>4} {:>4.1} {:>3}",
+                    r["id"].as_u64().unwrap_or(0),
                     r["joint"].as_str().unwrap_or(""),
-                    r["torque"],
+                    if r["torque"].as_bool().unwrap_or(false) {
+                        "on"
+                    } else {
+                        "off"
+                    },
                     r["angle_deg"].as_f64().unwrap_or(0.0),
-                    r["goal_ticks"],
-                    r["position_ticks"],
-                    r["speed"],
-                    r["load"],
+                    r["goal_ticks"].as_u64().unwrap_or(0),
+                    r["position_ticks"].as_u64().unwrap_or(0),
+                    r["speed"].as_i64().unwrap_or(0),
+                    r["load"].as_i64().unwrap_or(0),
                     r["voltage_v"].as_f64().unwrap_or(0.0),
-                    r["temperature_c"]
+                    r["temperature_c"].as_u64().unwrap_or(0)
                 );
             }
         }
@@ -353,7 +458,10 @@ fn read(args: &ReadArgs) -> Result<()> {
                 sensors["port"].as_str().unwrap_or(""),
                 sensors["frames"],
                 CHANNEL_NAMES.join(" "),
-                sensors["forces_n"].as_array().map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<_>>()).unwrap_or_default(),
+                sensors["forces_n"]
+                    .as_array()
+                    .map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<_>>())
+                    .unwrap_or_default(),
                 sensors["total_n"].as_f64().unwrap_or(0.0),
                 sensors["zmp"]
             );
@@ -363,35 +471,41 @@ fn read(args: &ReadArgs) -> Result<()> {
     fail_on(&failures)
 }
 
+/// Reads each servo's torque enable; the ones not confirmed off.
+fn check_torque_off<P: Port>(
+    bus: &mut Bus<P>,
+    calibration: &RobotCalibration,
+    port: &str,
+) -> Vec<String> {
+    let mut failures = Vec::new();
+    for (i, joint) in calibration.joints.iter().enumerate() {
+        match bus.read_u8(joint.id, ax12::TORQUE_ENABLE) {
+            Ok(0) => {}
+            Ok(_) => failures.push(format!(
+                "servo bus {port}: servo {} (joint {}) still has torque on",
+                joint.id, JOINT_NAMES[i]
+            )),
+            Err(e) => failures.push(servos::servo_error(port, calibration, e).to_string()),
+        }
+    }
+    failures
+}
+
 /// `biped robot torque-off`.
 fn torque_off(args: &PortArgs) -> Result<()> {
     let calibration = args.calibration()?;
-    let check = |bus: &mut Bus<_>, port: &str| -> Vec<String> {
-        let mut failures = Vec::new();
-        for joint in &calibration.joints {
-            match Bus::<_>::read_u8(bus, joint.id, ax12::TORQUE_ENABLE) {
-                Ok(0) => {}
-                Ok(_) => failures.push(format!(
-                    "servo bus {port}: servo {} ({}) still has torque on",
-                    joint.id,
-                    servos::joint_of(&calibration, joint.id).unwrap_or("?")
-                )),
-                Err(e) => failures.push(servos::servo_error(port, &calibration, e).to_string()),
-            }
-        }
-        failures
-    };
     if args.dry_run {
         let mut bus = dry_bus();
         let port = args.servo_port(&calibration);
         servos::torque_off(&mut bus)?;
-        check(&mut bus, &port);
+        check_torque_off(&mut bus, &calibration, &port);
         print_packets(args.json, &format!("torque-off on {port}"), bus.port());
         return Ok(());
     }
     let (mut bus, port) = args.open_bus(&calibration)?;
-    servos::torque_off(&mut bus).with_context(|| format!("servo bus {port}: sending torque off"))?;
-    let failures = check(&mut bus, &port);
+    servos::torque_off(&mut bus)
+        .with_context(|| format!("servo bus {port}: sending torque off"))?;
+    let failures = check_torque_off(&mut bus, &calibration, &port);
     let value = json!({ "port": port, "torque_off_sent": true, "unconfirmed": failures });
     print(args.json, &value, || {
         format!(
@@ -444,7 +558,10 @@ fn calibrate_sensors(args: &CalibrateSensorsArgs) -> Result<()> {
             .iter()
             .map(|name| {
                 CHANNEL_NAMES.iter().position(|n| n == name).ok_or_else(|| {
-                    anyhow!("--channels {name}: expected one of {}", CHANNEL_NAMES.join(", "))
+                    anyhow!(
+                        "--channels {name}: expected one of {}",
+                        CHANNEL_NAMES.join(", ")
+                    )
                 })
             })
             .collect::<Result<_>>()?
@@ -459,8 +576,11 @@ fn calibrate_sensors(args: &CalibrateSensorsArgs) -> Result<()> {
             .iter()
             .map(|&(c, m)| format!("{} under {m} g ({:.3} N)", CHANNEL_NAMES[c], m / 1000.0 * G))
             .collect();
-        print(args.ports.json, &json!({ "dry_run": "calibrate-sensors", "steps": plan, "out": args.out }), || {
-            format!(
+        print(
+            args.ports.json,
+            &json!({ "dry_run": "calibrate-sensors", "steps": plan, "out": args.out }),
+            || {
+                format!(
                 "# calibrate-sensors sends nothing; it would read the sensor link {} at {} baud for {} s per step:\n{}\nand write {}",
                 args.ports.sensor_port.as_deref().unwrap_or("(--sensor-port)"),
                 args.ports.sensor_baud,
@@ -468,7 +588,8 @@ fn calibrate_sensors(args: &CalibrateSensorsArgs) -> Result<()> {
                 plan.join("\n"),
                 args.out.display()
             )
-        });
+            },
+        );
         return Ok(());
     }
     let (mut port, path) = args.ports.open_sensors()?;
@@ -506,7 +627,10 @@ fn calibrate_sensors(args: &CalibrateSensorsArgs) -> Result<()> {
                 args.seconds
             );
         }
-        let counts: Vec<f64> = frames.iter().map(|f| f64::from(f.counts[channel])).collect();
+        let counts: Vec<f64> = frames
+            .iter()
+            .map(|f| f64::from(f.counts[channel]))
+            .collect();
         let median = robot::median(&counts);
         // why: a median of u16 counts lies in 0..=65535.
         samples[channel].push((median.round() as u16, newtons));
@@ -538,19 +662,23 @@ fn calibrate_sensors(args: &CalibrateSensorsArgs) -> Result<()> {
     }
     write_atomic(&args.out, calibration.to_toml_string().as_bytes())
         .with_context(|| format!("writing {}", args.out.display()))?;
-    print(args.ports.json, &json!({ "out": args.out, "channels": rows }), || {
-        let mut text = format!("wrote {}", args.out.display());
-        for r in &rows {
-            text += &format!(
-                "\n  {:<14} gain {:.5} N/count, offset {:+.3} N, worst residual {:.3} N",
-                r["channel"].as_str().unwrap_or(""),
-                r["gain_n_per_count"].as_f64().unwrap_or(0.0),
-                r["offset_n"].as_f64().unwrap_or(0.0),
-                r["max_residual_n"].as_f64().unwrap_or(0.0)
-            );
-        }
-        text
-    });
+    print(
+        args.ports.json,
+        &json!({ "out": args.out, "channels": rows }),
+        || {
+            let mut text = format!("wrote {}", args.out.display());
+            for r in &rows {
+                text += &format!(
+                    "\n  {:<14} gain {:.5} N/count, offset {:+.3} N, worst residual {:.3} N",
+                    r["channel"].as_str().unwrap_or(""),
+                    r["gain_n_per_count"].as_f64().unwrap_or(0.0),
+                    r["offset_n"].as_f64().unwrap_or(0.0),
+                    r["max_residual_n"].as_f64().unwrap_or(0.0)
+                );
+            }
+            text
+        },
+    );
     Ok(())
 }
 
@@ -704,7 +832,9 @@ pub fn emulate(args: &EmulateArgs) -> Result<()> {
         payload_kg: args.payload_kg,
         ..RobotConfig::default()
     };
-    config.validate().map_err(|e| anyhow!("--payload-kg: {e}"))?;
+    config
+        .validate()
+        .map_err(|e| anyhow!("--payload-kg: {e}"))?;
     if !(args.seconds >= 0.0 && args.seconds.is_finite()) {
         bail!("--seconds {}: expected a duration >= 0 s", args.seconds);
     }

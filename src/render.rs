@@ -10,12 +10,12 @@
 //! simulation and the camera; what the robot does is the caller's policy (for
 //! now `biped render` holds a posture).
 
-use crate::commands::{model_files, SceneArgs};
+use crate::commands::SceneArgs;
 use anyhow::{anyhow, bail, Context, Result};
 use learner::IdealRegion;
 use mujoco::render::{Camera, Image, Marker, RenderSettings, Renderer};
 use plotters::prelude::*;
-use robot::{posture, Foot, Robot, RobotConfig, Terrain, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
+use robot::{posture, Foot, Robot, RobotConfig, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 use serde_json::json;
 use std::fs::File;
 use std::io::{BufWriter, Read, Write};

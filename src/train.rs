@@ -549,6 +549,73 @@ pub struct EvalArgs {
     /// Machine-readable output (JSON on stdout).
     #[arg(long)]
     json: bool,
+    /// Where the table runs: the simulation, or the real robot (or
+    /// `biped emulate`) through --servo-port and --sensor-port.
+    #[arg(long, value_enum, default_value_t = BackendArg::Sim)]
+    backend: BackendArg,
+    #[command(flatten)]
+    link: crate::hardware_cli::LinkArgs,
+    /// With --backend hardware against `biped emulate --speed F`: the
+    /// emulator's speed, so that each control interval still spans the
+    /// table's simulated time.
+    #[arg(long, default_value_t = 1.0)]
+    emulator_speed: f64,
+}
+
+/// Where `biped eval` runs a table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum BackendArg {
+    /// The MuJoCo simulation.
+    Sim,
+    /// The Dynamixel servo bus and the foot-sensor link.
+    Hardware,
+}
+
+/// Runs the table greedily on the real robot (or the emulator), from the
+/// same start postures as in simulation, until the episodes are done or
+/// the robot falls (a fallen robot must be stood up by hand).
+fn eval_on_hardware(
+    args: &EvalArgs,
+    config: &TrainConfig,
+    scenario: &Balance,
+    table: &learner::QTable,
+) -> Result<Vec<EpisodeRecord>> {
+    if !(args.emulator_speed > 0.0 && args.emulator_speed <= 100.0) {
+        bail!(
+            "--emulator-speed {}: expected a factor in (0, 100]",
+            args.emulator_speed
+        );
+    }
+    let mut robot = args
+        .link
+        .connect(config.robot.control_interval_s / args.emulator_speed)?;
+    let mut records = Vec::new();
+    for episode in 0..args.episodes {
+        let start = learner::train::start_of(args.seed, episode, scenario.start_count());
+        scenario.move_to_start(&mut robot, start)?;
+        let mut env = scenario.episode_on(&mut robot);
+        let mut rng = learner::episode_rng(args.seed, episode, learner::Stream::Actions);
+        let mut record = learner::episode::run_episode(
+            &mut env,
+            &mut table.clone(),
+            Policy::Greedy,
+            &config.reward_fn(),
+            config.max_steps,
+            &mut rng,
+            false,
+        )?;
+        record.start = start;
+        let fell = record.fell;
+        records.push(record);
+        if fell {
+            eprintln!(
+                "the robot fell in episode {episode}: stopped after {} episodes",
+                records.len()
+            );
+            break;
+        }
+    }
+    Ok(records)
 }
 
 /// `biped eval`: a saved table, greedily, against the random policy on the
@@ -570,16 +637,26 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     config.validate()?;
     let scenario = scenario_for(&config)?;
     let table = file.table();
-    let range = 0..args.episodes;
-    let greedy = run_policy(
+    let greedy = match args.backend {
+        BackendArg::Sim => run_policy(
+            &scenario,
+            &table,
+            Policy::Greedy,
+            &config,
+            args.seed,
+            0..args.episodes,
+        )?,
+        BackendArg::Hardware => eval_on_hardware(args, &config, &scenario, &table)?,
+    };
+    // The baseline runs in simulation, on the same start postures.
+    let random = run_policy(
         &scenario,
         &table,
-        Policy::Greedy,
+        Policy::Random,
         &config,
         args.seed,
-        range.clone(),
+        0..greedy.len(),
     )?;
-    let random = run_policy(&scenario, &table, Policy::Random, &config, args.seed, range)?;
     let (g, r) = (
         Metrics::of(&greedy, config.max_steps),
         Metrics::of(&random, config.max_steps),
@@ -589,8 +666,10 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         "scenario": config.scenario.to_string(),
         "terrain": config.terrain,
         "payload_kg": config.robot.payload_kg,
-        "episodes": args.episodes,
+        "episodes": greedy.len(),
+        "backend": format!("{:?}", args.backend).to_lowercase(),
         "greedy": window_json(&g, "all"),
+        "greedy_episodes": greedy,
         "random_policy": window_json(&r, "all"),
     });
     print(args.json, &value, || {

@@ -326,3 +326,66 @@ fn render_errors_name_what_to_install_or_fix() {
     );
     no_leftovers(&dir);
 }
+
+#[test]
+fn render_replays_a_trained_table_and_refuses_a_bad_start() {
+    let dir = scratch("replay");
+    let run = dir.join("run");
+    let trained = biped(
+        &[
+            "train",
+            "--out",
+            text(&run),
+            "--episodes",
+            "2",
+            "--max-steps",
+            "3",
+            "--seeds",
+            "1",
+        ],
+        &[],
+    );
+    assert!(
+        trained.status.success(),
+        "{}",
+        String::from_utf8_lossy(&trained.stderr)
+    );
+    let q = run.join("qtables").join("seed-0000.json");
+    let gif = dir.join("replay.gif");
+    let out = json(&[
+        "render",
+        "--q",
+        text(&q),
+        "--start",
+        "3",
+        "--steps",
+        "2",
+        "--width",
+        "160",
+        "--height",
+        "120",
+        "--out",
+        text(&gif),
+        "--json",
+    ]);
+    assert_eq!(
+        out["recording"]["frames"].as_u64(),
+        Some(expected_frames(&out))
+    );
+    assert!(std::fs::metadata(&gif).unwrap().len() > 1000);
+    fails_naming(
+        &[
+            "render",
+            "--q",
+            text(&q),
+            "--start",
+            "8",
+            "--steps",
+            "2",
+            "--out",
+            text(&gif),
+        ],
+        &[],
+        &["--start 8"],
+    );
+}

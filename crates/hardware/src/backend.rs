@@ -82,14 +82,14 @@ pub enum BackendError {
     #[error(transparent)]
     Sim(#[from] RobotError),
     /// A servo transaction failed: no answer, a corrupt answer, or an error bit.
-    #[error("servo bus {port}: {source}{}", joint_suffix(*joint))]
+    #[error("servo bus {port}: {error}{}", joint_suffix(*joint))]
     Servo {
         /// The servo bus port.
         port: String,
         /// The joint of the servo, when one was addressed.
         joint: Option<&'static str>,
         /// What happened.
-        source: dynamixel::ServoError,
+        error: dynamixel::ServoError,
     },
     /// A servo read back another value than the one written.
     #[error(
@@ -188,5 +188,53 @@ impl Backend for Robot {
 
     fn torque_off(&mut self) -> Result<(), BackendError> {
         Ok(())
+    }
+}
+
+/// A borrowed backend is one too, so a controller can drive a robot it
+/// does not own (the real robot across many episodes).
+impl<T: Backend + ?Sized> Backend for &mut T {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn set_goal(&mut self, posture: &Posture) {
+        (**self).set_goal(posture);
+    }
+
+    fn goal(&self) -> &Posture {
+        (**self).goal()
+    }
+
+    fn joint_angles(&self) -> Posture {
+        (**self).joint_angles()
+    }
+
+    fn step_control(&mut self) -> Result<(), BackendError> {
+        (**self).step_control()
+    }
+
+    fn forces(&self) -> [f64; 8] {
+        (**self).forces()
+    }
+
+    fn zmp(&self, foot: Foot) -> Option<Zmp> {
+        (**self).zmp(foot)
+    }
+
+    fn fallen(&self) -> bool {
+        (**self).fallen()
+    }
+
+    fn fault(&self) -> Option<String> {
+        (**self).fault()
+    }
+
+    fn control_interval_s(&self) -> f64 {
+        (**self).control_interval_s()
+    }
+
+    fn torque_off(&mut self) -> Result<(), BackendError> {
+        (**self).torque_off()
     }
 }

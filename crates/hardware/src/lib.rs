@@ -27,8 +27,12 @@ pub mod servos;
 pub mod signals;
 
 pub use backend::{foot_zmp, Backend, BackendError, MIN_FOOT_FORCE_N};
+/// The Dynamixel protocol, calibration files and foot-sensor frames.
+pub use dynamixel;
 pub use real::{
-    open_port, FallCheck, HardwareConfig, HardwareRobot, SafetyConfig, StopHandle,
+    open_port, FallCheck, FallTest, HardwareConfig, HardwareRobot, SafetyConfig, StopHandle,
     DEFAULT_SENSOR_BAUD,
 };
 pub use sensor::{LinkStats, SensorReader};
+/// The serial-port crate the links are opened with ([`open_port`]).
+pub use serialport;

@@ -1,7 +1,7 @@
 //! Pseudo-terminal pairs: the emulator keeps the master side and hands out
 //! the slave's path, which a program opens as it would a serial port.
 
-use std::fs::{File, OpenOptions};
+use std::fs::OpenOptions;
 use std::io::{self, Read, Write};
 use std::os::fd::AsRawFd;
 use std::os::unix::fs::OpenOptionsExt;
@@ -14,11 +14,13 @@ use nix::sys::termios::{cfmakeraw, tcgetattr, tcsetattr, SetArg};
 
 /// One pseudo-terminal: the master side, non-blocking, and the slave's path.
 ///
-/// The slave is kept open too, in raw mode, so that its settings stay raw
-/// and the master never sees a hang-up between two programs that open it.
+/// The slave is set to raw mode once and closed: the emulator does not hold
+/// it, so that when the last program using it ends, even killed, the
+/// terminal is released (an exclusive open, `TIOCEXCL`, ends with it) and
+/// the next program can open it. While no program has it open, what the
+/// master writes is dropped and reads find nothing.
 pub struct Pty {
     master: PtyMaster,
-    _slave: File,
     path: String,
 }
 
@@ -56,11 +58,8 @@ impl Pty {
             .map_err(|e| errno(&format!("tcsetattr {path}"), e))?;
         fcntl(master.as_raw_fd(), FcntlArg::F_SETFL(OFlag::O_NONBLOCK))
             .map_err(|e| errno("fcntl O_NONBLOCK", e))?;
-        Ok(Self {
-            master,
-            _slave: slave,
-            path,
-        })
+        drop(slave);
+        Ok(Self { master, path })
     }
 
     /// The slave's device path, e.g. `/dev/pts/5`.
@@ -69,21 +68,28 @@ impl Pty {
     }
 
     /// Waits at most `timeout` for bytes to read on the master side; true
-    /// when some are there.
+    /// when some are there. With no program on the slave side (a hang-up),
+    /// it sleeps the whole `timeout` and returns false.
     ///
     /// # Errors
     /// `poll` failed.
     pub fn wait_readable(&self, timeout: Duration) -> io::Result<bool> {
-        let ms = i32::try_from(timeout.as_millis()).unwrap_or(i32::MAX);
+        let start = std::time::Instant::now();
+        let ms = i32::try_from(timeout.as_millis().max(1)).unwrap_or(i32::MAX);
         let mut fds = [PollFd::new(self.master.as_raw_fd(), PollFlags::POLLIN)];
-        match poll(&mut fds, ms) {
-            Ok(0) => Ok(false),
-            Ok(_) => Ok(fds[0]
+        let readable = match poll(&mut fds, ms) {
+            Ok(0) => false,
+            Ok(_) => fds[0]
                 .revents()
-                .is_some_and(|r| r.contains(PollFlags::POLLIN))),
-            Err(nix::errno::Errno::EINTR) => Ok(false),
-            Err(e) => Err(errno("poll", e)),
+                .is_some_and(|r| r.contains(PollFlags::POLLIN)),
+            Err(nix::errno::Errno::EINTR) => false,
+            Err(e) => return Err(errno("poll", e)),
+        };
+        if !readable {
+            // why: a hang-up makes poll return at once; do not spin.
+            std::thread::sleep(timeout.saturating_sub(start.elapsed()));
         }
+        Ok(readable)
     }
 
     /// Reads what the master side has without waiting (`Ok(0)` for nothing).

@@ -18,6 +18,9 @@ use crate::{signals, Backend, BackendError};
 /// The foot sensors' default baud rate.
 pub const DEFAULT_SENSOR_BAUD: u32 = 115_200;
 
+/// A custom fall test: given the 8 filtered forces (N), whether the robot fell.
+pub type FallTest = Arc<dyn Fn(&[f64; 8]) -> bool + Send + Sync>;
+
 /// How a fall is recognised from the filtered foot forces.
 #[derive(Clone)]
 pub enum FallCheck {
@@ -34,7 +37,7 @@ pub enum FallCheck {
     },
     /// Fallen when the function, given the 8 filtered forces (N) after each
     /// frame, returns true.
-    Custom(Arc<dyn Fn(&[f64; 8]) -> bool + Send + Sync>),
+    Custom(FallTest),
 }
 
 impl std::fmt::Debug for FallCheck {
@@ -168,16 +171,24 @@ impl HardwareConfig {
 #[derive(Debug, Clone)]
 enum Stop {
     Servo(String),
-    Silent { silent: Duration, limit: Duration },
+    Silent {
+        silent: Duration,
+        limit: Duration,
+    },
     Fallen(String),
     Interrupted(String),
     Link(String),
+    /// The controller called [`Backend::torque_off`].
+    TorqueOff,
 }
 
 impl Stop {
     fn error(&self, sensor_port: &str) -> BackendError {
         match self {
             Self::Servo(m) => BackendError::Halted(m.clone()),
+            Self::TorqueOff => {
+                BackendError::Halted("the controller turned the torque off; rearm to go on".into())
+            }
             Self::Link(m) => BackendError::Port {
                 port: sensor_port.to_owned(),
                 message: m.clone(),
@@ -233,7 +244,8 @@ impl Shared {
             if let Stop::Fallen(_) = stop {
                 m.fallen = true;
             }
-            if m.stop.is_none() {
+            // why: a signal is final, even after another stop (no rearm then).
+            if m.stop.is_none() || matches!(stop, Stop::Interrupted(_)) {
                 m.stop = Some(stop);
             }
         }
@@ -377,6 +389,10 @@ impl std::fmt::Debug for HardwareRobot {
 }
 
 /// Opens a serial port for the robot, 8N1, reads timing out after `timeout`.
+/// A serial port is opened exclusively (no second program can open it), a
+/// pseudo-terminal (`/dev/pts/N`, the emulator's) not: the kernel keeps a
+/// pseudo-terminal's exclusive flag after its user is killed, which would
+/// lock every later user out.
 ///
 /// # Errors
 /// [`BackendError::Port`] naming the port.
@@ -388,6 +404,7 @@ pub fn open_port(
 ) -> Result<Box<dyn serialport::SerialPort>, BackendError> {
     serialport::new(path, baud)
         .timeout(timeout)
+        .exclusive(!path.starts_with("/dev/pts/"))
         .open()
         .map_err(|e| BackendError::Port {
             port: path.to_owned(),
@@ -512,12 +529,17 @@ impl HardwareRobot {
         Ok(robot)
     }
 
+    /// Waits until the median window holds [`dynamixel::foot::MEDIAN_WINDOW`]
+    /// frames (so the first forces are a full median), at most the sensor timeout.
     fn wait_first_frame(&mut self) -> Result<(), BackendError> {
         let started = Instant::now();
         loop {
             {
                 let mut m = lock(&self.shared.monitor);
-                if m.reader.last_frame().is_some() {
+                let frames = m.reader.stats().frames;
+                if frames >= dynamixel::foot::MEDIAN_WINDOW as u64
+                    || (frames > 0 && started.elapsed() > self.safety.sensor_timeout)
+                {
                     m.silence_armed = true;
                     return Ok(());
                 }
@@ -728,10 +750,16 @@ impl Backend for HardwareRobot {
         self.interval.as_secs_f64()
     }
 
+    /// Turns the torque off and stops the robot: later
+    /// [`Backend::step_control`] calls fail until [`HardwareRobot::rearm`].
     fn torque_off(&mut self) -> Result<(), BackendError> {
         {
             let mut m = lock(&self.shared.monitor);
             m.fall_armed = false;
+            m.silence_armed = false;
+            if m.stop.is_none() {
+                m.stop = Some(Stop::TorqueOff);
+            }
         }
         servos::torque_off(&mut lock(&self.shared.bus))
             .map_err(|e| servos::servo_error(&self.shared.servo_port, &self.calibration, e))

@@ -206,4 +206,34 @@ mod tests {
         assert_eq!(counts_for(&calibration, &[1e9; 8], 1023), [1023; 8]);
         assert_eq!(counts_for(&calibration, &[-5.0; 8], 1023), [0; 8]);
     }
+
+    #[test]
+    fn random_bytes_never_panic() {
+        // A bounded fuzz run: garbage, truncated and corrupted frames mixed.
+        let mut reader = SensorReader::new(FootCalibration::default());
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let now = Instant::now();
+        let good = SensorFrame {
+            seq: 1,
+            counts: [300; 8],
+        }
+        .to_bytes();
+        for round in 0..2000 {
+            let mut bytes = Vec::new();
+            for _ in 0..(round % 37) {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                bytes.push((x >> 24) as u8);
+            }
+            if round % 3 == 0 {
+                let cut = (x as usize) % (good.len() + 1);
+                bytes.extend_from_slice(&good[..cut]);
+            }
+            reader.push(&bytes, now);
+        }
+        let stats = reader.stats();
+        assert!(stats.garbage_bytes > 0);
+        assert!(reader.forces().iter().all(|f| f.is_finite()));
+    }
 }

@@ -76,7 +76,7 @@ pub fn servo_error(port: &str, calibration: &RobotCalibration, source: ServoErro
     BackendError::Servo {
         port: port.to_owned(),
         joint: id.and_then(|id| joint_of(calibration, id)),
-        source,
+        error: source,
     }
 }
 

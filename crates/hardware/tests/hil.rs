@@ -143,11 +143,17 @@ fn posture_written_is_read_back() -> Result<(), BackendError> {
     // two ticks: quantisation, and the arm still settling).
     let (read, simulated) = (hw.joint_angles(), emu.status().joint_angles);
     for (joint, (r, s)) in read.iter().zip(simulated).enumerate() {
-        assert!((r - s).abs() < 0.011, "joint {joint}: read {r}, simulated {s}");
+        assert!(
+            (r - s).abs() < 0.011,
+            "joint {joint}: read {r}, simulated {s}"
+        );
     }
     // The arm got near where it was sent (a position servo sags under the
     // arm's weight).
-    assert!((read[0] - 0.4).abs() < 0.15 && (read[5] + 0.6).abs() < 0.05, "{read:?}");
+    assert!(
+        (read[0] - 0.4).abs() < 0.15 && (read[5] + 0.6).abs() < 0.05,
+        "{read:?}"
+    );
     drop(hw);
     assert!(
         all_torque(&emu, false),
@@ -248,6 +254,13 @@ fn custom_fall_check_and_stop_handle() -> Result<(), BackendError> {
     assert!(all_torque(&emu, false));
     emu.set_sensor_mode(SensorMode::Simulated);
     hw.rearm()?;
+    // The controller's own torque off stops the robot until rearmed.
+    hw.torque_off()?;
+    assert!(all_torque(&emu, false));
+    assert!(matches!(hw.step_control(), Err(BackendError::Halted(_))));
+    hw.rearm()?;
+    assert!(all_torque(&emu, true));
+    hw.step_control()?;
     // What Ctrl-C does, from another thread.
     let stop = hw.stop_handle();
     std::thread::spawn(move || stop.stop("a test"));
@@ -311,8 +324,10 @@ fn hold(
 #[test]
 fn held_posture_zmp_matches_the_simulation() -> Result<(), BackendError> {
     // The emulated servos move at the simulation's speed.
-    let mut calibration = RobotCalibration::default();
-    calibration.moving_speed = ax12::rpm_to_moving_speed(59.0);
+    let calibration = RobotCalibration {
+        moving_speed: ax12::rpm_to_moving_speed(59.0),
+        ..RobotCalibration::default()
+    };
     let emu = serve(
         sim(),
         EmulatorConfig {
@@ -341,7 +356,7 @@ fn held_posture_zmp_matches_the_simulation() -> Result<(), BackendError> {
     };
     // Through the link (counts of 0.02 N, median of 8 frames) against the
     // emulator's own simulation, and against a simulation run alone.
-    assert!(h.distance(&e) < 1.0e-3, "hardware {h:?} vs emulator {e:?}");
+    assert!(h.distance(&e) < 0.5e-3, "hardware {h:?} vs emulator {e:?}");
     assert!(
         h.distance(&s) < 3.0e-3,
         "hardware {h:?} vs simulation {s:?}"
@@ -373,4 +388,11 @@ fn simulated_robot_is_a_backend() -> Result<(), BackendError> {
     );
     assert!(Backend::fault(&sim).is_none() && !Backend::fallen(&sim));
     Ok(())
+}
+
+#[test]
+fn hardware_robot_moves_between_threads() {
+    fn send<T: Send>() {}
+    send::<HardwareRobot>();
+    send::<EmulatorHandle>();
 }

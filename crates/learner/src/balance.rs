@@ -5,8 +5,9 @@
 
 use crate::episode::{Environment, Observation};
 use crate::{IdealRegion, StateEncoder};
+use hardware::{Backend, BackendError};
 use robot::actions::{self, Direction, JointAction, ACTION_COUNT};
-use robot::posture::{one_leg_stance, Posture};
+use robot::posture::{one_leg_stance, weight_over, Posture};
 use robot::{Foot, Robot, RobotError};
 
 /// The foot the robot balances on.
@@ -47,6 +48,7 @@ pub fn start_posture(index: usize) -> Posture {
 /// The scenario: its settled start states, built once and cloned per episode.
 pub struct Balance {
     starts: Vec<Robot>,
+    weight_n: f64,
     encoder: StateEncoder,
     region: IdealRegion,
     actions: [JointAction; ACTION_COUNT],
@@ -61,6 +63,7 @@ impl Balance {
     pub fn new(robot: &Robot) -> Result<Balance, RobotError> {
         let mut scenario = Balance {
             starts: Vec::new(),
+            weight_n: robot.weight(),
             encoder: StateEncoder { phases: 1 },
             region: IdealRegion::sole_center(),
             actions: actions::table(),
@@ -107,12 +110,23 @@ impl Balance {
         }
     }
 
+    /// An episode on any backend (the real robot, say), already in its
+    /// start posture (see [`Balance::move_to_start`]).
+    pub fn episode_on<B: Backend>(&self, robot: B) -> BalanceEpisode<'_, B> {
+        BalanceEpisode {
+            robot,
+            scenario: self,
+        }
+    }
+
     /// What the controller sees of `robot`: the stance foot's ZMP label, or
     /// the fallen state once the one-leg stance is lost (a fall, or the
     /// free foot carrying [`FREE_FOOT_LOAD_FRACTION`] of the weight).
-    pub fn observe(&self, robot: &Robot) -> Observation {
-        let free_load: f64 = robot.foot_forces(STANCE.other()).iter().sum();
-        let lost = robot.fallen() || free_load > FREE_FOOT_LOAD_FRACTION * robot.weight();
+    pub fn observe(&self, robot: &impl Backend) -> Observation {
+        let forces = robot.forces();
+        let free = STANCE.other().sensor_offset();
+        let free_load: f64 = forces[free..free + 4].iter().sum();
+        let lost = robot.fallen() || free_load > FREE_FOOT_LOAD_FRACTION * self.weight_n;
         let zmp = if lost { None } else { robot.zmp(STANCE) };
         Observation {
             state: zmp.map_or(self.encoder.fallen(), |z| self.encoder.encode(0, &z)),
@@ -123,28 +137,71 @@ impl Balance {
 
     /// Sets `robot`'s goal for `action`. Actions are relative: each adds
     /// to the posture the servos hold, clamped to the joints' ranges.
-    pub fn command(&self, robot: &mut Robot, action: usize) {
+    pub fn command(&self, robot: &mut impl Backend, action: usize) {
         let angles = actions::angles_for(&self.actions[action], STANCE);
         let goal = actions::apply(robot.goal(), &angles);
         robot.set_goal(&goal);
     }
+
+    /// Brings a robot standing on both feet (the real one, or the emulator's)
+    /// into start posture `index`: weight over the stance foot in
+    /// [`TRANSITION_S`], the other foot lifted in as long again, the start
+    /// posture in as long again, each by goals interpolated per control
+    /// interval; then [`START_SETTLE_S`] of rest. (The simulation places its
+    /// starts directly instead.)
+    ///
+    /// # Errors
+    /// As [`Backend::step_control`].
+    pub fn move_to_start(
+        &self,
+        robot: &mut impl Backend,
+        index: usize,
+    ) -> Result<(), BackendError> {
+        let steps = (TRANSITION_S / robot.control_interval_s()).ceil().max(1.0) as usize;
+        let waypoints = [
+            weight_over(STANCE),
+            one_leg_stance(STANCE),
+            start_posture(index),
+        ];
+        for target in waypoints {
+            let from = *robot.goal();
+            for k in 1..=steps {
+                let t = k as f64 / steps as f64;
+                let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
+                robot.set_goal(&goal);
+                robot.step_control()?;
+            }
+        }
+        let rest = (START_SETTLE_S / robot.control_interval_s()).ceil() as usize;
+        for _ in 0..rest {
+            robot.step_control()?;
+        }
+        Ok(())
+    }
 }
 
-/// One episode of [`Balance`]: a robot of its own.
-pub struct BalanceEpisode<'a> {
+/// Seconds of each stage of [`Balance::move_to_start`].
+pub const TRANSITION_S: f64 = 1.5;
+
+/// One episode of [`Balance`]: a robot of its own (by default the
+/// simulated one).
+pub struct BalanceEpisode<'a, B = Robot> {
     /// The robot.
-    pub robot: Robot,
+    pub robot: B,
     scenario: &'a Balance,
 }
 
-impl Environment for BalanceEpisode<'_> {
+impl<B: Backend> Environment for BalanceEpisode<'_, B> {
     fn observe(&self) -> Observation {
         self.scenario.observe(&self.robot)
     }
 
     fn act(&mut self, action: usize) -> Result<Observation, RobotError> {
         self.scenario.command(&mut self.robot, action);
-        self.robot.step_control()?;
+        self.robot.step_control().map_err(|e| match e {
+            BackendError::Sim(error) => error,
+            other => RobotError::Scene(other.to_string()),
+        })?;
         Ok(self.observe())
     }
 }

@@ -13,7 +13,7 @@
 //! | `hip` | the legs incline toward the left | both hip rolls -0.2, both ankle rolls +0.2 |
 //! | `leg_r`, `leg_l` | that leg swings forward | its hip pitch, -0.6 |
 //! | `arm_r`, `arm_l` | that arm swings backward | its shoulder pitch, +1 |
-//! | `shoulder_r`, `shoulder_l` | that arm spreads outward | its shoulder roll, -1 (right) / +1 (left) |
+//! | `shoulder_r`, `shoulder_l` | that arm spreads outward (negative: draws in) | its shoulder roll, -1 (right) / +1 (left) |
 //!
 //! The table is written for a right-foot stance; for a left-foot stance it
 //! is mirrored (sides exchanged, `hip` negated, east and west exchanged), so
@@ -103,13 +103,21 @@ pub struct JointAction {
 /// The components the table is built from, for a right-foot stance: each
 /// direction's action is the sum of its north/south and east/west parts
 /// (the paper's south-east example is exactly S + E), times the level's scale.
-/// North and south are exact inverses; east and west invert the hip but
-/// each spreads its own arm, so alternating them spreads both arms until
-/// the shoulders reach their joint limits, after which they too cancel.
+///
+/// Each part is the exact negative of its opposite, so every action has an
+/// inverse (the opposite direction at the same level) and the posture the
+/// actions lead to depends only on their net sum, which the ZMP reflects.
+/// Hence west draws the stance-side arm in (from the one-leg stance's
+/// spread arm, `posture::ARM_SPREAD_RAD`) rather than spreading the other
+/// arm: with one arm spread for east and the other for west, east then west
+/// would spread both arms further each time, and a policy that kept the
+/// ZMP centred would still drift the posture, unseen by its state, until
+/// the robot fell. The free-side elements stay zero, as in the paper's
+/// example.
 const NORTH: ActionAngles = [0.0, 13.0, 0.0, -20.0, 0.0, 0.0, 0.0];
 const SOUTH: ActionAngles = [0.0, -13.0, 0.0, 20.0, 0.0, 0.0, 0.0];
 const EAST: ActionAngles = [-10.5, 0.0, 0.0, 0.0, 0.0, 25.0, 0.0];
-const WEST: ActionAngles = [10.5, 0.0, 0.0, 0.0, 0.0, 0.0, 25.0];
+const WEST: ActionAngles = [10.5, 0.0, 0.0, 0.0, 0.0, -25.0, 0.0];
 
 /// How much each level scales its direction's components.
 pub const LEVEL_SCALE: [f64; 3] = [1.0, 1.5, 2.0];

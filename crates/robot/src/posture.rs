@@ -98,6 +98,11 @@ pub const WEIGHT_SHIFT_RAD: f64 = 0.285;
 /// knee bends twice as much and the ankle pitch follows, keeping it level).
 pub const LIFT_RAD: f64 = 0.35;
 
+/// How far the stance-side arm is spread in the one-leg stance (rad of
+/// shoulder roll): the middle of the range the east and west actions move
+/// it through, so that both have room.
+pub const ARM_SPREAD_RAD: f64 = 0.65;
+
 /// Weight shifted over `stance`, both feet still down.
 pub fn weight_over(stance: Foot) -> Posture {
     let mut p = HOME;
@@ -119,6 +124,12 @@ pub fn weight_over(stance: Foot) -> Posture {
 /// its leg hanging straight below its hip (hip and ankle roll zero).
 pub fn one_leg_stance(stance: Foot) -> Posture {
     let mut p = weight_over(stance);
+    let own = Side::of(stance);
+    // Outward is negative roll on the right, positive on the left.
+    p[own.shoulder_roll] = match stance {
+        Foot::Right => -ARM_SPREAD_RAD,
+        Foot::Left => ARM_SPREAD_RAD,
+    };
     let free = Side::of(stance.other());
     p[free.hip_roll] = 0.0;
     p[free.ankle_roll] = 0.0;

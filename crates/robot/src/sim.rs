@@ -35,9 +35,11 @@ pub enum RobotError {
 pub struct RobotConfig {
     /// Time between two decisions of a controller (s). Long enough for the
     /// servos to reach an action's posture and for most of the sway to die
-    /// before the ZMP is read: at 0.1 s the reading is still dominated by
-    /// the motion's reaction and one-leg balance is not learned; 0.3 s
-    /// learns faster per episode but costs half as much again.
+    /// before the ZMP is read, so that the ZMP label is (nearly) the state:
+    /// at 0.1 s the reading is dominated by the motion's reaction and
+    /// one-leg balance is not learned; at 0.2 s it is learned, but some
+    /// seeds still fall often after 1000 episodes; 0.3 s (75 physics steps)
+    /// learns reliably (measured in issue 3).
     pub control_interval_s: f64,
     /// Servo speed limit (rad/s): 59 rpm, the AX-12A's no-load speed. No
     /// commanded position moves faster.
@@ -59,7 +61,7 @@ const MAX_SPEED_RAD_S: f64 = 59.0 * std::f64::consts::TAU / 60.0;
 impl Default for RobotConfig {
     fn default() -> Self {
         RobotConfig {
-            control_interval_s: 0.2,
+            control_interval_s: 0.3,
             servo_max_speed_rad_s: MAX_SPEED_RAD_S,
             moving_speed_rad_s: MAX_SPEED_RAD_S,
             median_window: 8,

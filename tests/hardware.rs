@@ -1,0 +1,535 @@
+//! The hardware path of the `biped` binary against the emulator on
+//! pseudo-terminals: `biped emulate` driven over its ports and its stdin,
+//! `biped robot ping|read|torque-off|hold|calibrate-sensors`, their dry runs
+//! and errors, and SIGTERM turning the torque off.
+
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use hardware::dynamixel::{ChannelCalibration, FootCalibration, CHANNEL_NAMES};
+use hardware::emulator::{serve, EmulatorConfig, EmulatorHandle, SensorMode};
+use hardware::{Backend, HardwareConfig, HardwareRobot};
+use robot::{posture, Foot, ModelFiles, Robot, RobotConfig, Terrain};
+use serde_json::Value;
+
+fn biped() -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_biped"));
+    command.current_dir(std::env::temp_dir());
+    command
+}
+
+fn run(args: &[&str]) -> Output {
+    biped().args(args).output().expect("the biped binary runs")
+}
+
+fn json_of(args: &[&str]) -> Value {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "biped {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
+}
+
+fn fails_naming(args: &[&str], needles: &[&str]) {
+    let out = run(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "biped {args:?}: {stderr}");
+    for needle in needles {
+        assert!(
+            stderr.contains(needle),
+            "biped {args:?}: `{stderr}` lacks `{needle}`"
+        );
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+/// `biped emulate` as a child process, with its stdin for commands.
+struct Emulate {
+    child: Child,
+    stdin: ChildStdin,
+    stdout: BufReader<ChildStdout>,
+    servo_port: String,
+    sensor_port: String,
+}
+
+impl Emulate {
+    fn spawn() -> Self {
+        Self::spawn_with(&[])
+    }
+
+    fn spawn_with(extra: &[&str]) -> Self {
+        let mut child = biped()
+            .args(["emulate", "--seconds", "120"])
+            .args(extra)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("biped emulate starts");
+        let stdin = child.stdin.take().expect("piped stdin");
+        let mut stdout = BufReader::new(child.stdout.take().expect("piped stdout"));
+        let mut line = String::new();
+        stdout.read_line(&mut line).expect("the first line");
+        let ports: Value = serde_json::from_str(&line).expect("the ports as JSON");
+        let port = |key: &str| ports[key].as_str().expect("a port path").to_owned();
+        Self {
+            servo_port: port("servo_port"),
+            sensor_port: port("sensor_port"),
+            child,
+            stdin,
+            stdout,
+        }
+    }
+
+    /// Sends one command line; returns the JSON line it answers.
+    fn command(&mut self, line: &str) -> Value {
+        writeln!(self.stdin, "{line}").expect("the emulator reads commands");
+        let mut answer = String::new();
+        self.stdout.read_line(&mut answer).expect("an answer");
+        serde_json::from_str(&answer).expect("the answer is JSON")
+    }
+}
+
+impl Drop for Emulate {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+#[test]
+fn emulate_serves_the_robot_commands() {
+    let mut emu = Emulate::spawn();
+    let (servo, sensor) = (emu.servo_port.clone(), emu.sensor_port.clone());
+    let ping = json_of(&["robot", "ping", "--servo-port", &servo, "--json"]);
+    let servos = ping["servos"].as_array().expect("servos");
+    assert_eq!(servos.len(), 18);
+    for (i, s) in servos.iter().enumerate() {
+        assert_eq!(s["id"].as_u64(), Some(i as u64 + 1));
+        assert_eq!(s["model"].as_u64(), Some(12), "{s}");
+    }
+    let read = json_of(&[
+        "robot",
+        "read",
+        "--servo-port",
+        &servo,
+        "--sensor-port",
+        &sensor,
+        "--seconds",
+        "0.5",
+        "--json",
+    ]);
+    assert_eq!(read["servos"][12]["joint"], "r_knee");
+    let knee = read["servos"][12]["angle_deg"].as_f64().unwrap_or(0.0);
+    assert!(
+        (knee - 0.5f64.to_degrees()).abs() < 1.0,
+        "knee at {knee} deg"
+    );
+    let total = read["sensors"]["total_n"].as_f64().unwrap_or(0.0);
+    assert!((total - 17.36).abs() < 0.5, "the feet carry {total} N");
+    assert!(read["sensors"]["zmp"]["right"]["forward_m"].is_f64());
+
+    // The controller's library against the same emulator.
+    let mut hw = HardwareRobot::connect(&servo, &sensor, HardwareConfig::default())
+        .expect("connects to biped emulate");
+    hw.set_goal(&posture::weight_over(Foot::Right));
+    for _ in 0..8 {
+        hw.step_control().expect("holds the posture");
+    }
+    let status = emu.command("status");
+    assert!(status["torque_enabled"]
+        .as_array()
+        .is_some_and(|t| t.iter().all(|v| v == true)));
+    let own = &status["zmp_right"];
+    let zmp = hw.zmp(Foot::Right).expect("the right foot carries weight");
+    let forward = own["forward"].as_f64().unwrap_or(1.0);
+    let right = own["right"].as_f64().unwrap_or(1.0);
+    assert!(
+        (zmp.forward - forward).abs() < 1.5e-3 && (zmp.right - right).abs() < 1.5e-3,
+        "through the link {zmp:?}, the simulation's own {own}"
+    );
+    drop(hw);
+
+    let off = json_of(&["robot", "torque-off", "--servo-port", &servo, "--json"]);
+    assert_eq!(off["unconfirmed"].as_array().map(Vec::len), Some(0));
+    let status = emu.command("status");
+    assert!(status["torque_enabled"]
+        .as_array()
+        .is_some_and(|t| t.iter().all(|v| v == false)));
+
+    // An unplugged servo, and one reporting an error bit.
+    assert!(emu.command("fault 7 silent")["ok"].is_string());
+    assert!(emu.command("fault 11 overheating")["ok"].is_string());
+    fails_naming(
+        &["robot", "ping", "--servo-port", &servo],
+        &[
+            "2 servos failed",
+            &servo,
+            "servo 7",
+            "r_hip_yaw",
+            "no answer",
+            "servo 11",
+            "overheating",
+        ],
+    );
+    assert!(emu.command("fault 40 silent")["error"].is_string());
+    assert!(emu.command("nonsense")["error"].is_string());
+    writeln!(emu.stdin, "quit").expect("quit is sent");
+    let status = emu.child.wait().expect("the emulator ends");
+    assert!(status.success());
+}
+
+#[test]
+fn robot_commands_refuse_bad_ports_and_files() {
+    fails_naming(
+        &["robot", "ping", "--servo-port", "/dev/no-such-port"],
+        &["/dev/no-such-port", "cannot open the servo bus"],
+    );
+    fails_naming(
+        &["robot", "read", "--sensor-port", "/dev/no-such-link"],
+        &["/dev/no-such-link", "sensor link"],
+    );
+    fails_naming(
+        &[
+            "robot",
+            "calibrate-sensors",
+            "--sensor-port",
+            "/dev/no-such-link",
+            "--out",
+            "x.toml",
+        ],
+        &["/dev/no-such-link", "sensor link"],
+    );
+    let dir = std::env::temp_dir().join(format!("biped-hw-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary directory");
+    let made = dir.join("made.toml");
+    let made_arg = made.to_string_lossy().into_owned();
+    let out = run(&["robot", "init-calibration", "--out", &made_arg]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&made).expect("the file was written");
+    let calibration =
+        hardware::dynamixel::RobotCalibration::from_toml_str(&text).expect("it reads back");
+    assert_eq!(calibration.joints[12].id, 13);
+    assert!(
+        calibration.joints[12].max_deg < 150.0,
+        "the model's knee range"
+    );
+    fails_naming(
+        &["robot", "init-calibration", "--out", &made_arg],
+        &[&made_arg, "--force"],
+    );
+    let bad = dir.join("robot.toml");
+    std::fs::write(&bad, "[joints.r_knee]\ndirection = 3\n").expect("writes the file");
+    let bad = bad.to_string_lossy().into_owned();
+    fails_naming(
+        &["robot", "ping", "--calibration", &bad, "--dry-run"],
+        &[&bad, "direction", "expected 1 or -1"],
+    );
+    fails_naming(
+        &["robot", "hold", "--posture", "cartwheel", "--dry-run"],
+        &["--posture cartwheel"],
+    );
+    fails_naming(
+        &[
+            "robot",
+            "calibrate-sensors",
+            "--masses-g",
+            "100",
+            "--out",
+            "x.toml",
+            "--dry-run",
+        ],
+        &["--masses-g"],
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn dry_runs_print_the_packets() {
+    let out = run(&["robot", "ping", "--dry-run"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    // The protocol documentation's PING of ID 1, then a READ of its model number.
+    let lines: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(lines.len(), 36);
+    assert_eq!(lines[0], "FF FF 01 02 01 FB");
+    assert_eq!(lines[1], "FF FF 01 04 02 00 03 F5");
+    let off = json_of(&["robot", "torque-off", "--dry-run", "--json"]);
+    // Broadcast WRITE of torque enable 0, twice, then a READ per servo.
+    assert_eq!(off["packets"][0], "FF FF FE 04 03 18 00 E2");
+    assert_eq!(off["packets"][1], "FF FF FE 04 03 18 00 E2");
+    assert_eq!(off["packets"].as_array().map(Vec::len), Some(20));
+    let hold = json_of(&["robot", "hold", "--dry-run", "--json"]);
+    let packets: Vec<&str> = hold["packets"]
+        .as_array()
+        .expect("packets")
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
+    // Speed and torque limits (SYNC_WRITE to FE, instruction 83) come before
+    // the torque enable (SYNC_WRITE at address 0x18).
+    let position = |prefix: &str| packets.iter().position(|p| p.starts_with(prefix));
+    let speed = position("FF FF FE 3A 83 20 02").expect("moving speed sync write");
+    let torque_limit = position("FF FF FE 3A 83 22 02").expect("torque limit sync write");
+    let enable = position("FF FF FE 28 83 18 01").expect("torque enable sync write");
+    assert!(speed < enable && torque_limit < enable, "{packets:?}");
+    // A goal is one SYNC_WRITE of goal position and speed for all 18 servos.
+    let goals = packets
+        .iter()
+        .filter(|p| p.starts_with("FF FF FE 5E 83 1E 04"))
+        .count();
+    assert_eq!(goals, 2, "{packets:?}");
+}
+
+fn sim() -> Robot {
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("the plain scene loads")
+}
+
+fn wait_for(limit: Duration, mut done: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if done() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    done()
+}
+
+fn torque(emu: &EmulatorHandle, on: bool) -> bool {
+    emu.status().torque_enabled.iter().all(|&t| t == on)
+}
+
+#[test]
+fn sigterm_turns_the_torque_off() {
+    let emu = serve(sim(), EmulatorConfig::default()).expect("the emulator starts");
+    let child = biped()
+        .args([
+            "robot",
+            "hold",
+            "--servo-port",
+            emu.servo_port(),
+            "--sensor-port",
+            emu.sensor_port(),
+            "--seconds",
+            "0",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("biped robot hold starts");
+    assert!(
+        wait_for(Duration::from_secs(10), || torque(&emu, true)),
+        "torque on"
+    );
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(killed.success());
+    assert!(
+        wait_for(Duration::from_secs(2), || torque(&emu, false)),
+        "torque off"
+    );
+    let out = child.wait_with_output_stderr();
+    assert_eq!(out.0, Some(1));
+    assert!(out.1.contains("SIGTERM"), "{}", out.1);
+    assert!(!out.1.contains("panicked"), "{}", out.1);
+}
+
+trait WaitStderr {
+    fn wait_with_output_stderr(self) -> (Option<i32>, String);
+}
+
+impl WaitStderr for Child {
+    fn wait_with_output_stderr(self) -> (Option<i32>, String) {
+        let out = self.wait_with_output().expect("the child ends");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    }
+}
+
+#[test]
+fn calibrate_sensors_recovers_the_emulated_calibration() {
+    let mut truth = FootCalibration::default();
+    for (i, c) in truth.channels.iter_mut().enumerate() {
+        *c = ChannelCalibration {
+            gain: 0.015 + 0.002 * i as f64,
+            offset: -0.1 - 0.05 * i as f64,
+        };
+    }
+    let emu = serve(
+        sim(),
+        EmulatorConfig {
+            foot: truth,
+            ..EmulatorConfig::default()
+        },
+    )
+    .expect("the emulator starts");
+    let dir = std::env::temp_dir().join(format!("biped-cal-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary directory");
+    let out = dir.join("foot.toml");
+    let mut child = biped()
+        .args([
+            "robot",
+            "calibrate-sensors",
+            "--sensor-port",
+            emu.sensor_port(),
+        ])
+        .args([
+            "--masses-g",
+            "0,400,900",
+            "--seconds",
+            "0.2",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("calibrate-sensors starts");
+    let mut stdin = child.stdin.take().expect("piped stdin");
+    let stderr = BufReader::new(child.stderr.take().expect("piped stderr"));
+    let mut steps = 0;
+    for line in stderr.lines() {
+        let line = line.expect("a line of stderr");
+        // "[k/n] put M g (F N) on sensor NAME alone, then press Enter"
+        let Some(rest) = line.split_once("] put ").map(|(_, r)| r) else {
+            continue;
+        };
+        let newtons: f64 = rest
+            .split_once(" g (")
+            .and_then(|(_, r)| r.split_once(" N)"))
+            .and_then(|(n, _)| n.parse().ok())
+            .expect("the load in newtons");
+        let name = rest
+            .split_once("on sensor ")
+            .and_then(|(_, r)| r.split_whitespace().next())
+            .expect("the sensor name");
+        let channel = CHANNEL_NAMES
+            .iter()
+            .position(|n| *n == name)
+            .expect("a channel name");
+        let mut forces = [0.0; 8];
+        forces[channel] = newtons;
+        emu.set_sensor_mode(SensorMode::Fixed(forces));
+        writeln!(stdin,).expect("Enter");
+        steps += 1;
+    }
+    let output = child.wait_with_output().expect("calibrate-sensors ends");
+    assert!(output.status.success(), "calibrate-sensors failed");
+    assert_eq!(steps, 24);
+    let fitted = FootCalibration::load(&out).expect("the file is a foot calibration");
+    for (i, (fit, want)) in fitted.channels.iter().zip(truth.channels).enumerate() {
+        // The prompt's load is rounded to 1 mN, the counts to 1 count.
+        assert!(
+            (fit.gain - want.gain).abs() < 0.01 * want.gain,
+            "channel {i}: {fit:?} vs {want:?}"
+        );
+        assert!(
+            (fit.offset - want.offset).abs() < 0.05,
+            "channel {i}: {fit:?} vs {want:?}"
+        );
+    }
+    let report: Value = serde_json::from_slice(&output.stdout).expect("JSON report");
+    assert_eq!(report["channels"].as_array().map(Vec::len), Some(8));
+    // Stdin closing early leaves the old file alone and says why.
+    let before = std::fs::read_to_string(&out).expect("the file");
+    let early = biped()
+        .args([
+            "robot",
+            "calibrate-sensors",
+            "--sensor-port",
+            emu.sensor_port(),
+            "--out",
+        ])
+        .arg(&out)
+        .stdin(Stdio::null())
+        .output()
+        .expect("runs");
+    assert_eq!(early.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&early.stderr).contains("stdin closed"));
+    assert_eq!(std::fs::read_to_string(&out).expect("the file"), before);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
+    let dir = std::env::temp_dir().join(format!("biped-hil-eval-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("quick.toml");
+    std::fs::write(&config, "temperature = 30.0\n").unwrap();
+    let run_dir = dir.join("run");
+    let trained = run(&[
+        "train",
+        "--out",
+        run_dir.to_str().unwrap(),
+        "--config",
+        config.to_str().unwrap(),
+        "--episodes",
+        "150",
+        "--max-steps",
+        "12",
+        "--seeds",
+        "1",
+    ]);
+    assert!(
+        trained.status.success(),
+        "{}",
+        String::from_utf8_lossy(&trained.stderr)
+    );
+    let q = run_dir.join("qtables").join("seed-0000.json");
+    let q = q.to_str().unwrap();
+    let sim = json_of(&["eval", "--q", q, "--episodes", "2", "--json"]);
+    let mut emu = Emulate::spawn_with(&["--speed", "2"]);
+    let hw = json_of(&[
+        "eval",
+        "--q",
+        q,
+        "--episodes",
+        "2",
+        "--json",
+        "--backend",
+        "hardware",
+        "--servo-port",
+        &emu.servo_port,
+        "--sensor-port",
+        &emu.sensor_port,
+        "--emulator-speed",
+        "2",
+    ]);
+    assert_eq!(hw["backend"], "hardware");
+    let status = emu.command("status");
+    assert!(status.is_object(), "{status}");
+    let (s, h) = (&sim["greedy_episodes"], &hw["greedy_episodes"]);
+    for i in 0..h.as_array().unwrap().len() {
+        assert_eq!(
+            s[i]["start"], h[i]["start"],
+            "episode {i}: other start postures"
+        );
+        let reach = |e: &Value| e["steps_to_center"].as_f64().unwrap_or(12.0);
+        assert!(
+            (reach(&s[i]) - reach(&h[i])).abs() <= 3.0,
+            "episode {i}: sim {} vs hardware {}",
+            s[i],
+            h[i]
+        );
+        assert_eq!(
+            s[i]["fell"], h[i]["fell"],
+            "episode {i}: sim {} vs hardware {}",
+            s[i], h[i]
+        );
+    }
+}
