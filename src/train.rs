@@ -147,7 +147,13 @@ impl RunDir {
                     differing.join(", ")
                 );
             }
-        } else if self.0.exists() && std::fs::read_dir(&self.0)?.next().is_some() && !resume {
+        } else if !resume
+            && self.0.exists()
+            && std::fs::read_dir(&self.0)
+                .with_context(|| format!("reading {}", self.0.display()))?
+                .next()
+                .is_some()
+        {
             bail!(
                 "{} exists and is not empty: choose another --out",
                 self.0.display()
@@ -177,14 +183,16 @@ impl RunDir {
             .map(Value::take)
             .with_context(|| format!("{name}: no `qtable`"))?;
         let qtable = QFile::parse(&table.to_string(), &name, &scenario.encoder())?;
-        let mut checkpoint: Checkpoint = serde_json::from_value(json!({
-            "qtable": serde_json::to_value(&qtable)?,
-            "records": value["records"].take(),
-            "random": value["random"].take(),
+        let records = serde_json::from_value(value["records"].take());
+        let random = serde_json::from_value(value["random"].take());
+        let (Ok(records), Ok(random)) = (records, random) else {
+            bail!("{name}: not a complete checkpoint (its episodes are unreadable)");
+        };
+        Ok(Some(Checkpoint {
+            qtable,
+            records,
+            random,
         }))
-        .with_context(|| format!("{name}: not a complete checkpoint"))?;
-        checkpoint.qtable = qtable;
-        Ok(Some(checkpoint))
     }
 
     fn save_checkpoint(&self, checkpoint: &Checkpoint) -> Result<()> {
@@ -676,7 +684,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         let stay = |m: &Metrics| m.stay_fraction.map_or("-".into(), |s| format!("{s:.3}"));
         format!(
             "{} episodes from {}\n          falls  steps_to_center  stay_fraction\ngreedy   {:>5}  {:>15.1}  {:>13}\nrandom   {:>5}  {:>15.1}  {:>13}",
-            args.episodes,
+            greedy.len(),
             args.q.display(),
             g.falls,
             g.steps_to_center,
