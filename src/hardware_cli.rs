@@ -114,6 +114,10 @@ pub struct LinkArgs {
     /// Foot sensor calibration file (TOML: gain and offset per channel).
     #[arg(long, value_name = "FILE")]
     sensor_calibration: Option<PathBuf>,
+    /// Against `biped emulate --speed F`: its speed, so that each control
+    /// interval (wall clock) still spans the simulated time it should.
+    #[arg(long, default_value_t = 1.0)]
+    emulator_speed: f64,
 }
 
 /// The ports and files every `biped robot` subcommand takes.
@@ -140,6 +144,13 @@ impl LinkArgs {
     /// Connects to the robot with these ports and files, `control_interval_s`
     /// apart (wall clock).
     pub fn connect(&self, control_interval_s: f64) -> Result<HardwareRobot> {
+        if !(self.emulator_speed > 0.0 && self.emulator_speed <= 100.0) {
+            bail!(
+                "--emulator-speed {}: expected a factor in (0, 100]",
+                self.emulator_speed
+            );
+        }
+        let control_interval_s = control_interval_s / self.emulator_speed;
         let calibration = self.calibration()?;
         let config = HardwareConfig {
             foot: self.foot()?,

@@ -66,6 +66,16 @@ pub struct TrainArgs {
     /// Mass carried on the torso's back (kg): the paper's item is 0.2.
     #[arg(long, allow_negative_numbers = true)]
     payload_kg: Option<f64>,
+    /// Start every seed from this Q-table (qtables/seed-NNNN.json) instead of zeros.
+    #[arg(long)]
+    init_q: Option<PathBuf>,
+    /// Where to learn: the simulation, or the real robot (or `biped
+    /// emulate`) through --servo-port and --sensor-port, one seed, one
+    /// episode after another (see docs/HARDWARE.md).
+    #[arg(long, value_enum, default_value_t = BackendArg::Sim)]
+    backend: BackendArg,
+    #[command(flatten)]
+    link: crate::hardware_cli::LinkArgs,
 }
 
 impl TrainArgs {
@@ -91,7 +101,14 @@ impl TrainArgs {
         set!(episodes => config.episodes, max_steps => config.max_steps, seeds => config.seeds,
              first_seed => config.first_seed, alpha => config.alpha, gamma => config.gamma,
              terrain => config.terrain, payload_kg => config.robot.payload_kg);
+        if let Some(path) = &self.init_q {
+            config.init_q = Some(path.clone());
+        }
         config.validate()?;
+        if let Some(path) = &config.init_q {
+            // Refused before anything is written.
+            QFile::load(path, &learner::StateEncoder { phases: 1 }).context("--init-q")?;
+        }
         Ok(config)
     }
 }
@@ -240,6 +257,17 @@ fn last_window(episodes: usize) -> std::ops::Range<usize> {
     episodes.saturating_sub(WINDOW)..episodes
 }
 
+/// A seed's run before its first episode: zeros, or the `init_q` table.
+fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Balance) -> Result<SeedRun> {
+    let mut run = SeedRun::new(seed, scenario);
+    if let Some(path) = &config.init_q {
+        run.table = QFile::load(path, &scenario.encoder())
+            .context("--init-q")?
+            .table();
+    }
+    Ok(run)
+}
+
 /// One seed: resume or start, learn with checkpoints, then the baseline.
 fn run_seed(
     dir: &RunDir,
@@ -250,7 +278,7 @@ fn run_seed(
 ) -> Result<(Checkpoint, usize)> {
     let scenario = scenario_for(config)?;
     let encoder = scenario.encoder();
-    let mut run = SeedRun::new(seed, &scenario);
+    let mut run = fresh_run(config, seed, &scenario)?;
     let mut random = None;
     if let Some(checkpoint) = dir.load_checkpoint(seed, &scenario)? {
         run.table = checkpoint.qtable.table();
@@ -300,11 +328,109 @@ fn run_seed(
     Ok((done, actions))
 }
 
+/// `biped train --backend hardware`: one seed learning on the robot, an
+/// episode at a time, each checkpointed; a fall stops the run, to be
+/// resumed with `--resume` once the robot stands again.
+fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Result<()> {
+    if config.seeds != 1 {
+        bail!(
+            "--seeds {}: the robot learns one seed at a time; pass --seeds 1",
+            config.seeds
+        );
+    }
+    let seed = config.first_seed;
+    let scenario = scenario_for(config)?;
+    let encoder = scenario.encoder();
+    let mut run = fresh_run(config, seed, &scenario)?;
+    if let Some(checkpoint) = dir.load_checkpoint(seed, &scenario)? {
+        run.table = checkpoint.qtable.table();
+        run.records = checkpoint.records;
+    }
+    let mut robot = args.link.connect(config.robot.control_interval_s)?;
+    let started = Instant::now();
+    let schedule = config.schedule();
+    while run.records.len() < config.episodes {
+        let episode = run.records.len();
+        let start = learner::train::start_of(seed, episode, scenario.start_count());
+        scenario.move_to_start(&mut robot, start)?;
+        let mut env = scenario.episode_on(&mut robot);
+        let mut rng = learner::episode_rng(seed, episode, learner::Stream::Actions);
+        let policy = Policy::Learn {
+            epsilon: schedule.epsilon(episode),
+            alpha: config.alpha,
+            gamma: config.gamma,
+        };
+        let mut record = learner::episode::run_episode(
+            &mut env,
+            &mut run.table,
+            policy,
+            &config.reward_fn(),
+            config.max_steps,
+            &mut rng,
+            true,
+        )?;
+        record.start = start;
+        let fell = record.fell;
+        run.records.push(record);
+        let qtable = QFile::new(&run.table, &encoder, config, seed, run.records.len());
+        dir.save_checkpoint(&Checkpoint {
+            qtable,
+            records: run.records.clone(),
+            random: None,
+        })?;
+        eprintln!(
+            "episode {episode}: {} actions{}",
+            run.records[episode].steps,
+            if fell { ", fell" } else { "" }
+        );
+        if fell && run.records.len() < config.episodes {
+            bail!(
+                "the robot fell in episode {episode}: stand it up and continue with --resume (its table and episodes are saved in {})",
+                dir.0.display()
+            );
+        }
+    }
+    // The baseline runs in simulation, on the same start postures.
+    let random = run_policy(
+        &scenario,
+        &run.table,
+        Policy::Random,
+        config,
+        seed,
+        last_window(config.episodes),
+    )?;
+    let done = Checkpoint {
+        qtable: QFile::new(&run.table, &encoder, config, seed, run.records.len()),
+        records: run.records,
+        random: Some(random),
+    };
+    dir.save_checkpoint(&done)?;
+    done.qtable.save(&dir.qtable(seed))?;
+    let actions: usize = done.records.iter().map(|r| r.steps).sum();
+    let elapsed = started.elapsed().as_secs_f64();
+    write_outputs(
+        dir,
+        config,
+        &[done],
+        elapsed,
+        actions as f64 / elapsed.max(1e-9),
+    )?;
+    println!(
+        "learned {} episodes on the robot; results in {}",
+        config.episodes,
+        dir.0.display()
+    );
+    Ok(())
+}
+
 /// `biped train`.
 pub fn train(args: &TrainArgs) -> Result<()> {
     let config = args.resolve()?;
     let dir = RunDir(args.out.clone());
     dir.prepare(&config, args.resume)?;
+    if args.backend == BackendArg::Hardware {
+        return train_on_hardware(args, &config, &dir);
+    }
     let threads = match args.threads {
         Some(0) => bail!("--threads 0: expected at least one thread"),
         Some(n) => n,
@@ -563,11 +689,6 @@ pub struct EvalArgs {
     backend: BackendArg,
     #[command(flatten)]
     link: crate::hardware_cli::LinkArgs,
-    /// With --backend hardware against `biped emulate --speed F`: the
-    /// emulator's speed, so that each control interval still spans the
-    /// table's simulated time.
-    #[arg(long, default_value_t = 1.0)]
-    emulator_speed: f64,
 }
 
 /// Where `biped eval` runs a table.
@@ -588,15 +709,7 @@ fn eval_on_hardware(
     scenario: &Balance,
     table: &learner::QTable,
 ) -> Result<Vec<EpisodeRecord>> {
-    if !(args.emulator_speed > 0.0 && args.emulator_speed <= 100.0) {
-        bail!(
-            "--emulator-speed {}: expected a factor in (0, 100]",
-            args.emulator_speed
-        );
-    }
-    let mut robot = args
-        .link
-        .connect(config.robot.control_interval_s / args.emulator_speed)?;
+    let mut robot = args.link.connect(config.robot.control_interval_s)?;
     let mut records = Vec::new();
     for episode in 0..args.episodes {
         let start = learner::train::start_of(args.seed, episode, scenario.start_count());

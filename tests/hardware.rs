@@ -533,3 +533,71 @@ fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
         );
     }
 }
+
+#[test]
+fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
+    let dir = std::env::temp_dir().join(format!("biped-hil-train-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let sim_run = dir.join("sim");
+    let trained = run(&[
+        "train",
+        "--out",
+        sim_run.to_str().unwrap(),
+        "--episodes",
+        "3",
+        "--max-steps",
+        "4",
+        "--seeds",
+        "1",
+    ]);
+    assert!(
+        trained.status.success(),
+        "{}",
+        String::from_utf8_lossy(&trained.stderr)
+    );
+    let q = sim_run.join("qtables").join("seed-0000.json");
+    let emu = Emulate::spawn_with(&["--speed", "4"]);
+    let robot_run = dir.join("robot");
+    let out = run(&[
+        "train",
+        "--backend",
+        "hardware",
+        "--init-q",
+        q.to_str().unwrap(),
+        "--out",
+        robot_run.to_str().unwrap(),
+        "--episodes",
+        "2",
+        "--max-steps",
+        "4",
+        "--seeds",
+        "1",
+        "--servo-port",
+        &emu.servo_port,
+        "--sensor-port",
+        &emu.sensor_port,
+        "--emulator-speed",
+        "4",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    // Every episode run is checkpointed, whether the run finished or a fall
+    // stopped it (to be resumed once the robot stands again).
+    let checkpoint: Value = serde_json::from_str(
+        &std::fs::read_to_string(robot_run.join("checkpoints").join("seed-0000.json")).unwrap(),
+    )
+    .unwrap();
+    let episodes = checkpoint["records"].as_array().unwrap().len();
+    if out.status.success() {
+        assert_eq!(episodes, 2);
+        assert!(robot_run.join("summary.json").exists());
+    } else {
+        assert!(stderr.contains("--resume"), "{stderr}");
+        assert!(episodes >= 1);
+    }
+    assert_ne!(
+        checkpoint["qtable"]["values"],
+        serde_json::from_str::<Value>(&std::fs::read_to_string(&q).unwrap()).unwrap()["values"],
+        "nothing was learned on the robot"
+    );
+}

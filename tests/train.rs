@@ -304,3 +304,48 @@ fn a_learned_table_beats_the_random_policy() {
         "greedy {greedy} vs random {random}"
     );
 }
+
+#[test]
+fn init_q_starts_learning_from_a_saved_table() {
+    let dir = scratch("init-q");
+    let (first, second, fresh) = (dir.join("first"), dir.join("second"), dir.join("fresh"));
+    let tiny = ["--episodes", "3", "--max-steps", "5", "--seeds", "1"];
+    let train = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["train", "--out", out.to_str().unwrap()];
+        args.extend(tiny);
+        args.extend(extra);
+        succeeds(&args)
+    };
+    train(&first, &[]);
+    let q = first.join("qtables").join("seed-0000.json");
+    train(
+        &second,
+        &["--init-q", q.to_str().unwrap(), "--first-seed", "5"],
+    );
+    train(&fresh, &["--first-seed", "5"]);
+    let values = |dir: &Path| -> Value {
+        let file: Value =
+            serde_json::from_str(&read(&dir.join("qtables").join("seed-0005.json"))).unwrap();
+        file["values"].clone()
+    };
+    assert_ne!(
+        values(&second),
+        values(&fresh),
+        "the saved table changed nothing"
+    );
+    assert!(read(&second.join("config.toml")).contains("init_q"));
+    let broken = dir.join("broken.json");
+    std::fs::write(&broken, "{\"format\": \"biped-qtable\"").unwrap();
+    fails_naming(
+        &[
+            "train",
+            "--out",
+            dir.join("x").to_str().unwrap(),
+            "--init-q",
+            broken.to_str().unwrap(),
+            "--episodes",
+            "1",
+        ],
+        "broken.json",
+    );
+}

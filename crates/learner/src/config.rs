@@ -99,6 +99,10 @@ pub struct TrainConfig {
     pub terrain: String,
     /// Episodes between two checkpoints of a seed (resume granularity).
     pub checkpoint_every: usize,
+    /// A Q-table file every seed starts from instead of zeros (the paper's
+    /// transfer: a table learned in simulation, or on another terrain).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub init_q: Option<std::path::PathBuf>,
     /// The simulated robot.
     pub robot: RobotConfig,
 }
@@ -120,6 +124,7 @@ impl Default for TrainConfig {
             first_seed: 0,
             terrain: "plain".into(),
             checkpoint_every: 50,
+            init_q: None,
             robot: RobotConfig::default(),
         }
     }
