@@ -257,6 +257,27 @@ fn last_window(episodes: usize) -> std::ops::Range<usize> {
     episodes.saturating_sub(WINDOW)..episodes
 }
 
+/// The random policy on the seed's last window of episodes (its start
+/// postures are those the learner met there).
+fn random_baseline(
+    scenario: &Balance,
+    config: &TrainConfig,
+    seed: u64,
+) -> Result<Vec<EpisodeRecord>> {
+    let unused = learner::QTable::zeros(
+        scenario.encoder().state_count(),
+        robot::actions::ACTION_COUNT,
+    );
+    Ok(run_policy(
+        scenario,
+        &unused,
+        Policy::Random,
+        config,
+        seed,
+        last_window(config.episodes),
+    )?)
+}
+
 /// A seed's run before its first episode: zeros, or the `init_q` table.
 fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Balance) -> Result<SeedRun> {
     let mut run = SeedRun::new(seed, scenario);
@@ -309,14 +330,7 @@ fn run_seed(
     let random = match random {
         Some(done) => done,
         None => {
-            let records = run_policy(
-                &scenario,
-                &run.table,
-                Policy::Random,
-                config,
-                seed,
-                last_window(config.episodes),
-            )?;
+            let records = random_baseline(&scenario, config, seed)?;
             bar.inc(records.len() as u64);
             actions += records.iter().map(|r| r.steps).sum::<usize>();
             records
@@ -391,14 +405,7 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
         }
     }
     // The baseline runs in simulation, on the same start postures.
-    let random = run_policy(
-        &scenario,
-        &run.table,
-        Policy::Random,
-        config,
-        seed,
-        last_window(config.episodes),
-    )?;
+    let random = random_baseline(&scenario, config, seed)?;
     let done = Checkpoint {
         qtable: QFile::new(&run.table, &encoder, config, seed, run.records.len()),
         records: run.records,
