@@ -10,29 +10,43 @@
   Joints and actuators are named after the Bioloid type-A servo IDs 1..18;
   the actuators are listed in servo-ID order.
 
-  Servos (AX-12A): position actuators, stall torque 1.5 N m (forcerange),
-  kp 40 N m/rad with joint damping 5 N m s/rad: the gearbox's (254:1) heavy
-  damping, which makes a posture change settle within about 0.2 s instead
-  of rocking the body on one foot for a second (measured in issue 3);
-  the speed limit (59 rpm) is applied by the servo model in the robot crate,
+  Servos (AX-12A): PD position servos, force = kp (ctrl - q) - kv qdot with
+  kp 40 N m/rad and kv 3 N m s/rad, limited to the stall torque 1.5 N m
+  (forcerange); the robot crate sets ctrl ahead of the commanded position
+  by kv/kp times its rate, so the servo's damping brakes sway but not a
+  commanded motion. The joints add the gearbox's (254:1) losses: dry
+  friction 0.4 N m and damping 0.5 N m s/rad. Measured in issue 3, over the
+  24 actions from three balance postures: one control interval after an
+  action the ZMP is within 2.2 mm (mean) of where it settles and the joints
+  within 0.27 rad of their goal. With the earlier passive damping of 5 N m s/rad
+  the 1.5 N m limit held every joint below 0.3 rad/s, so a posture took
+  seconds to follow its goal, unseen by the ZMP state, and balance with
+  the payload was not learned.
+  The speed limit (59 rpm) is applied by the servo model in the robot crate,
   which moves each actuator's commanded position toward its goal no faster.
   Foot sensors: each corner pad (a small sphere, the only part of the foot
   that collides) sits inside a touch-sensor site of the same name.
   Payload: the `payload` body on the torso's back carries no mass here; the
   robot crate sets its mass (the paper's 200 g item is `payload-kg 0.2`).
 
+  Timestep 8 ms (Euler; MuJoCo's Euler treats joint damping implicitly):
+  physics is nearly all of a run's time, and 8 ms halves it against 4 ms
+  with the same settled ZMP for every action (calibration within 0.1 mm)
+  and the same balance learned (measured in issue 3). The contacts' default
+  time constant (20 ms) is still above twice the timestep, as MuJoCo asks.
+
   Collision: robot geoms (contype 2, conaffinity 0) touch terrain geoms
   (contype 1, conaffinity 2) but never each other.
 -->
 <mujoco model="bioloid">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.004" integrator="Euler"/>
+  <option timestep="0.008" integrator="Euler"/>
 
   <default>
     <default class="bioloid">
       <geom contype="2" conaffinity="0" rgba="0.75 0.75 0.78 1" friction="1.0 0.02 0.001"/>
-      <joint type="hinge" damping="5" armature="0.006" frictionloss="0.01"/>
-      <position kp="40" forcerange="-1.5 1.5"/>
+      <joint type="hinge" damping="0.5" armature="0.006" frictionloss="0.4"/>
+      <general gaintype="fixed" biastype="affine" gainprm="40" biasprm="0 -40 -3" forcerange="-1.5 1.5"/>
       <site rgba="1 0.2 0.2 0.4"/>
       <default class="frame">
         <geom rgba="0.25 0.25 0.28 1"/>
@@ -153,24 +167,24 @@
 
   <!-- Servo-ID order: 1 r_shoulder_pitch ... 18 l_ankle_roll. -->
   <actuator>
-    <position name="r_shoulder_pitch" joint="r_shoulder_pitch" class="bioloid" ctrlrange="-2.6 2.6"/>
-    <position name="l_shoulder_pitch" joint="l_shoulder_pitch" class="bioloid" ctrlrange="-2.6 2.6"/>
-    <position name="r_shoulder_roll" joint="r_shoulder_roll" class="bioloid" ctrlrange="-1.6 0.3"/>
-    <position name="l_shoulder_roll" joint="l_shoulder_roll" class="bioloid" ctrlrange="-0.3 1.6"/>
-    <position name="r_elbow" joint="r_elbow" class="bioloid" ctrlrange="-1.6 1.6"/>
-    <position name="l_elbow" joint="l_elbow" class="bioloid" ctrlrange="-1.6 1.6"/>
-    <position name="r_hip_yaw" joint="r_hip_yaw" class="bioloid" ctrlrange="-0.8 0.8"/>
-    <position name="l_hip_yaw" joint="l_hip_yaw" class="bioloid" ctrlrange="-0.8 0.8"/>
-    <position name="r_hip_roll" joint="r_hip_roll" class="bioloid" ctrlrange="-0.6 0.6"/>
-    <position name="l_hip_roll" joint="l_hip_roll" class="bioloid" ctrlrange="-0.6 0.6"/>
-    <position name="r_hip_pitch" joint="r_hip_pitch" class="bioloid" ctrlrange="-1.6 1.0"/>
-    <position name="l_hip_pitch" joint="l_hip_pitch" class="bioloid" ctrlrange="-1.6 1.0"/>
-    <position name="r_knee" joint="r_knee" class="bioloid" ctrlrange="-0.1 2.2"/>
-    <position name="l_knee" joint="l_knee" class="bioloid" ctrlrange="-0.1 2.2"/>
-    <position name="r_ankle_pitch" joint="r_ankle_pitch" class="bioloid" ctrlrange="-1.0 1.0"/>
-    <position name="l_ankle_pitch" joint="l_ankle_pitch" class="bioloid" ctrlrange="-1.0 1.0"/>
-    <position name="r_ankle_roll" joint="r_ankle_roll" class="bioloid" ctrlrange="-0.6 0.6"/>
-    <position name="l_ankle_roll" joint="l_ankle_roll" class="bioloid" ctrlrange="-0.6 0.6"/>
+    <general name="r_shoulder_pitch" joint="r_shoulder_pitch" class="bioloid" ctrlrange="-2.6 2.6"/>
+    <general name="l_shoulder_pitch" joint="l_shoulder_pitch" class="bioloid" ctrlrange="-2.6 2.6"/>
+    <general name="r_shoulder_roll" joint="r_shoulder_roll" class="bioloid" ctrlrange="-1.6 0.3"/>
+    <general name="l_shoulder_roll" joint="l_shoulder_roll" class="bioloid" ctrlrange="-0.3 1.6"/>
+    <general name="r_elbow" joint="r_elbow" class="bioloid" ctrlrange="-1.6 1.6"/>
+    <general name="l_elbow" joint="l_elbow" class="bioloid" ctrlrange="-1.6 1.6"/>
+    <general name="r_hip_yaw" joint="r_hip_yaw" class="bioloid" ctrlrange="-0.8 0.8"/>
+    <general name="l_hip_yaw" joint="l_hip_yaw" class="bioloid" ctrlrange="-0.8 0.8"/>
+    <general name="r_hip_roll" joint="r_hip_roll" class="bioloid" ctrlrange="-0.6 0.6"/>
+    <general name="l_hip_roll" joint="l_hip_roll" class="bioloid" ctrlrange="-0.6 0.6"/>
+    <general name="r_hip_pitch" joint="r_hip_pitch" class="bioloid" ctrlrange="-1.6 1.0"/>
+    <general name="l_hip_pitch" joint="l_hip_pitch" class="bioloid" ctrlrange="-1.6 1.0"/>
+    <general name="r_knee" joint="r_knee" class="bioloid" ctrlrange="-0.1 2.2"/>
+    <general name="l_knee" joint="l_knee" class="bioloid" ctrlrange="-0.1 2.2"/>
+    <general name="r_ankle_pitch" joint="r_ankle_pitch" class="bioloid" ctrlrange="-1.0 1.0"/>
+    <general name="l_ankle_pitch" joint="l_ankle_pitch" class="bioloid" ctrlrange="-1.0 1.0"/>
+    <general name="r_ankle_roll" joint="r_ankle_roll" class="bioloid" ctrlrange="-0.6 0.6"/>
+    <general name="l_ankle_roll" joint="l_ankle_roll" class="bioloid" ctrlrange="-0.6 0.6"/>
   </actuator>
 
   <sensor>

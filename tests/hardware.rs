@@ -134,8 +134,13 @@ fn emulate_serves_the_robot_commands() {
     // The controller's library against the same emulator.
     let mut hw = HardwareRobot::connect(&servo, &sensor, HardwareConfig::default())
         .expect("connects to biped emulate");
-    hw.set_goal(&posture::weight_over(Foot::Right));
-    for _ in 0..8 {
+    // Shifting the weight at once would make the robot lurch (and fall)
+    // under servos at full speed: go there over 3 s, then hold.
+    let (from, to) = (*hw.goal(), posture::weight_over(Foot::Right));
+    for k in 1..=18 {
+        let t = (k as f64 / 10.0).min(1.0);
+        let goal: posture::Posture = std::array::from_fn(|j| from[j] + t * (to[j] - from[j]));
+        hw.set_goal(&goal);
         hw.step_control().expect("holds the posture");
     }
     let status = emu.command("status");
@@ -558,8 +563,14 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
     let q = sim_run.join("qtables").join("seed-0000.json");
     let emu = Emulate::spawn_with(&["--speed", "4"]);
     let robot_run = dir.join("robot");
+    // Random actions only, so that some leave the centre and are learned
+    // from (the simulated table's choices may all land in it, reward 0).
+    let explore = dir.join("explore.toml");
+    std::fs::write(&explore, "exploration = \"constant\"\nepsilon = 1.0\n").unwrap();
     let out = run(&[
         "train",
+        "--config",
+        explore.to_str().unwrap(),
         "--backend",
         "hardware",
         "--init-q",
@@ -584,7 +595,8 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
     // Every episode run is checkpointed, whether the run finished or a fall
     // stopped it (to be resumed once the robot stands again).
     let checkpoint: Value = serde_json::from_str(
-        &std::fs::read_to_string(robot_run.join("checkpoints").join("seed-0000.json")).unwrap(),
+        &std::fs::read_to_string(robot_run.join("checkpoints").join("seed-0000.json"))
+            .unwrap_or_else(|e| panic!("no checkpoint ({e}): {stderr}")),
     )
     .unwrap();
     let episodes = checkpoint["records"].as_array().unwrap().len();

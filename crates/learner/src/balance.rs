@@ -2,22 +2,25 @@
 //! on its right foot, starts from one of 8 postures that put the ZMP off the
 //! sole's centre in 8 directions, and must bring it to the centre and keep
 //! it there.
+//!
+//! The starts are offsets from a *centred* stance: the one-leg stance moved
+//! along the north and east actions until its ZMP settles on the sole's
+//! centre on the scene and payload at hand. A payload (or a slope) then
+//! changes what the robot carries, not how far off the centre it starts.
 
 use crate::episode::{Environment, Observation};
 use crate::{IdealRegion, StateEncoder};
 use hardware::{Backend, BackendError};
 use robot::actions::{self, Direction, JointAction, ACTION_COUNT};
 use robot::posture::{one_leg_stance, weight_over, Posture};
-use robot::{Foot, Robot, RobotError};
+use robot::{Foot, Robot, RobotError, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 
 /// The foot the robot balances on.
 pub const STANCE: Foot = Foot::Right;
 
-/// The 8 start postures: the one-leg stance with the largest action of
-/// each direction applied this many times over, so that the settled ZMP
-/// lies off the centre region in that direction and short of the sole's
-/// edge (the sole is longer than it is wide, hence the larger multiples
-/// along it).
+/// The directions of the 8 start postures, each with a first guess of how
+/// many times its largest action the start is away from the centred stance
+/// (see [`START_OFFSET`] for how far the start really is).
 pub const START_POSTURES: [(Direction, f64); 8] = [
     (Direction::N, 2.0),
     (Direction::NE, 1.4),
@@ -29,6 +32,15 @@ pub const START_POSTURES: [(Direction, f64); 8] = [
     (Direction::NW, 1.2),
 ];
 
+/// How far off the centre each start puts the settled ZMP: this fraction
+/// of the half sole along the axis it is farther along (half of 50 mm
+/// forward or back, of 30 mm sideways). The centre region reaches 0.4 of
+/// the half sole, the sole's edge 1.
+pub const START_OFFSET: f64 = 0.5;
+
+/// How closely [`START_OFFSET`] is met, in the same units.
+const START_OFFSET_TOLERANCE: f64 = 0.02;
+
 /// Seconds a start posture is held before the episode begins, for the sway
 /// of reaching it to die out.
 pub const START_SETTLE_S: f64 = 1.5;
@@ -37,16 +49,107 @@ pub const START_SETTLE_S: f64 = 1.5;
 /// down: the one-leg stance is lost, which ends the episode as a fall.
 pub const FREE_FOOT_LOAD_FRACTION: f64 = 0.1;
 
-/// The posture of start `index` (see [`START_POSTURES`]).
-pub fn start_posture(index: usize) -> Posture {
-    let (direction, times) = START_POSTURES[index];
+/// How close to the sole's centre [`centred_stance`] brings the settled ZMP (m).
+pub const CENTRING_TOLERANCE_M: f64 = 0.001;
+
+/// `posture` moved by `times` the largest action of `direction` (for the
+/// [`STANCE`] foot).
+fn shifted(posture: &Posture, direction: Direction, times: f64) -> Posture {
     let largest = &actions::table()[16 + direction as usize];
     let angles = actions::angles_for(largest, STANCE).map(|a| a * times);
-    actions::apply(&one_leg_stance(STANCE), &angles)
+    actions::apply(posture, &angles)
+}
+
+/// `robot` reset to `posture` on the [`STANCE`] foot and held for
+/// [`START_SETTLE_S`], and the ZMP it settles at.
+fn settle(robot: &Robot, posture: &Posture) -> Result<(Robot, Zmp), RobotError> {
+    let mut settled = robot.clone();
+    settled.reset_to(posture, Some(STANCE))?;
+    settled.wait(START_SETTLE_S)?;
+    match settled.zmp(STANCE) {
+        Some(zmp) if !settled.fallen() => Ok((settled, zmp)),
+        _ => Err(RobotError::Scene(format!(
+            "a balance posture does not stand on the {STANCE:?} foot: {posture:?}"
+        ))),
+    }
+}
+
+/// The one-leg stance moved by multiples of the largest north and east
+/// actions so that, held for [`START_SETTLE_S`] on `robot`'s scene with its
+/// payload, the ZMP lies within [`CENTRING_TOLERANCE_M`] of the sole's
+/// centre. Newton's method on the two multiples, its Jacobian measured once
+/// by settling one unit of each.
+///
+/// # Errors
+/// The simulation fails, the stance does not stand, or no such posture is
+/// found in a few iterations (the payload or the slope is too much).
+pub fn centred_stance(robot: &Robot) -> Result<Posture, RobotError> {
+    let base = one_leg_stance(STANCE);
+    let posture =
+        |north: f64, east: f64| shifted(&shifted(&base, Direction::N, north), Direction::E, east);
+    let zmp_at = |north: f64, east: f64| settle(robot, &posture(north, east)).map(|(_, z)| z);
+    let origin = zmp_at(0.0, 0.0)?;
+    let by_north = zmp_at(1.0, 0.0)?;
+    let by_east = zmp_at(0.0, 1.0)?;
+    // Columns: the ZMP's change per unit of north and of east.
+    let (a, b) = (
+        by_north.forward - origin.forward,
+        by_east.forward - origin.forward,
+    );
+    let (c, d) = (by_north.right - origin.right, by_east.right - origin.right);
+    let det = a * d - b * c;
+    let (mut north, mut east, mut zmp) = (0.0, 0.0, origin);
+    for _ in 0..6 {
+        if zmp.forward.hypot(zmp.right) <= CENTRING_TOLERANCE_M {
+            return Ok(posture(north, east));
+        }
+        north -= (d * zmp.forward - b * zmp.right) / det;
+        east -= (a * zmp.right - c * zmp.forward) / det;
+        zmp = zmp_at(north, east)?;
+    }
+    Err(RobotError::Scene(format!(
+        "no one-leg stance centres the ZMP within {} mm on this scene and payload: \
+         the nearest found is ({:.1}, {:.1}) mm from the centre",
+        CENTRING_TOLERANCE_M * 1e3,
+        zmp.forward * 1e3,
+        zmp.right * 1e3
+    )))
+}
+
+/// How far off the centre a ZMP is, in [`START_OFFSET`]'s units.
+fn offset_of(zmp: &Zmp) -> f64 {
+    (zmp.forward.abs() / (FOOT_LENGTH_M / 2.0)).max(zmp.right.abs() / (FOOT_WIDTH_M / 2.0))
+}
+
+/// Start `index` found from `stance`, settled: the robot at rest, and its
+/// posture. The offset grows about in proportion to the multiple of the
+/// largest action, so each try scales the multiple by the ratio still
+/// missing (by at most 30%).
+fn find_start(
+    robot: &Robot,
+    stance: &Posture,
+    index: usize,
+) -> Result<(Robot, Posture), RobotError> {
+    let (direction, mut times) = START_POSTURES[index];
+    for _ in 0..8 {
+        let posture = shifted(stance, direction, times);
+        let (settled, zmp) = settle(robot, &posture)?;
+        let offset = offset_of(&zmp);
+        if (offset - START_OFFSET).abs() <= START_OFFSET_TOLERANCE {
+            return Ok((settled, posture));
+        }
+        times *= (START_OFFSET / offset.max(1e-3)).clamp(0.7, 1.3);
+    }
+    Err(RobotError::Scene(format!(
+        "start posture {index} ({direction:?}): no multiple of its largest action puts the ZMP \
+         {START_OFFSET} of the half sole off the centre on this scene and payload"
+    )))
 }
 
 /// The scenario: its settled start states, built once and cloned per episode.
 pub struct Balance {
+    stance: Posture,
+    start_postures: Vec<Posture>,
     starts: Vec<Robot>,
     weight_n: f64,
     encoder: StateEncoder,
@@ -55,31 +158,47 @@ pub struct Balance {
 }
 
 impl Balance {
-    /// Settles each start posture of `robot` (any scene) for [`START_SETTLE_S`].
+    /// Finds the centred stance on `robot` (any scene and payload), then
+    /// each start posture (see [`START_OFFSET`]), settled for [`START_SETTLE_S`].
     ///
     /// # Errors
     /// The simulation fails, or a start posture does not stand: the robot
     /// falls, or the stance foot does not carry it.
     pub fn new(robot: &Robot) -> Result<Balance, RobotError> {
-        let mut scenario = Balance {
-            starts: Vec::new(),
+        let stance = centred_stance(robot)?;
+        let (starts, start_postures) = (0..START_POSTURES.len())
+            .map(|index| find_start(robot, &stance, index))
+            .collect::<Result<Vec<_>, _>>()?
+            .into_iter()
+            .unzip();
+        let scenario = Balance {
+            stance,
+            start_postures,
+            starts,
             weight_n: robot.weight(),
             encoder: StateEncoder { phases: 1 },
             region: IdealRegion::sole_center(),
             actions: actions::table(),
         };
-        for (index, (direction, _)) in START_POSTURES.iter().enumerate() {
-            let mut start = robot.clone();
-            start.reset_to(&start_posture(index), Some(STANCE))?;
-            start.wait(START_SETTLE_S)?;
-            if scenario.observe(&start).zmp.is_none() {
+        for (index, start) in scenario.starts.iter().enumerate() {
+            if scenario.observe(start).zmp.is_none() {
                 return Err(RobotError::Scene(format!(
-                    "start posture {index} ({direction:?}) does not stand on the {STANCE:?} foot"
+                    "start posture {index} ({:?}) does not stand on the {STANCE:?} foot alone",
+                    START_POSTURES[index].0
                 )));
             }
-            scenario.starts.push(start);
         }
         Ok(scenario)
+    }
+
+    /// The centred stance the starts are offsets from (see [`centred_stance`]).
+    pub fn stance(&self) -> &Posture {
+        &self.stance
+    }
+
+    /// The posture of start `index`.
+    pub fn start_posture(&self, index: usize) -> Posture {
+        self.start_postures[index]
     }
 
     /// Number of start postures.
@@ -158,11 +277,7 @@ impl Balance {
         index: usize,
     ) -> Result<(), BackendError> {
         let steps = (TRANSITION_S / robot.control_interval_s()).ceil().max(1.0) as usize;
-        let waypoints = [
-            weight_over(STANCE),
-            one_leg_stance(STANCE),
-            start_posture(index),
-        ];
+        let waypoints = [weight_over(STANCE), self.stance, self.start_posture(index)];
         for target in waypoints {
             let from = *robot.goal();
             for k in 1..=steps {
@@ -180,8 +295,11 @@ impl Balance {
     }
 }
 
-/// Seconds of each stage of [`Balance::move_to_start`].
-pub const TRANSITION_S: f64 = 1.5;
+/// Seconds of each stage of [`Balance::move_to_start`]: long enough that
+/// each control interval's step of the goal is small, since the servos run
+/// each step at full speed and a large one makes the robot lurch (at 1.5 s
+/// the heel-side start fell in the emulator).
+pub const TRANSITION_S: f64 = 3.0;
 
 /// One episode of [`Balance`]: a robot of its own (by default the
 /// simulated one).

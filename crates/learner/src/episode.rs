@@ -1,7 +1,8 @@
 //! One episode: an action per control interval, learning as it goes, until
 //! a fall or the step limit; and the metrics the paper's figures are read by.
 
-use crate::{epsilon_greedy, IdealRegion, QTable, Reward};
+use crate::walk::WalkRecord;
+use crate::{epsilon_greedy, IdealRegion, QTable, Reward, FALL_REWARD};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use robot::{RobotError, Zmp};
@@ -30,11 +31,28 @@ pub trait Environment {
     /// What the controller sees now.
     fn observe(&self) -> Observation;
 
-    /// Applies one action and lets one control interval pass.
+    /// Applies one action and lets one control interval pass; what is
+    /// seen then, in the task's present stage.
     ///
     /// # Errors
     /// The simulation (or the hardware) failed.
     fn act(&mut self, action: usize) -> Result<Observation, RobotError>;
+
+    /// After an action whose outcome was `reached`: moves the task on if
+    /// that outcome ends its present stage (the gait's paradigm motion
+    /// once a phase's ideal region is reached), and returns what the next
+    /// decision sees. By default nothing moves on.
+    ///
+    /// # Errors
+    /// As [`Environment::act`].
+    fn advance(&mut self, reached: &Observation) -> Result<Observation, RobotError> {
+        Ok(*reached)
+    }
+
+    /// The walking measures so far, for a walking task.
+    fn walk_record(&self) -> Option<WalkRecord> {
+        None
+    }
 }
 
 /// How actions are chosen, and whether the table learns.
@@ -74,6 +92,9 @@ pub struct EpisodeRecord {
     /// The ZMP before the first action and after each (empty unless recorded).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub zmp: Vec<Zmp>,
+    /// The walking measures, in a walking task.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walk: Option<WalkRecord>,
 }
 
 impl EpisodeRecord {
@@ -111,6 +132,7 @@ pub fn run_episode(
         steps_to_center: None,
         steps_in_center_after: 0,
         zmp: Vec::new(),
+        walk: None,
     };
     if record_zmp {
         record.zmp.extend(now.zmp);
@@ -121,8 +143,16 @@ pub fn run_episode(
             Policy::Greedy => table.greedy(now.state),
             Policy::Random => rng.random_range(0..table.values.ncols()),
         };
-        let next = env.act(action)?;
-        let r = reward.of(next.zmp.as_ref(), &next.region);
+        let reached = env.act(action)?;
+        let next = match reached.zmp {
+            Some(_) => env.advance(&reached)?,
+            None => reached,
+        };
+        // A fall in the motion the action's outcome set off is the action's.
+        let r = match next.zmp {
+            Some(_) => reward.of(reached.zmp.as_ref(), &reached.region),
+            None => FALL_REWARD,
+        };
         if let Policy::Learn { alpha, gamma, .. } = policy {
             let future = next.zmp.map(|_| next.state);
             table.update(now.state, action, r, future, alpha, gamma);
@@ -134,9 +164,9 @@ pub fn run_episode(
             break;
         }
         if record_zmp {
-            record.zmp.extend(next.zmp);
+            record.zmp.extend(reached.zmp);
         }
-        if next.in_region() {
+        if reached.in_region() {
             match record.steps_to_center {
                 None => record.steps_to_center = Some(step),
                 Some(_) => record.steps_in_center_after += 1,
@@ -144,6 +174,7 @@ pub fn run_episode(
         }
         now = next;
     }
+    record.walk = env.walk_record();
     Ok(record)
 }
 

@@ -11,6 +11,7 @@
 //! - [`episode`]: the episode runner (one action per control interval, up
 //!   to a step limit, ending at a fall) and the paper's metrics.
 //! - [`balance`]: the one-leg balance scenario and its 8 start postures.
+//! - [`walk`]: the walking scenario: the gait's learned phases and its paradigm motion.
 //! - [`config`]: every parameter of a run, with validation.
 //! - [`train`]: learning one seed, the random baseline, greedy evaluation.
 //! - [`qfile`]: the versioned, checksummed Q-table file.
@@ -21,6 +22,7 @@ pub mod config;
 pub mod episode;
 pub mod qfile;
 pub mod train;
+pub mod walk;
 
 use ndarray::Array2;
 use rand::{RngExt, SeedableRng};
@@ -86,6 +88,19 @@ impl IdealRegion {
             center: Zmp::default(),
             half_length_m: 0.2 * FOOT_LENGTH_M,
             half_width_m: 0.2 * FOOT_WIDTH_M,
+        }
+    }
+
+    /// The front end of the sole: the same size as [`IdealRegion::sole_center`],
+    /// centred halfway from the centre to the toe (the paper's "centre of the
+    /// upper rectangular region of the sole").
+    pub fn sole_front() -> IdealRegion {
+        IdealRegion {
+            center: Zmp {
+                forward: 0.25 * FOOT_LENGTH_M,
+                right: 0.0,
+            },
+            ..IdealRegion::sole_center()
         }
     }
 

@@ -1,7 +1,7 @@
 //! The one-leg balance scenario in the real MuJoCo model: its start
 //! postures, the episode runner and the Q-table file.
 
-use learner::balance::{start_posture, Balance, STANCE, START_POSTURES};
+use learner::balance::{Balance, CENTRING_TOLERANCE_M, STANCE, START_POSTURES, START_SETTLE_S};
 use learner::config::TrainConfig;
 use learner::episode::{Environment, Metrics, Policy};
 use learner::qfile::{QFile, QFileError};
@@ -26,15 +26,9 @@ fn each_start_puts_the_zmp_off_centre_in_its_own_direction_and_holds() {
             !start.in_region(),
             "start {index} ({direction:?}) begins in the centre: {zmp:?}"
         );
-        // Off the centre toward its direction: within 45 degrees of it,
-        // measured from the settled one-leg stance's own ZMP.
-        let mut base = episode.robot.clone();
-        base.reset_to(&robot::posture::one_leg_stance(STANCE), Some(STANCE))
-            .unwrap();
-        base.wait(learner::balance::START_SETTLE_S).unwrap();
-        let origin = base.zmp(STANCE).unwrap();
+        // Off the centre toward its direction: within 45 degrees of it.
         let (north, east) = direction.unit();
-        let (df, dr) = (zmp.forward - origin.forward, zmp.right - origin.right);
+        let (df, dr) = (zmp.forward, zmp.right);
         let cos = (df * north + dr * east) / df.hypot(dr);
         assert!(
             cos > std::f64::consts::FRAC_1_SQRT_2,
@@ -47,7 +41,32 @@ fn each_start_puts_the_zmp_off_centre_in_its_own_direction_and_holds() {
             "start {index} ({direction:?}) falls when held"
         );
     }
-    assert_ne!(start_posture(0), start_posture(4));
+    assert_ne!(balance.start_posture(0), balance.start_posture(4));
+}
+
+#[test]
+fn the_stance_the_starts_leave_from_is_centred_with_and_without_the_payload() {
+    for payload_kg in [0.0, 0.2] {
+        let balance = scenario(RobotConfig {
+            payload_kg,
+            ..RobotConfig::default()
+        });
+        let files = ModelFiles::from_dir(&ModelFiles::source_dir()).unwrap();
+        let config = RobotConfig {
+            payload_kg,
+            ..RobotConfig::default()
+        };
+        let mut robot = Robot::load(&files, &Terrain::Plain, config).unwrap();
+        robot.reset_to(balance.stance(), Some(STANCE)).unwrap();
+        robot.wait(START_SETTLE_S).unwrap();
+        let zmp = robot.zmp(STANCE).expect("the stance stands");
+        let off = zmp.forward.hypot(zmp.right);
+        assert!(
+            off <= CENTRING_TOLERANCE_M,
+            "payload {payload_kg} kg: the stance's ZMP is {:.2} mm off the centre",
+            off * 1e3
+        );
+    }
 }
 
 #[test]

@@ -331,6 +331,16 @@ impl Model {
         limited.then(|| [range[2 * id], range[2 * id + 1]])
     }
 
+    /// The first gain parameter and the first three bias parameters of
+    /// actuator `id`: for an affine position servo `kp` and `[0, -kp, -kv]`.
+    pub fn actuator_gain_bias(&self, id: usize) -> (f64, [f64; 3]) {
+        let (ngain, nbias) = (sys::mjNGAIN as usize, sys::mjNBIAS as usize);
+        let gain = self.slice(self.raw().actuator_gainprm, ngain * self.nu())[ngain * id];
+        let bias = self.slice(self.raw().actuator_biasprm, nbias * self.nu());
+        let b = &bias[nbias * id..nbias * id + 3];
+        (gain, [b[0], b[1], b[2]])
+    }
+
     /// Address in `sensordata` and dimension of sensor `id`.
     pub fn sensor_slot(&self, id: usize) -> (usize, usize) {
         let n = self.raw().nsensor as usize;

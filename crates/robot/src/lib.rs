@@ -10,11 +10,14 @@
 //!   control interval.
 //! - [`posture`]: the 18 joints in servo-ID order, the home posture and the
 //!   one-leg stance.
+//! - [`gait`]: the seven phases of the paper's walking gait and its key
+//!   postures, from the legs' kinematics.
 //! - [`actions`]: the 7 action angles, their mapping onto the servos, and the
 //!   24 joint actions (8 directions x 3 magnitudes).
 #![deny(missing_docs)]
 
 pub mod actions;
+pub mod gait;
 pub mod posture;
 mod sim;
 mod terrain;

@@ -38,7 +38,7 @@ pub struct RobotConfig {
     /// before the ZMP is read, so that the ZMP label is (nearly) the state:
     /// at 0.1 s the reading is dominated by the motion's reaction and
     /// one-leg balance is not learned; at 0.2 s it is learned, but some
-    /// seeds still fall often after 1000 episodes; 0.3 s (75 physics steps)
+    /// seeds still fall often after 1000 episodes; 0.3 s (38 physics steps)
     /// learns reliably (measured in issue 3).
     pub control_interval_s: f64,
     /// Servo speed limit (rad/s): 59 rpm, the AX-12A's no-load speed. No
@@ -130,6 +130,10 @@ pub(crate) const MIN_FOOT_FORCE_N: f64 = 0.5;
 #[derive(Clone, Debug)]
 struct Layout {
     actuators: [usize; 18],
+    /// Each servo's `kv / kp` (s): how far ahead of the commanded position
+    /// its target is set, per rad/s the command moves, so that the servo's
+    /// damping does not hold back a commanded motion.
+    servo_lead_s: [f64; 18],
     joint_qpos: [usize; 18],
     joint_range: [[f64; 2]; 18],
     sensor_adr: [usize; 8],
@@ -148,6 +152,7 @@ impl Layout {
     fn resolve(model: &Model) -> Result<Layout, RobotError> {
         let mut layout = Layout {
             actuators: [0; 18],
+            servo_lead_s: [0.0; 18],
             joint_qpos: [0; 18],
             joint_range: [[0.0; 2]; 18],
             sensor_adr: [0; 8],
@@ -170,6 +175,8 @@ impl Layout {
                 )));
             }
             layout.actuators[i] = actuator;
+            let (kp, bias) = model.actuator_gain_bias(actuator);
+            layout.servo_lead_s[i] = if kp > 0.0 { -bias[2] / kp } else { 0.0 };
             layout.joint_qpos[i] = model.jnt_qposadr()[joint] as usize;
             layout.joint_range[i] = model
                 .jnt_range(joint)
@@ -238,6 +245,8 @@ pub struct Robot {
     config: RobotConfig,
     goal: Posture,
     command: Posture,
+    /// How fast each commanded position moved in the last step (rad/s).
+    command_rate: Posture,
     history: Vec<[f64; 8]>,
     history_next: usize,
     start_height: f64,
@@ -288,6 +297,7 @@ impl Robot {
             config,
             goal: HOME,
             command: HOME,
+            command_rate: [0.0; 18],
             history_next: 0,
             start_height: 0.0,
         };
@@ -331,6 +341,7 @@ impl Robot {
         self.place_at_start(&posture, stance);
         self.goal = posture;
         self.command = posture;
+        self.command_rate = [0.0; 18];
         self.write_ctrl();
         self.data.forward();
         self.start_height = self.torso_position()[2] - self.start_position()[2];
@@ -405,10 +416,10 @@ impl Robot {
 
     fn write_ctrl(&mut self) {
         let layout = Arc::clone(&self.layout);
-        let command = self.command;
+        let (command, rate) = (self.command, self.command_rate);
         let ctrl = self.data.ctrl_mut();
         for (i, &a) in layout.actuators.iter().enumerate() {
-            ctrl[a] = command[i];
+            ctrl[a] = command[i] + layout.servo_lead_s[i] * rate[i];
         }
     }
 
@@ -515,8 +526,16 @@ impl Robot {
             .moving_speed_rad_s
             .min(self.config.servo_max_speed_rad_s);
         let max_move = speed * self.timestep();
-        for (command, goal) in self.command.iter_mut().zip(&self.goal) {
-            *command += (goal - *command).clamp(-max_move, max_move);
+        let dt = self.timestep();
+        for ((command, rate), goal) in self
+            .command
+            .iter_mut()
+            .zip(&mut self.command_rate)
+            .zip(&self.goal)
+        {
+            let step = (goal - *command).clamp(-max_move, max_move);
+            *command += step;
+            *rate = step / dt;
         }
         self.write_ctrl();
         self.data.step()?;

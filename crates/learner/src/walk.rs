@@ -1,0 +1,307 @@
+//! The walking scenario (the paper's sections 4.2 to 4.4): the gait of
+//! [`robot::gait`], whose four single-support phases are balanced by the
+//! learned actions.
+//!
+//! In a learned phase the agent acts, one action per control interval,
+//! until the stance foot's ZMP lies in the phase's ideal region: the centre
+//! of the sole once the free foot is lifted (phases 2 and 5), the front end
+//! once it has swung ahead (phases 3 and 6), so that the weight is already
+//! moving toward the foot about to land. Then the paradigm motion carries
+//! the gait to the next learned phase, through the scripted weight transfer
+//! when the next phase stands on the other foot. The actions' posture
+//! changes add up within a stance and are kept while the free foot swings;
+//! the weight transfer returns to the key postures, so each stance starts
+//! afresh.
+//!
+//! A fall is the robot falling, or a stumble: a learned phase ending (its
+//! ideal region reached, or at once in the open-loop gait) while the free
+//! foot still carries [`FREE_FOOT_LOAD_FRACTION`] of the weight, so that
+//! the paradigm motion would drag or swing a loaded foot. The key postures
+//! lean the hips only part of the way over the stance foot
+//! ([`robot::gait::GAIT_LEAN_RAD`]): as a single-support phase begins the
+//! robot still rests partly on its free foot, and the balance actions must
+//! carry the weight over before the gait can go on.
+
+use crate::balance::FREE_FOOT_LOAD_FRACTION;
+use crate::episode::{Environment, Observation};
+use crate::{IdealRegion, StateEncoder};
+use robot::actions::{self, ActionAngles, JointAction, ACTION_COUNT};
+use robot::gait::{Gait, Phase};
+use robot::posture::Posture;
+use robot::{Robot, RobotError};
+use serde::{Deserialize, Serialize};
+
+/// Speed at which the paradigm motion moves its key postures (rad/s of
+/// the joint that moves most): slow enough that the servos, under their
+/// damping, keep up with it and the motion stays quasi-static.
+pub const PARADIGM_SPEED_RAD_S: f64 = 0.25;
+
+/// Rest after each key posture of the paradigm motion (s), for the sway to die.
+pub const PARADIGM_SETTLE_S: f64 = 0.3;
+
+/// What a walking episode achieved, beside the balance measures.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct WalkRecord {
+    /// Forward displacement of the torso (m).
+    pub distance_m: f64,
+    /// Gait cycles completed (weight transfers onto the right foot, phase 7).
+    pub cycles: usize,
+    /// Simulated time the episode took (s).
+    pub seconds: f64,
+    /// Largest tilt of the seesaw board (degrees; 0 without one).
+    pub max_board_tilt_deg: f64,
+}
+
+/// The scenario: the robot at rest in phase 2 of the first cycle, built
+/// once and cloned per episode.
+pub struct Walk {
+    gait: Gait,
+    start: Robot,
+    start_x: f64,
+    start_time: f64,
+    weight_n: f64,
+    encoder: StateEncoder,
+    actions: [JointAction; ACTION_COUNT],
+}
+
+/// The ideal region of a learned phase: the centre of the sole, or its
+/// front end once the free foot has swung ahead.
+pub fn ideal_region(phase: Phase) -> IdealRegion {
+    if phase.swung() {
+        IdealRegion::sole_front()
+    } else {
+        IdealRegion::sole_center()
+    }
+}
+
+impl Walk {
+    /// Settles `robot` (any scene) in `gait`'s phase 1 and carries it into phase 2.
+    ///
+    /// # Errors
+    /// The simulation fails, or the robot falls before the first action.
+    pub fn new(robot: &Robot, gait: Gait) -> Result<Walk, RobotError> {
+        let mut start = robot.clone();
+        start.reset_to(&gait.stance(), None)?;
+        start.wait(1.0)?;
+        let start_x = start.torso_position()[0];
+        let start_time = start.time();
+        let scenario = Walk {
+            gait,
+            start: start.clone(),
+            start_x,
+            start_time,
+            weight_n: robot.weight(),
+            encoder: StateEncoder {
+                phases: Phase::LEARNED.len(),
+            },
+            actions: actions::table(),
+        };
+        let mut episode = WalkEpisode {
+            robot: start,
+            scenario: &scenario,
+            phase: Phase::Start,
+            offset: [0.0; 7],
+            record: WalkRecord::default(),
+            first_cycle: true,
+            open_loop: false,
+            fell: false,
+        };
+        episode.enter(Phase::RightLift)?;
+        if episode.fell {
+            return Err(RobotError::Scene(
+                "the gait's first key postures do not stand: the robot falls before phase 2".into(),
+            ));
+        }
+        let start = episode.robot;
+        Ok(Walk { start, ..scenario })
+    }
+
+    /// The state encoder: one grid per learned phase.
+    pub fn encoder(&self) -> StateEncoder {
+        self.encoder
+    }
+
+    /// A fresh episode, at rest in phase 2. With `open_loop` the actions
+    /// are ignored and each learned phase ends after one control interval:
+    /// the scripted gait alone.
+    pub fn episode(&self, open_loop: bool) -> WalkEpisode<'_> {
+        WalkEpisode {
+            robot: self.start.clone(),
+            scenario: self,
+            phase: Phase::RightLift,
+            offset: [0.0; 7],
+            record: WalkRecord::default(),
+            first_cycle: true,
+            open_loop,
+            fell: false,
+        }
+    }
+}
+
+/// One walking episode.
+pub struct WalkEpisode<'a> {
+    /// The robot.
+    pub robot: Robot,
+    scenario: &'a Walk,
+    phase: Phase,
+    /// Sum of the action angles taken in the present stance, as applied
+    /// to the servos (degrees).
+    offset: ActionAngles,
+    record: WalkRecord,
+    first_cycle: bool,
+    open_loop: bool,
+    fell: bool,
+}
+
+impl WalkEpisode<'_> {
+    /// The present gait phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// What the episode has achieved so far.
+    pub fn record(&self) -> WalkRecord {
+        let mut record = self.record;
+        record.distance_m = self.robot.torso_position()[0] - self.scenario.start_x;
+        record.seconds = self.robot.time() - self.scenario.start_time;
+        record
+    }
+
+    fn note_tilt(&mut self) {
+        if let Some(tilt) = self.robot.seesaw_tilt_deg() {
+            self.record.max_board_tilt_deg = self.record.max_board_tilt_deg.max(tilt.abs());
+        }
+    }
+
+    /// Whether the free foot of a single-support phase carries weight.
+    fn free_foot_loaded(&self) -> bool {
+        let Some(stance) = self.phase.stance() else {
+            return false;
+        };
+        let forces = self.robot.forces();
+        let free = stance.other().sensor_offset();
+        forces[free..free + 4].iter().sum::<f64>()
+            > FREE_FOOT_LOAD_FRACTION * self.scenario.weight_n
+    }
+
+    /// One control interval, watching for a fall.
+    fn interval(&mut self) -> Result<(), RobotError> {
+        self.robot.step_control()?;
+        self.note_tilt();
+        self.fell |= self.robot.fallen();
+        Ok(())
+    }
+
+    /// Moves the goal to `target` at [`PARADIGM_SPEED_RAD_S`], then rests.
+    fn move_to(&mut self, target: &Posture) -> Result<(), RobotError> {
+        let from = *self.robot.goal();
+        let largest = from
+            .iter()
+            .zip(target)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let interval = self.robot.config().control_interval_s;
+        let steps = (largest / PARADIGM_SPEED_RAD_S / interval).ceil().max(1.0) as usize;
+        for k in 1..=steps {
+            let t = k as f64 / steps as f64;
+            let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
+            self.robot.set_goal(&goal);
+            self.interval()?;
+            if self.fell {
+                return Ok(());
+            }
+        }
+        let rest = (PARADIGM_SETTLE_S / interval).ceil() as usize;
+        for _ in 0..rest {
+            self.interval()?;
+        }
+        Ok(())
+    }
+
+    /// The paradigm motion into `phase`: its key postures, the stance's
+    /// action offset kept while the stance foot stays the same.
+    fn enter(&mut self, phase: Phase) -> Result<(), RobotError> {
+        let keys = self.scenario.gait.key_postures(phase, self.first_cycle);
+        let stance = self.phase.stance();
+        for (k, key) in keys.iter().enumerate() {
+            // A transfer keeps the offset while the free foot comes down,
+            // then returns to the pure key posture.
+            let keep = phase.stance() == stance || (phase.stance().is_none() && k == 0);
+            let target = match stance {
+                Some(_) if keep => actions::apply(key, &self.offset),
+                _ => *key,
+            };
+            self.move_to(&target)?;
+            if self.fell {
+                return Ok(());
+            }
+        }
+        if phase.stance() != stance {
+            self.offset = [0.0; 7];
+        }
+        if phase == Phase::ToRight {
+            self.record.cycles += 1;
+        }
+        if phase == Phase::LeftLift {
+            self.first_cycle = false;
+        }
+        self.phase = phase;
+        Ok(())
+    }
+}
+
+impl Environment for WalkEpisode<'_> {
+    fn observe(&self) -> Observation {
+        let learned = self.phase.learned_index().unwrap_or(0);
+        let region = ideal_region(self.phase);
+        let stance = self.phase.stance().unwrap_or(robot::Foot::Right);
+        let zmp = if self.fell {
+            None
+        } else {
+            self.robot.zmp(stance)
+        };
+        Observation {
+            state: zmp.map_or(self.scenario.encoder.fallen(), |z| {
+                self.scenario.encoder.encode(learned, &z)
+            }),
+            zmp,
+            region,
+        }
+    }
+
+    fn act(&mut self, action: usize) -> Result<Observation, RobotError> {
+        if !self.open_loop {
+            let stance = self.phase.stance().unwrap_or(robot::Foot::Right);
+            let step = actions::angles_for(&self.scenario.actions[action], stance);
+            for (sum, a) in self.offset.iter_mut().zip(step) {
+                *sum += a;
+            }
+            let goal = actions::apply(self.robot.goal(), &step);
+            self.robot.set_goal(&goal);
+        }
+        self.interval()?;
+        Ok(self.observe())
+    }
+
+    fn advance(&mut self, reached: &Observation) -> Result<Observation, RobotError> {
+        if reached.zmp.is_some() && (self.open_loop || reached.in_region()) {
+            if self.free_foot_loaded() {
+                self.fell = true;
+                return Ok(self.observe());
+            }
+            let mut next = self.phase.next();
+            while next.learned_index().is_none() && !self.fell {
+                self.enter(next)?;
+                next = next.next();
+            }
+            if !self.fell {
+                self.enter(next)?;
+            }
+        }
+        Ok(self.observe())
+    }
+
+    fn walk_record(&self) -> Option<WalkRecord> {
+        Some(self.record())
+    }
+}

@@ -1,0 +1,287 @@
+//! The quasi-static walking gait of the paper's Figure 9: its seven phases
+//! and the key postures the scripted "paradigm motion" moves through.
+//!
+//! Phases 2, 3, 5 and 6 stand on one foot and are where the balance actions
+//! are learned; phases 4 and 7 are the scripted double-support weight
+//! transfers. The sequence is 1, 2, ..., 7, then 2, ..., 7 again:
+//!
+//! | phase | support | key posture reached on entering it |
+//! |---|---|---|
+//! | 1 | both | [`Gait::stance`]: both feet under the hips, knees bent |
+//! | 2 | right | leaning toward the right foot, the left lifted where it was |
+//! | 3 | right | the left foot swung a step ahead of the right |
+//! | 4 | both | the left foot down; the hips carried forward over it, leaning left |
+//! | 5 | left | the right (rear) foot lifted |
+//! | 6 | left | the right foot swung a step ahead of the left |
+//! | 7 | both | the right foot down; the hips carried forward over it, leaning right |
+//!
+//! The postures come from the legs' kinematics alone ([`leg_pitch`]): feet
+//! placed, soles level, the legs leaning sideways toward the supporting
+//! foot by [`Gait::lean_rad`], which by default is well short of what
+//! would put the weight over that foot. The gait therefore walks only with
+//! balance actions that finish the weight shift (see the walk scenario in
+//! the learner crate for how a stumble is judged).
+
+use crate::posture::{Posture, Side, HOME};
+use crate::Foot;
+
+/// Thigh length, hip pitch to knee (m), as in `models/bioloid.xml`.
+pub const THIGH_M: f64 = 0.076;
+
+/// Shank length, knee to ankle (m).
+pub const SHANK_M: f64 = 0.076;
+
+/// Half the distance between the hips (m): how far sideways the hips move
+/// to stand over one foot.
+pub const HIP_HALF_SPACING_M: f64 = 0.037;
+
+/// The gait's key postures, as data: where the feet go and how the legs lean.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gait {
+    /// Height of the hip pitch axis above the ankle while walking (m):
+    /// lower than [`HOME`]'s so that a leg reaching a step ahead keeps its
+    /// knee bent.
+    pub height_m: f64,
+    /// How far each step carries a foot past the other (m); a gait cycle
+    /// (phases 2 to 7) moves the robot twice this far.
+    pub step_m: f64,
+    /// How high the free foot is lifted (m).
+    pub lift_m: f64,
+    /// Sideways lean of both legs toward the supporting foot (rad of hip
+    /// roll, the ankles rolling back to keep the soles level).
+    pub lean_rad: f64,
+}
+
+impl Default for Gait {
+    /// 0.14 m high, 3.5 cm steps, 2 cm lift, and a lean of 0.1 rad: the
+    /// hips 14 mm toward the supporting foot, well short of the 37 mm that
+    /// would put them over it ([`Gait::hips_over_foot_rad`]).
+    fn default() -> Gait {
+        Gait {
+            height_m: 0.14,
+            step_m: 0.035,
+            lift_m: 0.02,
+            lean_rad: 0.1,
+        }
+    }
+}
+
+/// The hip, knee and ankle pitch angles (rad) that put the ankle
+/// `forward_m` ahead of the hip pitch axis and `height_m` below it, sole
+/// level; the knee bends forward. Out of reach, the leg is straightened
+/// toward the point.
+pub fn leg_pitch(forward_m: f64, height_m: f64) -> [f64; 3] {
+    let reach = forward_m.hypot(height_m).min(THIGH_M + SHANK_M - 1e-9);
+    let cos_knee =
+        (reach * reach - THIGH_M * THIGH_M - SHANK_M * SHANK_M) / (2.0 * THIGH_M * SHANK_M);
+    let knee = cos_knee.clamp(-1.0, 1.0).acos();
+    // Positive pitch swings the leg backward: the hip-to-ankle line's angle.
+    let line = (-forward_m).atan2(height_m);
+    let hip = line - (SHANK_M * knee.sin()).atan2(THIGH_M + SHANK_M * knee.cos());
+    [hip, knee, -(hip + knee)]
+}
+
+/// One of the gait's seven phases (numbered as in the paper).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Phase {
+    /// Double support, feet together: the start.
+    Start = 1,
+    /// Right foot alone, the left lifted.
+    RightLift = 2,
+    /// Right foot alone, the left swung ahead.
+    RightSwing = 3,
+    /// Weight carried forward onto the left foot.
+    ToLeft = 4,
+    /// Left foot alone, the right lifted behind.
+    LeftLift = 5,
+    /// Left foot alone, the right swung ahead.
+    LeftSwing = 6,
+    /// Weight carried forward onto the right foot.
+    ToRight = 7,
+}
+
+impl Phase {
+    /// The four learned (single-support) phases, in order.
+    pub const LEARNED: [Phase; 4] = [
+        Phase::RightLift,
+        Phase::RightSwing,
+        Phase::LeftLift,
+        Phase::LeftSwing,
+    ];
+
+    /// The paper's number, 1 to 7.
+    pub fn number(self) -> usize {
+        self as usize
+    }
+
+    /// The phase after this one (7 is followed by 2).
+    pub fn next(self) -> Phase {
+        match self {
+            Phase::Start => Phase::RightLift,
+            Phase::RightLift => Phase::RightSwing,
+            Phase::RightSwing => Phase::ToLeft,
+            Phase::ToLeft => Phase::LeftLift,
+            Phase::LeftLift => Phase::LeftSwing,
+            Phase::LeftSwing => Phase::ToRight,
+            Phase::ToRight => Phase::RightLift,
+        }
+    }
+
+    /// The foot the robot stands on alone, in a single-support phase.
+    pub fn stance(self) -> Option<Foot> {
+        match self {
+            Phase::RightLift | Phase::RightSwing => Some(Foot::Right),
+            Phase::LeftLift | Phase::LeftSwing => Some(Foot::Left),
+            _ => None,
+        }
+    }
+
+    /// Position among [`Phase::LEARNED`], for a learned phase.
+    pub fn learned_index(self) -> Option<usize> {
+        Phase::LEARNED.iter().position(|&p| p == self)
+    }
+
+    /// Whether the free foot has been swung ahead (phases 3 and 6): the
+    /// phases whose ideal ZMP is the front end of the sole.
+    pub fn swung(self) -> bool {
+        matches!(self, Phase::RightSwing | Phase::LeftSwing)
+    }
+}
+
+impl Gait {
+    /// The lean that puts the hips right over the supporting foot.
+    pub fn hips_over_foot_rad(&self) -> f64 {
+        (HIP_HALF_SPACING_M / self.height_m).asin()
+    }
+
+    /// Phase 1's posture: [`HOME`]'s arms, both feet under the hips at
+    /// the walking height.
+    pub fn stance(&self) -> Posture {
+        let mut p = HOME;
+        for foot in Foot::BOTH {
+            set_leg(&mut p, foot, 0.0, self.height_m, 0.0);
+        }
+        p
+    }
+
+    fn lean_toward(&self, foot: Foot) -> f64 {
+        // Roll toward the left is positive: leaning over the right foot
+        // tilts the legs' tops to the right.
+        match foot {
+            Foot::Right => self.lean_rad,
+            Foot::Left => -self.lean_rad,
+        }
+    }
+
+    /// Both feet down, leaning toward `over`: that foot `over_forward_m`
+    /// ahead of the hips, the other `other_forward_m`.
+    pub fn double_support(&self, over: Foot, over_forward_m: f64, other_forward_m: f64) -> Posture {
+        let mut p = self.stance();
+        let lean = self.lean_toward(over);
+        set_leg(&mut p, over, over_forward_m, self.height_m, lean);
+        set_leg(&mut p, over.other(), other_forward_m, self.height_m, lean);
+        p
+    }
+
+    /// Leaning toward `stance`, its foot under the hips, the other foot
+    /// lifted at `free_forward_m` ahead of the hips, that leg hanging
+    /// straight down (no roll).
+    pub fn single_support(&self, stance: Foot, free_forward_m: f64) -> Posture {
+        let mut p = self.stance();
+        let lean = self.lean_toward(stance);
+        set_leg(&mut p, stance, 0.0, self.height_m, lean);
+        // The hips are lower by the stance leg's lean; the free sole clears
+        // the ground by the lift.
+        let free_height = self.height_m * lean.cos() - self.lift_m;
+        set_leg(&mut p, stance.other(), free_forward_m, free_height, 0.0);
+        p
+    }
+
+    /// The key postures the paradigm motion passes through, in order, to
+    /// enter `phase`. `first` is true for the first cycle's phase 2,
+    /// whose free foot starts beside the stance foot rather than behind it.
+    pub fn key_postures(&self, phase: Phase, first: bool) -> Vec<Posture> {
+        let step = self.step_m;
+        let behind = if first { 0.0 } else { -step };
+        match phase {
+            Phase::Start => vec![self.stance()],
+            Phase::RightLift => vec![
+                self.double_support(Foot::Right, 0.0, behind),
+                self.single_support(Foot::Right, behind),
+            ],
+            Phase::RightSwing => vec![self.single_support(Foot::Right, step)],
+            Phase::ToLeft => vec![
+                self.double_support(Foot::Right, 0.0, step),
+                self.double_support(Foot::Left, 0.0, -step),
+            ],
+            Phase::LeftLift => vec![self.single_support(Foot::Left, -step)],
+            Phase::LeftSwing => vec![self.single_support(Foot::Left, step)],
+            Phase::ToRight => vec![
+                self.double_support(Foot::Left, 0.0, step),
+                self.double_support(Foot::Right, 0.0, -step),
+            ],
+        }
+    }
+}
+
+fn set_leg(p: &mut Posture, foot: Foot, forward_m: f64, height_m: f64, roll: f64) {
+    let side = Side::of(foot);
+    let [hip, knee, ankle] = leg_pitch(forward_m, height_m);
+    p[side.hip_pitch] = hip;
+    p[side.knee] = knee;
+    p[side.ankle_pitch] = ankle;
+    p[side.hip_roll] = roll;
+    p[side.ankle_roll] = -roll;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Where `leg_pitch`'s angles put the ankle: (forward, below).
+    fn ankle(angles: [f64; 3]) -> (f64, f64) {
+        let [hip, knee, _] = angles;
+        let forward = -THIGH_M * hip.sin() - SHANK_M * (hip + knee).sin();
+        let below = THIGH_M * hip.cos() + SHANK_M * (hip + knee).cos();
+        (forward, below)
+    }
+
+    #[test]
+    fn leg_pitch_reaches_the_point_with_the_sole_level() {
+        for (forward, height) in [(0.0, 0.14), (0.035, 0.14), (-0.035, 0.12), (0.0, 0.147)] {
+            let angles = leg_pitch(forward, height);
+            let (f, b) = ankle(angles);
+            assert!((f - forward).abs() < 1e-9 && (b - height).abs() < 1e-9);
+            assert!(angles[1] > 0.0, "the knee bends forward");
+            assert!((angles.iter().sum::<f64>()).abs() < 1e-12, "sole level");
+        }
+        // HOME's legs are the gait's stance at HOME's height.
+        let home_height = 2.0 * THIGH_M * 0.25f64.cos();
+        let gait = Gait {
+            height_m: home_height,
+            ..Gait::default()
+        };
+        for (a, b) in gait.stance().iter().zip(&HOME) {
+            assert!((a - b).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn the_phases_cycle_two_to_seven_and_mirror() {
+        let mut phase = Phase::Start;
+        let mut seen = vec![];
+        for _ in 0..13 {
+            seen.push(phase.number());
+            phase = phase.next();
+        }
+        assert_eq!(seen, [1, 2, 3, 4, 5, 6, 7, 2, 3, 4, 5, 6, 7]);
+        let gait = Gait::default();
+        let mirror = crate::posture::mirror;
+        assert_eq!(
+            mirror(&gait.single_support(Foot::Right, gait.step_m)),
+            gait.single_support(Foot::Left, gait.step_m)
+        );
+        assert_eq!(mirror(&gait.stance()), gait.stance());
+    }
+}
