@@ -184,19 +184,45 @@ pub fn zmp_scatter(
 /// Episodes of the moving average in the learning curve.
 const SMOOTHING: usize = 20;
 
-/// The learning curve over seeds: actions until the ZMP first reaches the
-/// centre, and the fall rate, each a moving average over 20 episodes, mean
-/// over seeds with the band between the lowest and the highest seed.
+/// How one panel of [`learning_curve`] reads an episode (`max_steps` given).
+pub type Measure = fn(&EpisodeRecord, usize) -> f64;
+
+/// Actions until the ZMP first reached the ideal region (the step limit if never).
+pub const TO_CENTER: (&str, Measure) = ("actions to reach the centre", |r, max_steps| {
+    r.steps_to_center.unwrap_or(max_steps) as f64
+});
+
+/// 1 for an episode that ended in a fall.
+pub const FELL: (&str, Measure) = ("falls (fraction of episodes)", |r, _| {
+    if r.fell {
+        1.0
+    } else {
+        0.0
+    }
+});
+
+/// Actions taken before the episode ended.
+pub const SURVIVED: (&str, Measure) = ("actions survived", |r, _| r.steps as f64);
+
+/// Forward distance walked (m).
+pub const DISTANCE: (&str, Measure) = ("walking distance (m)", |r, _| {
+    r.walk.map_or(0.0, |w| w.distance_m)
+});
+
+/// The learning curve: one panel per measure, each the mean over seeds of
+/// its moving average and the range over seeds, against the episode.
 pub fn learning_curve(
     path: &Path,
     title: &str,
     runs: &[&[EpisodeRecord]],
     max_steps: usize,
+    measures: &[(&str, Measure)],
 ) -> Result<()> {
     register_font()?;
-    let root = BitMapBackend::new(path, (900, 700)).into_drawing_area();
+    let height = 350 * measures.len() as u32;
+    let root = BitMapBackend::new(path, (900, height)).into_drawing_area();
     root.fill(&WHITE)?;
-    let (top, bottom) = root.split_vertically(350);
+    let areas = root.split_evenly((measures.len(), 1));
     let episodes = runs.iter().map(|r| r.len()).min().unwrap_or(0);
     let smooth = |values: Vec<f64>| -> Vec<f64> {
         (0..values.len())
@@ -206,19 +232,7 @@ pub fn learning_curve(
             })
             .collect()
     };
-    type Measure = fn(&EpisodeRecord, usize) -> f64;
-    let to_center: Measure = |r, max_steps| r.steps_to_center.unwrap_or(max_steps) as f64;
-    let fell: Measure = |r, _| if r.fell { 1.0 } else { 0.0 };
-    let panels = [
-        (
-            &top,
-            "actions to reach the centre",
-            max_steps as f64,
-            to_center,
-        ),
-        (&bottom, "falls (fraction of episodes)", 1.0, fell),
-    ];
-    for (i, (area, label, y_max, value)) in panels.into_iter().enumerate() {
+    for (i, (area, &(label, value))) in areas.iter().zip(measures).enumerate() {
         let curves: Vec<Vec<f64>> = runs
             .iter()
             .map(|run| {
@@ -240,12 +254,15 @@ pub fn learning_curve(
                 )
             })
             .collect();
+        let top = curves.iter().flatten().fold(0.0f64, |m, &v| m.max(v));
+        let y_max = if top > 0.0 { top * 1.05 } else { 1.0 };
+        let y_min = curves.iter().flatten().fold(0.0f64, |m, &v| m.min(v)) * 1.05;
         let mut chart = ChartBuilder::on(area)
             .caption(if i == 0 { title } else { "" }, ("sans-serif", 18))
             .margin(12)
             .x_label_area_size(35)
             .y_label_area_size(55)
-            .build_cartesian_2d(0.0..episodes.max(1) as f64, 0.0..y_max)?;
+            .build_cartesian_2d(0.0..episodes.max(1) as f64, y_min..y_max)?;
         chart
             .configure_mesh()
             .x_desc("episode")

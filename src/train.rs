@@ -6,11 +6,12 @@ use crate::commands::{model_files, print};
 use crate::plots;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use learner::balance::Balance;
 use learner::config::{RewardKind, Scenario, TrainConfig};
 use learner::episode::{EpisodeRecord, Metrics, Policy};
 use learner::qfile::{write_atomic, QFile};
+use learner::task::Task;
 use learner::train::{run_policy, train_seed, SeedRun};
+use learner::walk::{episodes_to_stable, WalkMetrics};
 use rayon::prelude::*;
 use robot::{Robot, Terrain};
 use serde::{Deserialize, Serialize};
@@ -20,6 +21,9 @@ use std::time::Instant;
 
 /// Episodes the summary's windows span (the paper's "last 100").
 const WINDOW: usize = 100;
+
+/// Falls a window may have for walking to count as stable: 2%.
+const STABLE_FALLS: usize = 2;
 
 /// Options of `biped train`: flags override `--config`, which overrides the defaults.
 #[derive(clap::Args)]
@@ -36,7 +40,7 @@ pub struct TrainArgs {
     /// Worker threads (default: every core). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
-    /// Task: balance.
+    /// Task: balance (one leg) or walk (the gait).
     #[arg(long)]
     scenario: Option<String>,
     /// Reward: discrete (eq. 3) or continuous (eq. 4).
@@ -79,22 +83,39 @@ pub struct TrainArgs {
 }
 
 impl TrainArgs {
-    /// Defaults, then the file, then the flags; validated.
+    /// The scenario's and reward's defaults, then the file, then the
+    /// flags; validated.
     fn resolve(&self) -> Result<TrainConfig> {
-        let mut config = match &self.config {
+        let file: toml::Table = match &self.config {
             Some(path) => {
                 let text = std::fs::read_to_string(path)
                     .with_context(|| format!("reading {}", path.display()))?;
                 toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
             }
-            None => TrainConfig::default(),
+            None => toml::Table::new(),
         };
-        if let Some(s) = &self.scenario {
-            config.scenario = s.parse::<Scenario>().map_err(anyhow::Error::msg)?;
-        }
-        if let Some(r) = &self.reward {
-            config.reward = r.parse::<RewardKind>().map_err(anyhow::Error::msg)?;
-        }
+        let named = |flag: &Option<String>, key: &str| -> Option<String> {
+            flag.clone()
+                .or_else(|| file.get(key).and_then(|v| v.as_str()).map(String::from))
+        };
+        let scenario = named(&self.scenario, "scenario")
+            .map_or(Ok(Scenario::Balance), |s| s.parse::<Scenario>())
+            .map_err(anyhow::Error::msg)?;
+        let reward = named(&self.reward, "reward")
+            .map_or(Ok(RewardKind::Continuous), |s| s.parse::<RewardKind>())
+            .map_err(anyhow::Error::msg)?;
+        let mut merged = toml::Table::try_from(TrainConfig::defaults_for(scenario, reward))
+            .context("serialising the defaults")?;
+        overlay(&mut merged, file);
+        let source = self
+            .config
+            .as_ref()
+            .map_or("the defaults".to_string(), |p| p.display().to_string());
+        let mut config: TrainConfig = merged
+            .try_into()
+            .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+        config.scenario = scenario;
+        config.reward = reward;
         macro_rules! set {
             ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };
         }
@@ -107,9 +128,21 @@ impl TrainArgs {
         config.validate()?;
         if let Some(path) = &config.init_q {
             // Refused before anything is written.
-            QFile::load(path, &learner::StateEncoder { phases: 1 }).context("--init-q")?;
+            QFile::load(path, &config.encoder()).context("--init-q")?;
         }
         Ok(config)
+    }
+}
+
+/// Puts `over`'s keys into `base`, table into table.
+fn overlay(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(inner)), toml::Value::Table(more)) => overlay(inner, more),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
     }
 }
 
@@ -120,6 +153,9 @@ struct Checkpoint {
     records: Vec<EpisodeRecord>,
     /// The random policy on the last window's episodes, once learning is done.
     random: Option<Vec<EpisodeRecord>>,
+    /// The walking gait without balance actions on the same episodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    open_loop: Option<Vec<EpisodeRecord>>,
 }
 
 /// The files of a run directory.
@@ -185,7 +221,7 @@ impl RunDir {
             .with_context(|| format!("writing {}", stored.display()))
     }
 
-    fn load_checkpoint(&self, seed: u64, scenario: &Balance) -> Result<Option<Checkpoint>> {
+    fn load_checkpoint(&self, seed: u64, scenario: &Task) -> Result<Option<Checkpoint>> {
         let path = self.checkpoint(seed);
         if !path.exists() {
             return Ok(None);
@@ -202,13 +238,15 @@ impl RunDir {
         let qtable = QFile::parse(&table.to_string(), &name, &scenario.encoder())?;
         let records = serde_json::from_value(value["records"].take());
         let random = serde_json::from_value(value["random"].take());
-        let (Ok(records), Ok(random)) = (records, random) else {
+        let open_loop = serde_json::from_value(value["open_loop"].take());
+        let (Ok(records), Ok(random), Ok(open_loop)) = (records, random, open_loop) else {
             bail!("{name}: not a complete checkpoint (its episodes are unreadable)");
         };
         Ok(Some(Checkpoint {
             qtable,
             records,
             random,
+            open_loop,
         }))
     }
 
@@ -246,10 +284,10 @@ fn differing_fields(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
 }
 
 /// Builds the scenario's robot and start states.
-fn scenario_for(config: &TrainConfig) -> Result<Balance> {
+fn scenario_for(config: &TrainConfig) -> Result<Task> {
     let terrain: Terrain = config.terrain.parse().map_err(anyhow::Error::msg)?;
     let robot = Robot::load(&model_files(), &terrain, config.robot.clone())?;
-    Ok(Balance::new(&robot)?)
+    Ok(Task::new(config, &robot)?)
 }
 
 /// The episodes of the last window of a run of `episodes`.
@@ -259,11 +297,7 @@ fn last_window(episodes: usize) -> std::ops::Range<usize> {
 
 /// The random policy on the seed's last window of episodes (its start
 /// postures are those the learner met there).
-fn random_baseline(
-    scenario: &Balance,
-    config: &TrainConfig,
-    seed: u64,
-) -> Result<Vec<EpisodeRecord>> {
+fn random_baseline(scenario: &Task, config: &TrainConfig, seed: u64) -> Result<Vec<EpisodeRecord>> {
     let unused = learner::QTable::zeros(
         scenario.encoder().state_count(),
         robot::actions::ACTION_COUNT,
@@ -275,11 +309,38 @@ fn random_baseline(
         config,
         seed,
         last_window(config.episodes),
+        false,
     )?)
 }
 
+/// The walking gait without balance actions on the seed's last window of
+/// episodes; nothing for balance.
+fn open_loop_baseline(
+    scenario: &Task,
+    config: &TrainConfig,
+    seed: u64,
+) -> Result<Option<Vec<EpisodeRecord>>> {
+    if scenario.balance().is_some() {
+        return Ok(None);
+    }
+    let unused = learner::QTable::zeros(
+        scenario.encoder().state_count(),
+        robot::actions::ACTION_COUNT,
+    );
+    let records = run_policy(
+        scenario,
+        &unused,
+        Policy::Random,
+        config,
+        seed,
+        last_window(config.episodes),
+        true,
+    )?;
+    Ok(Some(records))
+}
+
 /// A seed's run before its first episode: zeros, or the `init_q` table.
-fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Balance) -> Result<SeedRun> {
+fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Task) -> Result<SeedRun> {
     let mut run = SeedRun::new(seed, scenario);
     if let Some(path) = &config.init_q {
         run.table = QFile::load(path, &scenario.encoder())
@@ -300,18 +361,20 @@ fn run_seed(
     let scenario = scenario_for(config)?;
     let encoder = scenario.encoder();
     let mut run = fresh_run(config, seed, &scenario)?;
-    let mut random = None;
+    let (mut random, mut open_loop) = (None, None);
     if let Some(checkpoint) = dir.load_checkpoint(seed, &scenario)? {
         run.table = checkpoint.qtable.table();
         run.records = checkpoint.records;
         random = checkpoint.random;
+        open_loop = checkpoint.open_loop;
     }
     bar.inc(run.records.len() as u64 + random.as_ref().map_or(0, |r| r.len() as u64));
     let mut actions = 0;
-    let checkpoint = |run: &SeedRun, random: Option<Vec<EpisodeRecord>>| Checkpoint {
+    let checkpoint = |run: &SeedRun, random, open_loop| Checkpoint {
         qtable: QFile::new(&run.table, &encoder, config, run.seed, run.records.len()),
         records: run.records.clone(),
         random,
+        open_loop,
     };
     train_seed(
         &scenario,
@@ -322,7 +385,7 @@ fn run_seed(
             bar.inc(1);
             actions += run.records.last().map_or(0, |r| r.steps);
             if run.records.len() % config.checkpoint_every == 0 {
-                dir.save_checkpoint(&checkpoint(run, None))?;
+                dir.save_checkpoint(&checkpoint(run, None, None))?;
             }
             Ok(())
         },
@@ -336,7 +399,10 @@ fn run_seed(
             records
         }
     };
-    let done = checkpoint(&run, Some(random));
+    if open_loop.is_none() {
+        open_loop = open_loop_baseline(&scenario, config, seed)?;
+    }
+    let done = checkpoint(&run, Some(random), open_loop);
     dir.save_checkpoint(&done)?;
     done.qtable.save(&dir.qtable(seed))?;
     Ok((done, actions))
@@ -353,10 +419,13 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
         );
     }
     let seed = config.first_seed;
-    let scenario = scenario_for(config)?;
-    let encoder = scenario.encoder();
-    let mut run = fresh_run(config, seed, &scenario)?;
-    if let Some(checkpoint) = dir.load_checkpoint(seed, &scenario)? {
+    let task = scenario_for(config)?;
+    let Some(scenario) = task.balance() else {
+        bail!("--backend hardware: the robot learns the balance scenario only (walking runs in simulation)");
+    };
+    let encoder = task.encoder();
+    let mut run = fresh_run(config, seed, &task)?;
+    if let Some(checkpoint) = dir.load_checkpoint(seed, &task)? {
         run.table = checkpoint.qtable.table();
         run.records = checkpoint.records;
     }
@@ -391,6 +460,7 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
             qtable,
             records: run.records.clone(),
             random: None,
+            open_loop: None,
         })?;
         eprintln!(
             "episode {episode}: {} actions{}",
@@ -405,11 +475,12 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
         }
     }
     // The baseline runs in simulation, on the same start postures.
-    let random = random_baseline(&scenario, config, seed)?;
+    let random = random_baseline(&task, config, seed)?;
     let done = Checkpoint {
         qtable: QFile::new(&run.table, &encoder, config, seed, run.records.len()),
         records: run.records,
         random: Some(random),
+        open_loop: None,
     };
     dir.save_checkpoint(&done)?;
     done.qtable.save(&dir.qtable(seed))?;
@@ -483,18 +554,36 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         dir.0.display()
     );
     println!("  summary: {}", dir.file("summary.json").display());
-    for figure in FIGURES {
+    for figure in figures(config.scenario) {
         println!("  figure:  {}", dir.file(figure).display());
     }
     Ok(())
 }
 
-/// The PNG files `biped train` writes.
-const FIGURES: [&str; 3] = [
-    "zmp_all_episodes.png",
-    "zmp_last_5_episodes.png",
-    "learning_curve.png",
-];
+/// The PNG files `biped train` writes for a scenario.
+fn figures(scenario: Scenario) -> &'static [&'static str] {
+    match scenario {
+        Scenario::Balance => &[
+            "zmp_all_episodes.png",
+            "zmp_last_5_episodes.png",
+            "learning_curve.png",
+        ],
+        Scenario::Walk => &["learning_curve.png"],
+    }
+}
+
+/// The walking measures of one seed's window, keyed as in summary.json.
+fn walk_json(records: &[EpisodeRecord]) -> Value {
+    match WalkMetrics::of(records) {
+        Some(w) => json!({
+            "distance_last_100_m": w.distance_m,
+            "speed_m_per_min": w.speed_m_per_min,
+            "cycles_last_100": w.cycles,
+            "max_board_tilt_deg": w.max_board_tilt_deg,
+        }),
+        None => json!({}),
+    }
+}
 
 /// The summary metrics of one window of records.
 fn window_json(metrics: &Metrics, suffix: &str) -> Value {
@@ -542,34 +631,51 @@ fn write_outputs(
     let steps = config.max_steps;
     let first = 0..WINDOW.min(config.episodes);
     let last = last_window(config.episodes);
+    let walking = config.scenario == Scenario::Walk;
     let per_seed: Vec<Value> = runs
         .iter()
         .map(|run| {
             let records = &run.records;
-            merge(
+            let mut row = merge(
                 merge(
                     json!({"seed": run.qtable.seed}),
                     window_json(&Metrics::of(&records[last.clone()], steps), "last_100"),
                 ),
                 window_json(&Metrics::of(&records[first.clone()], steps), "first_100"),
-            )
+            );
+            if walking {
+                row = merge(row, walk_json(&records[last.clone()]));
+                row = merge(
+                    row,
+                    json!({"episodes_to_stable": episodes_to_stable(records, WINDOW, STABLE_FALLS)}),
+                );
+            }
+            row
         })
         .collect();
+    let baseline = |records: Option<&[EpisodeRecord]>, seed: u64| {
+        let records = records.unwrap_or_default();
+        merge(
+            merge(
+                json!({"seed": seed}),
+                window_json(&Metrics::of(records, steps), "last_100"),
+            ),
+            walk_json(records),
+        )
+    };
     let random: Vec<Value> = runs
         .iter()
-        .map(|run| {
-            let records = run.random.as_deref().unwrap_or_default();
-            merge(
-                json!({"seed": run.qtable.seed}),
-                window_json(&Metrics::of(records, steps), "last_100"),
-            )
-        })
+        .map(|run| baseline(run.random.as_deref(), run.qtable.seed))
+        .collect();
+    let open_loop: Vec<Value> = runs
+        .iter()
+        .map(|run| baseline(run.open_loop.as_deref(), run.qtable.seed))
         .collect();
     let max_falls = per_seed
         .iter()
         .filter_map(|s| s["falls_last_100"].as_u64())
         .max();
-    let summary = json!({
+    let mut summary = json!({
         "scenario": config.scenario.to_string(),
         "reward": config.reward.to_string(),
         "terrain": config.terrain,
@@ -585,16 +691,32 @@ fn write_outputs(
         "random_policy": merge(mean_of(&random), json!({"per_seed": random})),
         "per_seed": per_seed,
     });
+    if walking {
+        let stable = per_seed
+            .iter()
+            .filter(|s| s["episodes_to_stable"].is_u64())
+            .count();
+        summary["mean"]["seeds_stable"] = json!(stable);
+        summary["stable_window"] = json!({"episodes": WINDOW, "falls_at_most": STABLE_FALLS});
+        summary["open_loop"] = merge(mean_of(&open_loop), json!({"per_seed": open_loop}));
+    }
     write_atomic(
         &dir.file("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
-    let mut csv =
-        String::from("seed,episode,start,steps,fell,return,steps_to_center,stay_fraction\n");
+    let mut csv = String::from(
+        "seed,episode,start,steps,fell,return,steps_to_center,stay_fraction,distance_m,cycles,seconds,max_board_tilt_deg\n",
+    );
     for run in runs {
         for (episode, r) in run.records.iter().enumerate() {
+            let walk = r.walk.map_or(",,,".into(), |w| {
+                format!(
+                    "{},{},{},{}",
+                    w.distance_m, w.cycles, w.seconds, w.max_board_tilt_deg
+                )
+            });
             csv += &format!(
-                "{},{episode},{},{},{},{},{},{}\n",
+                "{},{episode},{},{},{},{},{},{},{walk}\n",
                 run.qtable.seed,
                 r.start,
                 r.steps,
@@ -628,6 +750,23 @@ fn write_outputs(
     } else {
         String::new()
     };
+    let curves: Vec<&[EpisodeRecord]> = runs.iter().map(|r| r.records.as_slice()).collect();
+    if walking {
+        // The paper's Figures 19 and 20 (plain) or 22 and 23 (seesaw).
+        plots::learning_curve(
+            &dir.file("learning_curve.png"),
+            &format!(
+                "Walking on {}, {} reward{payload}: {} seeds",
+                config.terrain,
+                config.reward,
+                runs.len()
+            ),
+            &curves,
+            steps,
+            &[plots::SURVIVED, plots::FELL, plots::DISTANCE],
+        )?;
+        return Ok(());
+    }
     let (all_fig, last_fig) = if config.robot.payload_kg > 0.0 {
         (17, 18)
     } else {
@@ -635,7 +774,7 @@ fn write_outputs(
     };
     let episodes = &shown.records;
     plots::zmp_scatter(
-        &dir.file(FIGURES[0]),
+        &dir.file("zmp_all_episodes.png"),
         &format!(
             "ZMP over all {} episodes, seed {}{payload} (paper Fig. {all_fig})",
             episodes.len(),
@@ -646,7 +785,7 @@ fn write_outputs(
     )?;
     let tail = &episodes[episodes.len().saturating_sub(5)..];
     plots::zmp_scatter(
-        &dir.file(FIGURES[1]),
+        &dir.file("zmp_last_5_episodes.png"),
         &format!(
             "ZMP in the last {} episodes, seed {}{payload} (paper Fig. {last_fig})",
             tail.len(),
@@ -655,9 +794,8 @@ fn write_outputs(
         tail,
         true,
     )?;
-    let curves: Vec<&[EpisodeRecord]> = runs.iter().map(|r| r.records.as_slice()).collect();
     plots::learning_curve(
-        &dir.file(FIGURES[2]),
+        &dir.file("learning_curve.png"),
         &format!(
             "One-leg balance, {} reward{payload}: {} seeds",
             config.reward,
@@ -665,6 +803,7 @@ fn write_outputs(
         ),
         &curves,
         steps,
+        &[plots::TO_CENTER, plots::FELL],
     )?;
     Ok(())
 }
@@ -687,6 +826,9 @@ pub struct EvalArgs {
     /// Mass carried on the torso's back (default: the table's).
     #[arg(long, allow_negative_numbers = true)]
     payload_kg: Option<f64>,
+    /// Actions per episode at most (default: the table's).
+    #[arg(long)]
+    steps: Option<usize>,
     /// Machine-readable output (JSON on stdout).
     #[arg(long)]
     json: bool,
@@ -713,9 +855,12 @@ enum BackendArg {
 fn eval_on_hardware(
     args: &EvalArgs,
     config: &TrainConfig,
-    scenario: &Balance,
+    task: &Task,
     table: &learner::QTable,
 ) -> Result<Vec<EpisodeRecord>> {
+    let Some(scenario) = task.balance() else {
+        bail!("--backend hardware: the robot runs the balance scenario only (walking runs in simulation)");
+    };
     let mut robot = args.link.connect(config.robot.control_interval_s)?;
     let mut records = Vec::new();
     for episode in 0..args.episodes {
@@ -752,9 +897,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes 0: expected at least one episode");
     }
-    // The spaces do not depend on the terrain, so any scenario checks the file.
-    let probe = learner::StateEncoder { phases: 1 };
-    let file = QFile::load(&args.q, &probe)?;
+    let file = QFile::load_any(&args.q)?;
     let mut config = file.config.clone();
     if let Some(t) = &args.terrain {
         config.terrain = t.clone();
@@ -762,7 +905,15 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     if let Some(p) = args.payload_kg {
         config.robot.payload_kg = p;
     }
+    if let Some(n) = args.steps {
+        config.max_steps = n;
+    }
     config.validate()?;
+    // A greedy walk is the same every time: one episode tells it all.
+    let episodes = match config.scenario {
+        Scenario::Balance => args.episodes,
+        Scenario::Walk => 1,
+    };
     let scenario = scenario_for(&config)?;
     let table = file.table();
     let greedy = match args.backend {
@@ -772,7 +923,8 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             Policy::Greedy,
             &config,
             args.seed,
-            0..args.episodes,
+            0..episodes,
+            false,
         )?,
         BackendArg::Hardware => eval_on_hardware(args, &config, &scenario, &table)?,
     };
@@ -784,12 +936,13 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         &config,
         args.seed,
         0..greedy.len(),
+        false,
     )?;
     let (g, r) = (
         Metrics::of(&greedy, config.max_steps),
         Metrics::of(&random, config.max_steps),
     );
-    let value = json!({
+    let mut value = json!({
         "q": args.q,
         "scenario": config.scenario.to_string(),
         "terrain": config.terrain,
@@ -800,6 +953,27 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         "greedy_episodes": greedy,
         "random_policy": window_json(&r, "all"),
     });
+    if let (Some(walked), Some(w)) = (greedy.first(), WalkMetrics::of(&greedy)) {
+        value["steps"] = json!(walked.steps);
+        value["fell"] = json!(walked.fell);
+        value["distance_m"] = json!(w.distance_m);
+        value["speed_m_per_min"] = json!(w.speed_m_per_min);
+        value["max_board_tilt_deg"] = json!(w.max_board_tilt_deg);
+        value["random_policy"] = merge(value["random_policy"].take(), walk_json(&random));
+        print(args.json, &value, || {
+            format!(
+                "walked greedily on {} for {} actions{}: {:.3} m at {:.2} m/min, seesaw tilt up to {:.1} deg\nrandom policy: {:.3} m",
+                config.terrain,
+                walked.steps,
+                if walked.fell { " and fell" } else { " without a fall" },
+                w.distance_m,
+                w.speed_m_per_min,
+                w.max_board_tilt_deg,
+                WalkMetrics::of(&random).map_or(0.0, |m| m.distance_m)
+            )
+        });
+        return Ok(());
+    }
     print(args.json, &value, || {
         let stay = |m: &Metrics| m.stay_fraction.map_or("-".into(), |s| format!("{s:.3}"));
         format!(

@@ -349,3 +349,115 @@ fn init_q_starts_learning_from_a_saved_table() {
         "broken.json",
     );
 }
+
+#[test]
+fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table() {
+    let dir = scratch("walk");
+    let plain = dir.join("plain");
+    let short = ["--scenario", "walk", "--episodes", "12", "--seeds", "1"];
+    succeeds(&[&["train", "--out", plain.to_str().unwrap()][..], &short[..]].concat());
+    let summary: Value = serde_json::from_str(&read(&plain.join("summary.json"))).unwrap();
+    assert_eq!(summary["scenario"], "walk");
+    let seed = &summary["per_seed"][0];
+    for key in [
+        "episodes_to_stable",
+        "distance_last_100_m",
+        "speed_m_per_min",
+    ] {
+        assert!(seed.get(key).is_some(), "per_seed lacks {key}: {seed}");
+    }
+    // Without balance actions the gait stumbles in every episode.
+    let open = &summary["open_loop"];
+    assert_eq!(open["falls_last_100"].as_f64(), Some(12.0), "{open}");
+    let config = read(&plain.join("config.toml"));
+    assert!(config.contains("temperature = 500.0"), "{config}");
+    assert!(config.contains("[gait]"), "{config}");
+
+    let q = plain.join("qtables").join("seed-0000.json");
+    let eval: Value = serde_json::from_slice(
+        &succeeds(&[
+            "eval",
+            "--q",
+            q.to_str().unwrap(),
+            "--terrain",
+            "seesaw",
+            "--steps",
+            "10",
+            "--json",
+        ])
+        .stdout,
+    )
+    .unwrap();
+    for key in [
+        "steps",
+        "fell",
+        "distance_m",
+        "speed_m_per_min",
+        "max_board_tilt_deg",
+    ] {
+        assert!(eval.get(key).is_some(), "eval lacks {key}: {eval}");
+    }
+    assert!(eval["steps"].as_u64().unwrap() <= 10);
+
+    // The seesaw from the plain's table, and from zeros: different tables.
+    let table = |run: &Path| -> Value {
+        serde_json::from_str::<Value>(&read(&run.join("qtables").join("seed-0000.json"))).unwrap()
+            ["values"]
+            .clone()
+    };
+    let seesaw = ["--terrain", "seesaw", "--episodes", "2"];
+    let from_plain = dir.join("from-plain");
+    let from_zero = dir.join("from-zero");
+    let base = ["--scenario", "walk", "--seeds", "1"];
+    succeeds(
+        &[
+            &[
+                "train",
+                "--out",
+                from_plain.to_str().unwrap(),
+                "--init-q",
+                q.to_str().unwrap(),
+            ][..],
+            &base[..],
+            &seesaw[..],
+        ]
+        .concat(),
+    );
+    succeeds(
+        &[
+            &["train", "--out", from_zero.to_str().unwrap()][..],
+            &base[..],
+            &seesaw[..],
+        ]
+        .concat(),
+    );
+    assert_ne!(table(&from_plain), table(&from_zero));
+    // A balance table is refused as a walking start, naming the file.
+    let balance = dir.join("balance");
+    succeeds(&[
+        "train",
+        "--out",
+        balance.to_str().unwrap(),
+        "--episodes",
+        "1",
+        "--max-steps",
+        "2",
+        "--seeds",
+        "1",
+    ]);
+    let balance_q = balance.join("qtables").join("seed-0000.json");
+    fails_naming(
+        &[
+            &[
+                "train",
+                "--out",
+                dir.join("bad").to_str().unwrap(),
+                "--init-q",
+                balance_q.to_str().unwrap(),
+            ][..],
+            &base[..],
+        ]
+        .concat(),
+        "seed-0000.json",
+    );
+}

@@ -2,6 +2,7 @@
 //! line, and its validation.
 
 use crate::{Exploration, Reward};
+use robot::gait::Gait;
 use robot::{RobotConfig, Terrain};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -13,6 +14,8 @@ use std::str::FromStr;
 pub enum Scenario {
     /// Balance on one leg (the paper's section 4.1).
     Balance,
+    /// Walk the gait, balancing its single-support phases (sections 4.2 to 4.4).
+    Walk,
 }
 
 /// Which reward of the paper.
@@ -59,7 +62,7 @@ macro_rules! named_enum {
     };
 }
 
-named_enum!(Scenario, "scenario", "balance" => Scenario::Balance);
+named_enum!(Scenario, "scenario", "balance" => Scenario::Balance, "walk" => Scenario::Walk);
 named_enum!(RewardKind, "reward", "discrete" => RewardKind::Discrete, "continuous" => RewardKind::Continuous);
 named_enum!(ExplorationKind, "exploration", "constant" => ExplorationKind::Constant, "logistic" => ExplorationKind::Logistic);
 
@@ -105,6 +108,8 @@ pub struct TrainConfig {
     pub init_q: Option<std::path::PathBuf>,
     /// The simulated robot.
     pub robot: RobotConfig,
+    /// The walking gait's key postures (the walk scenario).
+    pub gait: Gait,
 }
 
 impl Default for TrainConfig {
@@ -126,6 +131,34 @@ impl Default for TrainConfig {
             checkpoint_every: 50,
             init_q: None,
             robot: RobotConfig::default(),
+            gait: Gait::default(),
+        }
+    }
+}
+
+impl TrainConfig {
+    /// The defaults for a scenario and reward: the paper's Table 1 for
+    /// balance; for walking its Table 2: 3000 episodes, a constant epsilon
+    /// of 0.05 with the discrete reward and eq. (5) with T = 500 with the
+    /// continuous one.
+    pub fn defaults_for(scenario: Scenario, reward: RewardKind) -> TrainConfig {
+        let balance = TrainConfig {
+            scenario,
+            reward,
+            ..TrainConfig::default()
+        };
+        match scenario {
+            Scenario::Balance => balance,
+            Scenario::Walk => TrainConfig {
+                episodes: 3000,
+                exploration: match reward {
+                    RewardKind::Discrete => ExplorationKind::Constant,
+                    RewardKind::Continuous => ExplorationKind::Logistic,
+                },
+                epsilon: 0.05,
+                temperature: 500.0,
+                ..balance
+            },
         }
     }
 }
@@ -219,6 +252,41 @@ impl TrainConfig {
             self.checkpoint_every,
             "at least 1 episode",
         )?;
+        let gait = &self.gait;
+        check(
+            (0.10..=0.15).contains(&gait.height_m),
+            "gait.height_m",
+            gait.height_m,
+            "a hip height in [0.10, 0.15] m (the legs are 0.152 m long)",
+        )?;
+        let reach = (robot::gait::THIGH_M + robot::gait::SHANK_M).powi(2) - gait.height_m.powi(2);
+        check(
+            gait.step_m >= 0.0 && gait.step_m < reach.sqrt(),
+            "gait.step_m",
+            gait.step_m,
+            &format!(
+                "a step in [0, {:.3}) m, within the legs' reach",
+                reach.sqrt()
+            ),
+        )?;
+        check(
+            (0.0..=0.05).contains(&gait.lift_m),
+            "gait.lift_m",
+            gait.lift_m,
+            "a lift in [0, 0.05] m",
+        )?;
+        check(
+            gait.lean_rad.abs() <= 0.5,
+            "gait.lean_rad",
+            gait.lean_rad,
+            "a lean in [-0.5, 0.5] rad",
+        )?;
+        check(
+            gait.speed_rad_s > 0.0 && gait.speed_rad_s <= 6.2,
+            "gait.speed_rad_s",
+            gait.speed_rad_s,
+            "a speed in (0, 6.2] rad/s (the servos' limit)",
+        )?;
         if let Err(message) = self.terrain.parse::<Terrain>() {
             return Err(ConfigError {
                 field: "terrain",
@@ -262,6 +330,17 @@ impl TrainConfig {
             },
             ExplorationKind::Logistic => Exploration::Logistic {
                 temperature: self.temperature,
+            },
+        }
+    }
+
+    /// The state encoder of the scenario: one grid for balance, one per
+    /// learned gait phase for walking.
+    pub fn encoder(&self) -> crate::StateEncoder {
+        crate::StateEncoder {
+            phases: match self.scenario {
+                Scenario::Balance => 1,
+                Scenario::Walk => robot::gait::Phase::LEARNED.len(),
             },
         }
     }

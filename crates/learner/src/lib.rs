@@ -13,6 +13,7 @@
 //! - [`balance`]: the one-leg balance scenario and its 8 start postures.
 //! - [`walk`]: the walking scenario: the gait's learned phases and its paradigm motion.
 //! - [`config`]: every parameter of a run, with validation.
+//! - [`task`]: the scenario of a run (balance or walking) behind one interface.
 //! - [`train`]: learning one seed, the random baseline, greedy evaluation.
 //! - [`qfile`]: the versioned, checksummed Q-table file.
 #![deny(missing_docs)]
@@ -21,6 +22,7 @@ pub mod balance;
 pub mod config;
 pub mod episode;
 pub mod qfile;
+pub mod task;
 pub mod train;
 pub mod walk;
 

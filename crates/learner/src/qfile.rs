@@ -254,6 +254,24 @@ impl QFile {
         QFile::parse(&text, &name, encoder)
     }
 
+    /// Reads and checks a file against the spaces of the scenario its own
+    /// configuration names (see [`QFile::parse`]).
+    ///
+    /// # Errors
+    /// As [`QFile::load`].
+    pub fn load_any(path: &Path) -> Result<QFile, QFileError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| QFileError::Io {
+            path: name.clone(),
+            source,
+        })?;
+        let encoder = serde_json::from_str::<serde_json::Value>(&text)
+            .ok()
+            .and_then(|v| serde_json::from_value::<TrainConfig>(v["config"].clone()).ok())
+            .map_or(StateEncoder { phases: 1 }, |config| config.encoder());
+        QFile::parse(&text, &name, &encoder)
+    }
+
     /// Writes the file atomically.
     ///
     /// # Errors

@@ -1,18 +1,14 @@
 //! Runs of many episodes for one seed: learning, the random baseline and
 //! greedy evaluation, all drawing start postures from the same streams.
 
-use crate::balance::Balance;
 use crate::config::TrainConfig;
-use crate::episode::{run_episode, EpisodeRecord, Policy};
-use crate::{episode_rng, QTable, Stream};
-use rand::RngExt;
+use crate::episode::{EpisodeRecord, Policy};
+use crate::task::Task;
+use crate::QTable;
 use robot::RobotError;
 use std::ops::Range;
 
-/// The start posture of a seed's episode, the same for every policy.
-pub fn start_of(seed: u64, episode: usize, starts: usize) -> usize {
-    episode_rng(seed, episode, Stream::Start).random_range(0..starts)
-}
+pub use crate::task::start_of;
 
 /// One seed's learning so far.
 #[derive(Clone, Debug, PartialEq)]
@@ -27,7 +23,7 @@ pub struct SeedRun {
 
 impl SeedRun {
     /// A run that has not started: a table of zeros.
-    pub fn new(seed: u64, scenario: &Balance) -> SeedRun {
+    pub fn new(seed: u64, scenario: &Task) -> SeedRun {
         let states = scenario.encoder().state_count();
         SeedRun {
             seed,
@@ -44,7 +40,7 @@ impl SeedRun {
 /// # Errors
 /// The simulation fails, or `after_episode` does.
 pub fn train_seed<E: From<RobotError>>(
-    scenario: &Balance,
+    scenario: &Task,
     config: &TrainConfig,
     run: &mut SeedRun,
     record_zmp: bool,
@@ -57,14 +53,14 @@ pub fn train_seed<E: From<RobotError>>(
             alpha: config.alpha,
             gamma: config.gamma,
         };
-        let record = one_episode(
-            scenario,
+        let record = scenario.run(
             &mut run.table,
             policy,
             config,
             run.seed,
             episode,
             record_zmp,
+            false,
         )?;
         run.records.push(record);
         after_episode(run)?;
@@ -72,17 +68,19 @@ pub fn train_seed<E: From<RobotError>>(
     Ok(())
 }
 
-/// Runs `policy` (not learning, whatever it is) for the seed's `episodes`.
+/// Runs `policy` (not learning, whatever it is) for the seed's `episodes`;
+/// with `open_loop`, the walking gait without balance actions.
 ///
 /// # Errors
 /// The simulation fails.
 pub fn run_policy(
-    scenario: &Balance,
+    scenario: &Task,
     table: &QTable,
     policy: Policy,
     config: &TrainConfig,
     seed: u64,
     episodes: Range<usize>,
+    open_loop: bool,
 ) -> Result<Vec<EpisodeRecord>, RobotError> {
     let mut table = table.clone();
     let policy = match policy {
@@ -90,31 +88,6 @@ pub fn run_policy(
         other => other,
     };
     episodes
-        .map(|episode| one_episode(scenario, &mut table, policy, config, seed, episode, false))
+        .map(|episode| scenario.run(&mut table, policy, config, seed, episode, false, open_loop))
         .collect()
-}
-
-fn one_episode(
-    scenario: &Balance,
-    table: &mut QTable,
-    policy: Policy,
-    config: &TrainConfig,
-    seed: u64,
-    episode: usize,
-    record_zmp: bool,
-) -> Result<EpisodeRecord, RobotError> {
-    let start = start_of(seed, episode, scenario.start_count());
-    let mut env = scenario.episode(start);
-    let mut rng = episode_rng(seed, episode, Stream::Actions);
-    let mut record = run_episode(
-        &mut env,
-        table,
-        policy,
-        &config.reward_fn(),
-        config.max_steps,
-        &mut rng,
-        record_zmp,
-    )?;
-    record.start = start;
-    Ok(record)
 }

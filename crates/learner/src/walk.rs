@@ -31,11 +31,6 @@ use robot::posture::Posture;
 use robot::{Robot, RobotError};
 use serde::{Deserialize, Serialize};
 
-/// Speed at which the paradigm motion moves its key postures (rad/s of
-/// the joint that moves most): slow enough that the servos, under their
-/// damping, keep up with it and the motion stays quasi-static.
-pub const PARADIGM_SPEED_RAD_S: f64 = 0.25;
-
 /// Rest after each key posture of the paradigm motion (s), for the sway to die.
 pub const PARADIGM_SETTLE_S: f64 = 0.3;
 
@@ -192,7 +187,9 @@ impl WalkEpisode<'_> {
         Ok(())
     }
 
-    /// Moves the goal to `target` at [`PARADIGM_SPEED_RAD_S`], then rests.
+    /// Moves the goal to `target` at the gait's speed, a little
+    /// every physics step so the servos follow smoothly, then rests for
+    /// [`PARADIGM_SETTLE_S`]; stops early at a fall.
     fn move_to(&mut self, target: &Posture) -> Result<(), RobotError> {
         let from = *self.robot.goal();
         let largest = from
@@ -200,18 +197,25 @@ impl WalkEpisode<'_> {
             .zip(target)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        let interval = self.robot.config().control_interval_s;
-        let steps = (largest / PARADIGM_SPEED_RAD_S / interval).ceil().max(1.0) as usize;
+        let dt = self.robot.timestep();
+        let steps = (largest / self.scenario.gait.speed_rad_s / dt)
+            .ceil()
+            .max(1.0) as usize;
+        let per_check = self.robot.steps_per_control();
         for k in 1..=steps {
             let t = k as f64 / steps as f64;
             let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
             self.robot.set_goal(&goal);
-            self.interval()?;
-            if self.fell {
-                return Ok(());
+            self.robot.step_physics()?;
+            if k % per_check == 0 {
+                self.note_tilt();
+                if self.robot.fallen() {
+                    self.fell = true;
+                    return Ok(());
+                }
             }
         }
-        let rest = (PARADIGM_SETTLE_S / interval).ceil() as usize;
+        let rest = (PARADIGM_SETTLE_S / self.robot.config().control_interval_s).ceil() as usize;
         for _ in 0..rest {
             self.interval()?;
         }
@@ -303,5 +307,70 @@ impl Environment for WalkEpisode<'_> {
 
     fn walk_record(&self) -> Option<WalkRecord> {
         Some(self.record())
+    }
+}
+
+/// The walking measures over a window of episodes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WalkMetrics {
+    /// Mean forward distance per episode (m).
+    pub distance_m: f64,
+    /// Distance over simulated time, all episodes together (m/min).
+    pub speed_m_per_min: f64,
+    /// Mean gait cycles per episode.
+    pub cycles: f64,
+    /// Largest seesaw tilt in any episode (degrees).
+    pub max_board_tilt_deg: f64,
+}
+
+impl WalkMetrics {
+    /// The measures of `records` (`None` if none is a walking episode).
+    pub fn of(records: &[crate::episode::EpisodeRecord]) -> Option<WalkMetrics> {
+        let walks: Vec<WalkRecord> = records.iter().filter_map(|r| r.walk).collect();
+        if walks.is_empty() {
+            return None;
+        }
+        let n = walks.len() as f64;
+        let distance: f64 = walks.iter().map(|w| w.distance_m).sum();
+        let seconds: f64 = walks.iter().map(|w| w.seconds).sum();
+        Some(WalkMetrics {
+            distance_m: distance / n,
+            speed_m_per_min: if seconds > 0.0 {
+                distance / seconds * 60.0
+            } else {
+                0.0
+            },
+            cycles: walks.iter().map(|w| w.cycles as f64).sum::<f64>() / n,
+            max_board_tilt_deg: walks
+                .iter()
+                .map(|w| w.max_board_tilt_deg)
+                .fold(0.0, f64::max),
+        })
+    }
+}
+
+/// The first episode from which every later window of `window` episodes
+/// has at most `max_falls` falls (the paper's "stable walking"); `None` when
+/// no complete window follows such an episode.
+pub fn episodes_to_stable(
+    records: &[crate::episode::EpisodeRecord],
+    window: usize,
+    max_falls: usize,
+) -> Option<usize> {
+    if window == 0 || records.len() < window {
+        return None;
+    }
+    let mut falls_before = vec![0usize; records.len() + 1];
+    for (i, r) in records.iter().enumerate() {
+        falls_before[i + 1] = falls_before[i] + usize::from(r.fell);
+    }
+    let last_start = records.len() - window;
+    let failing = (0..=last_start)
+        .rev()
+        .find(|&k| falls_before[k + window] - falls_before[k] > max_falls);
+    match failing {
+        None => Some(0),
+        Some(k) if k < last_start => Some(k + 1),
+        Some(_) => None,
     }
 }

@@ -37,7 +37,7 @@ pub const HIP_HALF_SPACING_M: f64 = 0.037;
 
 /// The gait's key postures, as data: where the feet go and how the legs lean.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Gait {
     /// Height of the hip pitch axis above the ankle while walking (m):
     /// lower than [`HOME`]'s so that a leg reaching a step ahead keeps its
@@ -51,18 +51,34 @@ pub struct Gait {
     /// Sideways lean of both legs toward the supporting foot (rad of hip
     /// roll, the ankles rolling back to keep the soles level).
     pub lean_rad: f64,
+    /// Speed of the paradigm motion between key postures (rad/s of the
+    /// joint that moves most).
+    pub speed_rad_s: f64,
+    /// How far the hips move ahead of the stance foot while the free foot
+    /// is swung ahead (m), carrying the weight toward the toes before the
+    /// free foot lands.
+    pub shift_m: f64,
 }
 
 impl Default for Gait {
-    /// 0.14 m high, 3.5 cm steps, 2 cm lift, and a lean of 0.1 rad: the
-    /// hips 14 mm toward the supporting foot, well short of the 37 mm that
-    /// would put them over it ([`Gait::hips_over_foot_rad`]).
+    /// 0.14 m high, 3.5 cm steps, the free foot lifted 1 cm, a lean of
+    /// 0.1 rad, 1 rad/s, the hips 2 cm ahead of the stance foot once the
+    /// free foot has swung (which puts the ZMP in the front-end region of
+    /// phases 3 and 6 when the weight is over the stance foot). The lean moves the hips 14 mm toward the
+    /// supporting foot, well short of the 37 mm that would put them over it
+    /// ([`Gait::hips_over_foot_rad`]): as the free foot lifts, the robot
+    /// tips back onto it, resting on both feet with the stance foot's ZMP at
+    /// its inner edge, until balance actions carry the weight over (the
+    /// free foot then rises by itself). With a higher lift the robot would
+    /// topple before any action; with the full lean it would need none.
     fn default() -> Gait {
         Gait {
             height_m: 0.14,
             step_m: 0.035,
-            lift_m: 0.02,
+            lift_m: 0.01,
             lean_rad: 0.1,
+            speed_rad_s: 1.0,
+            shift_m: 0.02,
         }
     }
 }
@@ -188,14 +204,31 @@ impl Gait {
     /// lifted at `free_forward_m` ahead of the hips, that leg hanging
     /// straight down (no roll).
     pub fn single_support(&self, stance: Foot, free_forward_m: f64) -> Posture {
+        self.single_support_at(stance, 0.0, free_forward_m)
+    }
+
+    /// As [`Gait::single_support`], the stance foot `stance_forward_m` ahead
+    /// of the hips.
+    fn single_support_at(
+        &self,
+        stance: Foot,
+        stance_forward_m: f64,
+        free_forward_m: f64,
+    ) -> Posture {
         let mut p = self.stance();
         let lean = self.lean_toward(stance);
-        set_leg(&mut p, stance, 0.0, self.height_m, lean);
+        set_leg(&mut p, stance, stance_forward_m, self.height_m, lean);
         // The hips are lower by the stance leg's lean; the free sole clears
         // the ground by the lift.
         let free_height = self.height_m * lean.cos() - self.lift_m;
         set_leg(&mut p, stance.other(), free_forward_m, free_height, 0.0);
         p
+    }
+
+    /// Standing on `stance` with the free foot swung a step ahead of it,
+    /// the hips [`Gait::shift_m`] ahead of the stance foot.
+    pub fn swung(&self, stance: Foot) -> Posture {
+        self.single_support_at(stance, -self.shift_m, self.step_m - self.shift_m)
     }
 
     /// The key postures the paradigm motion passes through, in order, to
@@ -210,15 +243,15 @@ impl Gait {
                 self.double_support(Foot::Right, 0.0, behind),
                 self.single_support(Foot::Right, behind),
             ],
-            Phase::RightSwing => vec![self.single_support(Foot::Right, step)],
+            Phase::RightSwing => vec![self.swung(Foot::Right)],
             Phase::ToLeft => vec![
-                self.double_support(Foot::Right, 0.0, step),
+                self.double_support(Foot::Right, -self.shift_m, step - self.shift_m),
                 self.double_support(Foot::Left, 0.0, -step),
             ],
             Phase::LeftLift => vec![self.single_support(Foot::Left, -step)],
-            Phase::LeftSwing => vec![self.single_support(Foot::Left, step)],
+            Phase::LeftSwing => vec![self.swung(Foot::Left)],
             Phase::ToRight => vec![
-                self.double_support(Foot::Left, 0.0, step),
+                self.double_support(Foot::Left, -self.shift_m, step - self.shift_m),
                 self.double_support(Foot::Right, 0.0, -step),
             ],
         }

@@ -1,0 +1,105 @@
+//! The scenario a run learns, built from its configuration: one-leg balance
+//! or walking, behind one interface for training, evaluation and baselines.
+
+use crate::balance::Balance;
+use crate::config::{Scenario, TrainConfig};
+use crate::episode::{run_episode, EpisodeRecord, Policy};
+use crate::walk::Walk;
+use crate::{episode_rng, QTable, StateEncoder, Stream};
+use rand::RngExt;
+use robot::{Robot, RobotError};
+
+/// A scenario, its start states settled and ready to clone per episode.
+pub enum Task {
+    /// One-leg balance from 8 start postures.
+    Balance(Box<Balance>),
+    /// Walking the gait.
+    Walk(Box<Walk>),
+}
+
+impl Task {
+    /// Builds `config`'s scenario on `robot` (its scene and payload).
+    ///
+    /// # Errors
+    /// As [`Balance::new`] or [`Walk::new`].
+    pub fn new(config: &TrainConfig, robot: &Robot) -> Result<Task, RobotError> {
+        Ok(match config.scenario {
+            Scenario::Balance => Task::Balance(Box::new(Balance::new(robot)?)),
+            Scenario::Walk => Task::Walk(Box::new(Walk::new(robot, config.gait)?)),
+        })
+    }
+
+    /// The state encoder (one phase for balance, four for walking).
+    pub fn encoder(&self) -> StateEncoder {
+        match self {
+            Task::Balance(balance) => balance.encoder(),
+            Task::Walk(walk) => walk.encoder(),
+        }
+    }
+
+    /// Number of start states (walking always starts the same way).
+    pub fn start_count(&self) -> usize {
+        match self {
+            Task::Balance(balance) => balance.start_count(),
+            Task::Walk(_) => 1,
+        }
+    }
+
+    /// The one-leg balance scenario, if that is the task.
+    pub fn balance(&self) -> Option<&Balance> {
+        match self {
+            Task::Balance(balance) => Some(balance),
+            Task::Walk(_) => None,
+        }
+    }
+
+    /// Runs episode `episode` of `seed` with `policy` from its start (the
+    /// same for every policy), with `config`'s reward and step limit.
+    /// `open_loop` runs the walking gait without balance actions (no
+    /// effect on balance).
+    ///
+    /// # Errors
+    /// The simulation fails.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run(
+        &self,
+        table: &mut QTable,
+        policy: Policy,
+        config: &TrainConfig,
+        seed: u64,
+        episode: usize,
+        record_zmp: bool,
+        open_loop: bool,
+    ) -> Result<EpisodeRecord, RobotError> {
+        let start = start_of(seed, episode, self.start_count());
+        let mut rng = episode_rng(seed, episode, Stream::Actions);
+        let (reward, steps) = (config.reward_fn(), config.max_steps);
+        let mut record = match self {
+            Task::Balance(balance) => run_episode(
+                &mut balance.episode(start),
+                table,
+                policy,
+                &reward,
+                steps,
+                &mut rng,
+                record_zmp,
+            )?,
+            Task::Walk(walk) => run_episode(
+                &mut walk.episode(open_loop),
+                table,
+                policy,
+                &reward,
+                steps,
+                &mut rng,
+                record_zmp,
+            )?,
+        };
+        record.start = start;
+        Ok(record)
+    }
+}
+
+/// The start of a seed's episode, the same for every policy.
+pub fn start_of(seed: u64, episode: usize, starts: usize) -> usize {
+    episode_rng(seed, episode, Stream::Start).random_range(0..starts)
+}
