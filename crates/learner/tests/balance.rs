@@ -5,6 +5,7 @@ use learner::balance::{Balance, CENTRING_TOLERANCE_M, STANCE, START_POSTURES, ST
 use learner::config::TrainConfig;
 use learner::episode::{Environment, Metrics, Policy};
 use learner::qfile::{QFile, QFileError};
+use learner::task::Task;
 use learner::train::{run_policy, train_seed, SeedRun};
 use robot::{ModelFiles, Robot, RobotConfig, RobotError, Terrain};
 
@@ -78,19 +79,21 @@ fn a_learned_table_falls_less_and_centres_faster_than_random() {
         temperature: 30.0,
         ..TrainConfig::default()
     };
-    let mut run = SeedRun::new(3, &balance);
-    train_seed::<RobotError>(&balance, &config, &mut run, false, |_| Ok(())).unwrap();
+    let task = Task::Balance(Box::new(balance));
+    let mut run = SeedRun::new(3, &task);
+    train_seed::<RobotError>(&task, &config, &mut run, false, |_| Ok(())).unwrap();
     let later = 200..230;
     let greedy = run_policy(
-        &balance,
+        &task,
         &run.table,
         Policy::Greedy,
         &config,
         3,
         later.clone(),
+        false,
     )
     .unwrap();
-    let random = run_policy(&balance, &run.table, Policy::Random, &config, 3, later).unwrap();
+    let random = run_policy(&task, &run.table, Policy::Random, &config, 3, later, false).unwrap();
     let (g, r) = (Metrics::of(&greedy, 20), Metrics::of(&random, 20));
     assert!(g.falls <= r.falls, "greedy {g:?}, random {r:?}");
     assert!(
@@ -107,16 +110,18 @@ fn a_table_file_reads_back_bit_for_bit_and_refuses_damage() {
         max_steps: 10,
         ..TrainConfig::default()
     };
-    let mut run = SeedRun::new(1, &balance);
-    train_seed::<RobotError>(&balance, &config, &mut run, false, |_| Ok(())).unwrap();
+    let encoder = balance.encoder();
+    let task = Task::Balance(Box::new(balance));
+    let mut run = SeedRun::new(1, &task);
+    train_seed::<RobotError>(&task, &config, &mut run, false, |_| Ok(())).unwrap();
     assert!(run
         .table
         .values
         .iter()
         .any(|&v| v != 0.0 && v.fract() != 0.0));
-    let file = QFile::new(&run.table, &balance.encoder(), &config, 1, 3);
+    let file = QFile::new(&run.table, &encoder, &config, 1, 3);
     let text = serde_json::to_string(&file).unwrap();
-    let back = QFile::parse(&text, "t.json", &balance.encoder()).unwrap();
+    let back = QFile::parse(&text, "t.json", &encoder).unwrap();
     assert_eq!(back.table(), run.table, "values changed in the round trip");
     assert_eq!(back.config, config);
     let other = learner::StateEncoder { phases: 4 };
@@ -125,7 +130,7 @@ fn a_table_file_reads_back_bit_for_bit_and_refuses_damage() {
         Err(QFileError::Incompatible { .. })
     ));
     assert!(matches!(
-        QFile::parse(&text[..text.len() - 10], "t.json", &balance.encoder()),
+        QFile::parse(&text[..text.len() - 10], "t.json", &encoder),
         Err(QFileError::Malformed { .. })
     ));
 }
