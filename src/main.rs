@@ -5,6 +5,7 @@ mod commands;
 mod hardware_cli;
 mod plots;
 mod render;
+mod reproduce;
 mod train;
 
 use anyhow::Result;
@@ -42,6 +43,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Run a saved Q-table greedily against a random policy on the same starts.
     Eval(train::EvalArgs),
+    /// Run every simulation experiment of the paper and write a report against its numbers.
+    Reproduce(reproduce::ReproduceArgs),
     /// The real robot: ping, read or turn off its servos, calibrate its foot sensors, hold a posture.
     Robot(hardware_cli::RobotArgs),
     /// Serve the simulated robot on two pseudo-terminals (servo bus and foot sensors) for the hardware path.
@@ -57,6 +60,7 @@ fn main() {
         Command::Bench(args) => commands::bench(&args),
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => train::eval(&args),
+        Command::Reproduce(args) => reproduce::reproduce(&args),
         Command::Robot(args) => hardware_cli::robot(&args),
         Command::Emulate(args) => hardware_cli::emulate(&args),
         Command::Render(args) => render::render(&args),

@@ -894,6 +894,13 @@ fn eval_on_hardware(
 /// `biped eval`: a saved table, greedily, against the random policy on the
 /// same start postures.
 pub fn eval(args: &EvalArgs) -> Result<()> {
+    let (value, text) = evaluate(args)?;
+    print(args.json, &value, || text);
+    Ok(())
+}
+
+/// What `biped eval` reports, as JSON and as text.
+pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
     if args.episodes == 0 {
         bail!("--episodes 0: expected at least one episode");
     }
@@ -960,8 +967,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         value["speed_m_per_min"] = json!(w.speed_m_per_min);
         value["max_board_tilt_deg"] = json!(w.max_board_tilt_deg);
         value["random_policy"] = merge(value["random_policy"].take(), walk_json(&random));
-        print(args.json, &value, || {
-            format!(
+        let text = format!(
                 "walked greedily on {} for {} actions{}: {:.3} m at {:.2} m/min, seesaw tilt up to {:.1} deg\nrandom policy: {:.3} m",
                 config.terrain,
                 walked.steps,
@@ -970,11 +976,10 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
                 w.speed_m_per_min,
                 w.max_board_tilt_deg,
                 WalkMetrics::of(&random).map_or(0.0, |m| m.distance_m)
-            )
-        });
-        return Ok(());
+            );
+        return Ok((value, text));
     }
-    print(args.json, &value, || {
+    let text = {
         let stay = |m: &Metrics| m.stay_fraction.map_or("-".into(), |s| format!("{s:.3}"));
         format!(
             "{} episodes from {}\n          falls  steps_to_center  stay_fraction\ngreedy   {:>5}  {:>15.1}  {:>13}\nrandom   {:>5}  {:>15.1}  {:>13}",
@@ -987,6 +992,6 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             r.steps_to_center,
             stay(&r)
         )
-    });
-    Ok(())
+    };
+    Ok((value, text))
 }

@@ -461,3 +461,55 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
         "seed-0000.json",
     );
 }
+
+#[test]
+fn reproduce_writes_the_report_and_reuses_finished_runs() {
+    let dir = scratch("reproduce");
+    let out = dir.join("paper");
+    let args = [
+        "reproduce",
+        "--out",
+        out.to_str().unwrap(),
+        "--seeds",
+        "1",
+        "--episodes-scale",
+        "0.002",
+    ];
+    let first = succeeds(&args);
+    assert!(String::from_utf8_lossy(&first.stderr).contains("balance"));
+    let report = read(&out.join("report.md"));
+    for needle in [
+        "| claim | paper |",
+        "Figure 6",
+        "Figure 15",
+        "Figure 25, 26",
+        "cores",
+    ] {
+        assert!(report.contains(needle), "report.md lacks `{needle}`");
+    }
+    let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    assert_eq!(summary["comparison"].as_array().map(Vec::len), Some(12));
+    let episodes = read(&out.join("plain-continuous").join("episodes.csv"));
+    let again = succeeds(&args);
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(
+        stderr.matches("finished: reusing it").count(),
+        7,
+        "{stderr}"
+    );
+    assert_eq!(
+        read(&out.join("plain-continuous").join("episodes.csv")),
+        episodes
+    );
+    // A bad scale is refused, naming the flag.
+    fails_naming(
+        &[
+            "reproduce",
+            "--out",
+            out.to_str().unwrap(),
+            "--episodes-scale",
+            "0",
+        ],
+        "--episodes-scale",
+    );
+}

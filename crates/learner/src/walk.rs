@@ -134,6 +134,7 @@ impl Walk {
 }
 
 /// One walking episode.
+#[derive(Clone)]
 pub struct WalkEpisode<'a> {
     /// The robot.
     pub robot: Robot,

@@ -61,24 +61,24 @@ pub struct Gait {
 }
 
 impl Default for Gait {
-    /// 0.14 m high, 3.5 cm steps, the free foot lifted 1 cm, a lean of
-    /// 0.1 rad, 1 rad/s, the hips 2 cm ahead of the stance foot once the
-    /// free foot has swung (which puts the ZMP in the front-end region of
-    /// phases 3 and 6 when the weight is over the stance foot). The lean moves the hips 14 mm toward the
-    /// supporting foot, well short of the 37 mm that would put them over it
-    /// ([`Gait::hips_over_foot_rad`]): as the free foot lifts, the robot
-    /// tips back onto it, resting on both feet with the stance foot's ZMP at
-    /// its inner edge, until balance actions carry the weight over (the
-    /// free foot then rises by itself). With a higher lift the robot would
-    /// topple before any action; with the full lean it would need none.
+    /// 0.14 m high, 3.5 cm steps, the free foot lifted 2 cm, a lean of
+    /// 0.2 rad, 1 rad/s, the hips kept over the stance foot. The lean moves
+    /// the hips 28 mm toward the supporting foot, short of the 37 mm that
+    /// would put them over it ([`Gait::hips_over_foot_rad`]): on one foot
+    /// the ZMP then lies about 15 mm inside the sole's centre, outside the
+    /// ideal region, and the balance actions must finish the weight shift.
+    /// (Measured in issue 4: a lean of 0.12 rad or less, or a 1 cm lift
+    /// with a lean of 0.1 rad, topples the robot onto its free foot before
+    /// any action; a 1 cm lift scuffs the floor and the gait makes no
+    /// headway.)
     fn default() -> Gait {
         Gait {
             height_m: 0.14,
             step_m: 0.035,
-            lift_m: 0.01,
-            lean_rad: 0.1,
+            lift_m: 0.02,
+            lean_rad: 0.2,
             speed_rad_s: 1.0,
-            shift_m: 0.02,
+            shift_m: 0.0,
         }
     }
 }

@@ -1,0 +1,554 @@
+//! `biped reproduce`: every simulation experiment of the reference paper,
+//! each a `biped train` or `biped eval` run under one directory, and a
+//! report that sets our numbers beside the paper's.
+//!
+//! Runs already finished in the directory are reused and interrupted ones
+//! resumed (each training runs with `--resume`), so the command can be
+//! stopped and started again at any point.
+
+use crate::commands::model_files;
+use crate::{plots, train};
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use learner::qfile::write_atomic;
+use robot::{Robot, RobotConfig, Terrain};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Options of `biped reproduce`.
+#[derive(clap::Args)]
+pub struct ReproduceArgs {
+    /// Directory of the runs and the report (created, or resumed).
+    #[arg(long)]
+    out: PathBuf,
+    /// Seeds per training (the paper's 20 cases).
+    #[arg(long, default_value_t = 20)]
+    seeds: usize,
+    /// Scale of every run's episode count (1: the paper's 1000 and 3000).
+    #[arg(long, default_value_t = 1.0)]
+    episodes_scale: f64,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+#[derive(Parser)]
+struct TrainCli {
+    #[command(flatten)]
+    args: train::TrainArgs,
+}
+
+#[derive(Parser)]
+struct EvalCli {
+    #[command(flatten)]
+    args: train::EvalArgs,
+}
+
+/// One training of the reproduction: its directory name and flags.
+struct Training {
+    name: &'static str,
+    flags: Vec<String>,
+}
+
+/// A figure of the report: the paper's number, the file, what it shows.
+struct Figure {
+    number: &'static str,
+    file: String,
+    reading: String,
+}
+
+impl ReproduceArgs {
+    fn episodes(&self, paper: usize) -> usize {
+        ((paper as f64 * self.episodes_scale).round() as usize).max(1)
+    }
+
+    fn trainings(&self) -> Vec<Training> {
+        let (balance, walk) = (self.episodes(1000), self.episodes(3000));
+        let common = |episodes: usize, extra: &[&str]| -> Vec<String> {
+            let mut flags: Vec<String> = [
+                "--episodes",
+                &episodes.to_string(),
+                "--seeds",
+                &self.seeds.to_string(),
+            ]
+            .iter()
+            .chain(extra)
+            .map(|s| s.to_string())
+            .collect();
+            if let Some(threads) = self.threads {
+                flags.extend(["--threads".into(), threads.to_string()]);
+            }
+            flags
+        };
+        let qp = self.qp().display().to_string();
+        vec![
+            Training {
+                name: "balance",
+                flags: common(
+                    balance,
+                    &["--scenario", "balance", "--reward", "continuous"],
+                ),
+            },
+            Training {
+                name: "balance-payload",
+                flags: common(
+                    balance,
+                    &[
+                        "--scenario",
+                        "balance",
+                        "--reward",
+                        "continuous",
+                        "--payload-kg",
+                        "0.2",
+                    ],
+                ),
+            },
+            Training {
+                name: "plain-discrete",
+                flags: common(
+                    walk,
+                    &[
+                        "--scenario",
+                        "walk",
+                        "--reward",
+                        "discrete",
+                        "--terrain",
+                        "plain",
+                    ],
+                ),
+            },
+            Training {
+                name: "plain-continuous",
+                flags: common(
+                    walk,
+                    &[
+                        "--scenario",
+                        "walk",
+                        "--reward",
+                        "continuous",
+                        "--terrain",
+                        "plain",
+                    ],
+                ),
+            },
+            Training {
+                name: "seesaw-discrete",
+                flags: common(
+                    walk,
+                    &[
+                        "--scenario",
+                        "walk",
+                        "--reward",
+                        "discrete",
+                        "--terrain",
+                        "seesaw",
+                    ],
+                ),
+            },
+            Training {
+                name: "seesaw-continuous",
+                flags: common(
+                    walk,
+                    &[
+                        "--scenario",
+                        "walk",
+                        "--reward",
+                        "continuous",
+                        "--terrain",
+                        "seesaw",
+                    ],
+                ),
+            },
+            Training {
+                name: "seesaw-from-qp",
+                flags: common(
+                    walk,
+                    &[
+                        "--scenario",
+                        "walk",
+                        "--reward",
+                        "continuous",
+                        "--terrain",
+                        "seesaw",
+                        "--init-q",
+                        &qp,
+                    ],
+                ),
+            },
+        ]
+    }
+
+    /// Qp: the first seed's table learned on the plain (continuous reward).
+    fn qp(&self) -> PathBuf {
+        self.out.join("plain-continuous/qtables/seed-0000.json")
+    }
+
+    /// Qp': Qp after learning on the seesaw.
+    fn qp_prime(&self) -> PathBuf {
+        self.out.join("seesaw-from-qp/qtables/seed-0000.json")
+    }
+}
+
+/// `biped reproduce`.
+pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
+    if !(args.episodes_scale > 0.0 && args.episodes_scale <= 1.0) {
+        bail!(
+            "--episodes-scale {}: expected a factor in (0, 1]",
+            args.episodes_scale
+        );
+    }
+    if args.seeds == 0 {
+        bail!("--seeds 0: expected at least one seed");
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let started = Instant::now();
+    let mut figures = vec![calibration(&args.out)?];
+    let mut summaries = serde_json::Map::new();
+    for training in args.trainings() {
+        let dir = args.out.join(training.name);
+        let state = if dir.join("summary.json").exists() {
+            "finished: reusing it"
+        } else if dir.exists() {
+            "interrupted: resuming it"
+        } else {
+            "starting"
+        };
+        eprintln!(
+            "reproduce: {} ({}): {state}",
+            training.name,
+            training.flags.join(" ")
+        );
+        let argv = [
+            "train",
+            "--resume",
+            "--out",
+            dir.to_str().context("a UTF-8 --out")?,
+        ]
+        .into_iter()
+        .map(String::from)
+        .chain(training.flags);
+        let cli = TrainCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
+        train::train(&cli.args)?;
+        let summary: Value = read_json(&dir.join("summary.json"))?;
+        summaries.insert(training.name.into(), summary);
+    }
+    let walks = [
+        ("qp-plain", args.qp(), "plain"),
+        ("qp-seesaw", args.qp(), "seesaw"),
+        ("qp-prime-plain", args.qp_prime(), "plain"),
+    ];
+    let mut evals = serde_json::Map::new();
+    for (name, table, terrain) in walks {
+        let argv = [
+            "eval",
+            "--q",
+            table.to_str().context("a UTF-8 path")?,
+            "--terrain",
+            terrain,
+            "--steps",
+            "300",
+            "--json",
+        ];
+        let cli = EvalCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let (value, _) = train::evaluate(&cli.args)?;
+        evals.insert(name.into(), value);
+    }
+    figures.extend(training_figures(&summaries));
+    let elapsed = started.elapsed().as_secs_f64();
+    let rows = comparison(&summaries, &evals, args);
+    let report = report_text(args, &figures, &rows, elapsed);
+    write_atomic(&args.out.join("report.md"), report.as_bytes())?;
+    let summary = json!({
+        "seeds": args.seeds,
+        "episodes_scale": args.episodes_scale,
+        "elapsed_s": elapsed,
+        "machine": machine(),
+        "comparison": rows.iter().map(Row::to_json).collect::<Vec<_>>(),
+        "runs": summaries,
+        "walks": evals,
+    });
+    write_atomic(
+        &args.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    println!(
+        "reproduced in {:.0} s: {}",
+        elapsed,
+        args.out.join("report.md").display()
+    );
+    Ok(())
+}
+
+fn read_json(path: &Path) -> Result<Value> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))
+}
+
+/// Figure 6: the 24 actions' ZMP shifts.
+fn calibration(out: &Path) -> Result<Figure> {
+    let file = "fig06_actions.png";
+    let robot = Robot::load(&model_files(), &Terrain::Plain, RobotConfig::default())?;
+    let shifts = robot::actions::calibrate(&robot)?;
+    plots::action_shifts(&out.join(file), &shifts)?;
+    let worst = shifts
+        .iter()
+        .map(|s| s.direction_error_deg())
+        .fold(0.0, f64::max);
+    let (least, most) = shifts.iter().fold((f64::MAX, 0.0f64), |(lo, hi), s| {
+        let d = s.distance() * 1e3;
+        (lo.min(d), hi.max(d))
+    });
+    Ok(Figure {
+        number: "6",
+        file: file.into(),
+        reading: format!(
+            "every action moves the ZMP within {worst:.1} degrees of its direction, by {least:.0} to {most:.0} mm"
+        ),
+    })
+}
+
+/// The figures of the training runs, named by the paper's numbers.
+fn training_figures(summaries: &serde_json::Map<String, Value>) -> Vec<Figure> {
+    let entries: [(&str, &str, &str); 10] = [
+        ("15", "balance", "zmp_all_episodes.png"),
+        ("16", "balance", "zmp_last_5_episodes.png"),
+        ("17", "balance-payload", "zmp_all_episodes.png"),
+        ("18", "balance-payload", "zmp_last_5_episodes.png"),
+        ("19", "plain-discrete", "learning_curve.png"),
+        ("20, 21", "plain-continuous", "learning_curve.png"),
+        ("22", "seesaw-discrete", "learning_curve.png"),
+        ("23", "seesaw-continuous", "learning_curve.png"),
+        ("25, 26", "seesaw-from-qp", "learning_curve.png"),
+        ("15-18 (curve)", "balance", "learning_curve.png"),
+    ];
+    entries
+        .iter()
+        .map(|&(number, run, file)| {
+            let mean = &summaries[run]["mean"];
+            let reading = if run.starts_with("balance") {
+                format!(
+                    "last 100 episodes: {:.1} falls, {:.2} of the steps in the centre",
+                    mean["falls_last_100"].as_f64().unwrap_or(f64::NAN),
+                    mean["stay_fraction_last_100"].as_f64().unwrap_or(f64::NAN)
+                )
+            } else {
+                format!(
+                    "last 100 episodes: {:.1} falls, {:.2} m per episode; {} of the seeds stable",
+                    mean["falls_last_100"].as_f64().unwrap_or(f64::NAN),
+                    mean["distance_last_100_m"].as_f64().unwrap_or(f64::NAN),
+                    mean["seeds_stable"]
+                )
+            };
+            Figure {
+                number,
+                file: format!("{run}/{file}"),
+                reading,
+            }
+        })
+        .collect()
+}
+
+/// A line of the comparison table.
+struct Row {
+    claim: &'static str,
+    paper: String,
+    ours: String,
+    reproduced: bool,
+    why: String,
+}
+
+impl Row {
+    fn to_json(&self) -> Value {
+        json!({"claim": self.claim, "paper": self.paper, "ours": self.ours, "reproduced": self.reproduced, "why": self.why})
+    }
+}
+
+/// Mean and standard deviation over seeds of a per-seed field (nulls skipped),
+/// with how many seeds had a value.
+fn spread(summary: &Value, key: &str) -> (f64, f64, usize) {
+    let values: Vec<f64> = summary["per_seed"]
+        .as_array()
+        .map(|rows| rows.iter().filter_map(|r| r[key].as_f64()).collect())
+        .unwrap_or_default();
+    let n = values.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN, 0);
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+    (mean, var.sqrt(), n)
+}
+
+fn comparison(
+    runs: &serde_json::Map<String, Value>,
+    walks: &serde_json::Map<String, Value>,
+    args: &ReproduceArgs,
+) -> Vec<Row> {
+    let scale = args.episodes_scale;
+    let seeds = args.seeds;
+    let balance_row = |claim, run: &str| {
+        let (stay, stay_sd, _) = spread(&runs[run], "stay_fraction_last_100");
+        let max_falls = runs[run]["mean"]["falls_last_100_max"]
+            .as_f64()
+            .unwrap_or(f64::NAN);
+        Row {
+            claim,
+            paper: "the ZMP kept in the central area after 1000 episodes".into(),
+            ours: format!("stay {stay:.3} ± {stay_sd:.3}; at most {max_falls} falls in a seed's last 100"),
+            reproduced: stay >= 0.95 && max_falls <= 1.0,
+            why: "reproduced when the mean stay is at least 0.95 and no seed falls more than once in its last 100 episodes".into(),
+        }
+    };
+    let stable = |run: &str| {
+        let (mean, sd, n) = spread(&runs[run], "episodes_to_stable");
+        (mean, sd, n)
+    };
+    let stable_row = |claim, run: &str, paper: f64| {
+        let (mean, sd, n) = stable(run);
+        let limit = paper * scale;
+        Row {
+            claim,
+            paper: format!("about {paper:.0} episodes"),
+            ours: format!("{mean:.0} ± {sd:.0} episodes ({n} of {seeds} seeds stable)"),
+            reproduced: n == seeds && mean <= limit,
+            why: format!(
+                "reproduced when every seed becomes stable, on average by episode {limit:.0}"
+            ),
+        }
+    };
+    let walk = |name: &str, key: &str| walks[name][key].clone();
+    let (speed, speed_sd, _) = spread(&runs["plain-continuous"], "speed_m_per_min");
+    let open_falls = runs["plain-continuous"]["open_loop"]["falls_last_100"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
+    let window = runs["plain-continuous"]["window_episodes"]
+        .as_f64()
+        .unwrap_or(100.0);
+    let tilt = runs["seesaw-continuous"]["mean"]["max_board_tilt_deg"]
+        .as_f64()
+        .unwrap_or(0.0);
+    let (plain_c, plain_d) = (stable("plain-continuous").0, stable("plain-discrete").0);
+    let (scratch, from_qp) = (stable("seesaw-continuous").0, stable("seesaw-from-qp").0);
+    let qp_seesaw_fell = walk("qp-seesaw", "fell").as_bool().unwrap_or(false);
+    let qp_prime_fell = walk("qp-prime-plain", "fell").as_bool().unwrap_or(true);
+    vec![
+        balance_row("One-leg balance (Figs. 15, 16)", "balance"),
+        balance_row("One-leg balance carrying 200 g (Figs. 17, 18)", "balance-payload"),
+        stable_row("Plain, continuous reward: stable walking (Figs. 19-21)", "plain-continuous", 2200.0),
+        stable_row("Plain, discrete reward: stable walking (Figs. 19-21)", "plain-discrete", 2600.0),
+        Row {
+            claim: "Continuous reward learns faster than discrete",
+            paper: "2200 against 2600 episodes".into(),
+            ours: format!("{plain_c:.0} against {plain_d:.0}"),
+            reproduced: plain_c < plain_d,
+            why: "reproduced when the continuous runs' mean is the earlier (over the seeds that became stable)".into(),
+        },
+        Row {
+            claim: "Walking speed after learning on the plain",
+            paper: "approaching 0.9 m/min".into(),
+            ours: format!("{speed:.2} ± {speed_sd:.2} m/min"),
+            reproduced: speed >= 0.9,
+            why: "the gait's pace is set by its key postures and the paradigm motion's speed (see the README)".into(),
+        },
+        Row {
+            claim: "The scripted gait alone falls (this project's check)",
+            paper: "-".into(),
+            ours: format!("{open_falls:.0} falls in {window:.0} episodes"),
+            reproduced: open_falls >= 0.8 * window,
+            why: "reproduced when the open-loop gait falls in at least 80% of its episodes".into(),
+        },
+        Row {
+            claim: "The seesaw tilts under the walking robot",
+            paper: "about 2.5 degrees".into(),
+            ours: format!("{tilt:.1} degrees at most"),
+            reproduced: tilt >= 2.0,
+            why: "reproduced at 2 degrees or more".into(),
+        },
+        stable_row("Seesaw from scratch: stable walking (Figs. 22, 23)", "seesaw-continuous", 2800.0),
+        Row {
+            claim: "Qp on the seesaw falls within 100 steps (Fig. 24)",
+            paper: "falls after about 30 steps; walks 1 m in about 300 steps on the plain".into(),
+            ours: format!(
+                "seesaw: {} steps, fell {}; plain: {} steps, {:.2} m, fell {}",
+                walk("qp-seesaw", "steps"),
+                qp_seesaw_fell,
+                walk("qp-plain", "steps"),
+                walk("qp-plain", "distance_m").as_f64().unwrap_or(f64::NAN),
+                walk("qp-plain", "fell")
+            ),
+            reproduced: qp_seesaw_fell && walk("qp-seesaw", "steps").as_u64().unwrap_or(u64::MAX) <= 100,
+            why: "reproduced when the plain's table falls on the seesaw within 100 steps".into(),
+        },
+        Row {
+            claim: "The seesaw learned from Qp is stable earlier than from scratch (Figs. 25, 26)",
+            paper: "faster from Qp".into(),
+            ours: format!("{from_qp:.0} against {scratch:.0} episodes"),
+            reproduced: from_qp < scratch,
+            why: "reproduced when the mean episodes to stability from Qp is the smaller".into(),
+        },
+        Row {
+            claim: "Qp' still walks the plain (Fig. 27)",
+            paper: "nothing forgotten".into(),
+            ours: format!(
+                "{} steps, {:.2} m, fell {}",
+                walk("qp-prime-plain", "steps"),
+                walk("qp-prime-plain", "distance_m").as_f64().unwrap_or(f64::NAN),
+                qp_prime_fell
+            ),
+            reproduced: !qp_prime_fell,
+            why: "reproduced when it walks 300 steps without a fall".into(),
+        },
+    ]
+}
+
+/// The CPU and core count of this machine.
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!("{cpu}, {cores} cores")
+}
+
+fn report_text(args: &ReproduceArgs, figures: &[Figure], rows: &[Row], elapsed: f64) -> String {
+    let mut text = format!(
+        "# Reproduction of Hwang, Lin, Li (2015), simulation section\n\n\
+         {} seeds per training, episodes scaled by {} (1: the paper's 1000 and 3000). \
+         Ran {:.0} s on {}.\n\n## The paper's numbers beside ours\n\n\
+         | claim | paper | ours (mean ± spread over seeds) | verdict |\n|---|---|---|---|\n",
+        args.seeds,
+        args.episodes_scale,
+        elapsed,
+        machine()
+    );
+    for row in rows {
+        text += &format!(
+            "| {} | {} | {} | {} |\n",
+            row.claim,
+            row.paper,
+            row.ours,
+            if row.reproduced {
+                "reproduced".to_string()
+            } else {
+                format!("not reproduced: {}", row.why)
+            }
+        );
+    }
+    text += "\n## Figures\n\n";
+    for figure in figures {
+        text += &format!(
+            "### Figure {}\n\n![Figure {}]({})\n\n{}\n\n",
+            figure.number, figure.number, figure.file, figure.reading
+        );
+    }
+    text
+}
