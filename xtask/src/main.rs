@@ -4,6 +4,8 @@
 //! - `test`: setup, then every check CI runs.
 //! - `codegen [--check]`: regenerate the MuJoCo bindings, or check they are fresh.
 //! - `train`: setup, build, run the default training and say where its outputs are.
+//! - `reproduce`: setup, build, run every simulation experiment of the paper
+//!   into `runs/reproduce` and write its report.
 
 mod codegen;
 mod setup;
@@ -23,11 +25,14 @@ fn main() -> Result<()> {
         "codegen" => codegen::run(rest.iter().any(|a| a == "--check")),
         "test" => tasks::test(),
         "train" => tasks::train(rest),
+        "reproduce" => tasks::reproduce(rest),
         "help" | "--help" | "-h" => {
-            println!("usage: cargo xtask <setup|test|codegen [--check]|train [biped train flags]>");
+            println!("usage: cargo xtask <setup|test|codegen [--check]|train [biped train flags]|reproduce [biped reproduce flags]>");
             Ok(())
         }
-        other => bail!("unknown task `{other}`; expected one of setup, test, codegen, train"),
+        other => {
+            bail!("unknown task `{other}`; expected one of setup, test, codegen, train, reproduce")
+        }
     }
 }
 

@@ -120,3 +120,21 @@ pub fn train(extra: &[String]) -> Result<()> {
     );
     Ok(())
 }
+
+/// Setup, build, then `biped reproduce` into `runs/reproduce` (or with the
+/// given `biped reproduce` flags), timed.
+pub fn reproduce(extra: &[String]) -> Result<()> {
+    setup::run()?;
+    let started = std::time::Instant::now();
+    let mut args = vec!["run", "--release", "--bin", "biped", "--", "reproduce"];
+    if !extra.iter().any(|a| a == "--out") {
+        args.extend(["--out", "runs/reproduce"]);
+    }
+    args.extend(extra.iter().map(String::as_str));
+    run("cargo", &args)?;
+    eprintln!(
+        "cargo xtask reproduce: done in {:.0} s (build included)",
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
