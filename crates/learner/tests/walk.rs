@@ -22,28 +22,25 @@ fn largest(direction: Direction) -> usize {
 }
 
 #[test]
-fn without_balance_actions_the_gait_stumbles_at_its_first_step() {
-    let walk = walk(Terrain::Plain);
+fn a_gait_that_leaves_the_weight_on_the_free_foot_stumbles_without_balance_actions() {
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).unwrap();
+    let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).unwrap();
+    let leaner = Gait {
+        lean_rad: 0.1,
+        lift_m: 0.01,
+        ..Gait::default()
+    };
+    let walk = Walk::new(&robot, leaner).unwrap();
     let mut open = walk.episode(true);
     assert_eq!(open.phase(), Phase::RightLift);
     let reached = open.act(0).unwrap();
+    let free: f64 = open.robot.foot_forces(Foot::Left).iter().sum();
+    assert!(free > 1.0, "the free foot carries only {free} N");
     let next = open.advance(&reached).unwrap();
-    assert!(
-        next.zmp.is_none(),
-        "the scripted gait alone went on: {next:?}"
-    );
-    assert!(open.record().distance_m.abs() < 0.01, "{:?}", open.record());
-}
-
-#[test]
-fn shifting_the_weight_over_the_stance_foot_lifts_the_free_foot_and_the_gait_goes_on() {
-    let walk = walk(Terrain::Plain);
+    assert!(next.zmp.is_none(), "the scripted gait went on: {next:?}");
+    // East actions carry the weight over: the free foot lifts by itself.
     let mut episode = walk.episode(false);
-    // As phase 2 begins the robot still rests partly on its free foot: the
-    // stance foot's ZMP lies at its inner edge, outside the centre.
-    let start = episode.observe();
-    assert!(!start.in_region(), "{start:?}");
-    let mut reached = start;
+    let mut reached = episode.observe();
     for _ in 0..4 {
         reached = episode.act(largest(Direction::E)).unwrap();
         if reached.in_region() {
@@ -56,14 +53,43 @@ fn shifting_the_weight_over_the_stance_foot_lifts_the_free_foot_and_the_gait_goe
     );
     let free: f64 = episode.robot.foot_forces(Foot::Left).iter().sum();
     assert!(free < 0.5, "the free foot still carries {free} N");
-    let next = episode.advance(&reached).unwrap();
-    assert!(next.zmp.is_some(), "the swing fell");
-    assert_eq!(episode.phase(), Phase::RightSwing);
-    // The free foot swung ahead: the torso has moved forward.
+}
+
+#[test]
+fn the_default_gait_needs_balance_actions_and_walks_with_them() {
+    let walk = walk(Terrain::Plain);
+    let mut episode = walk.episode(false);
+    // On one foot the key posture leaves the ZMP off the centre region,
+    // toward the free foot.
+    let start = episode.observe();
+    let zmp = start.zmp.expect("standing");
+    assert!(!start.in_region() && zmp.right < -0.012, "{zmp:?}");
+    // A policy that tries every action on a copy and keeps the first that
+    // reaches the ideal region without a fall walks the gait.
+    let mut now = start;
+    for _ in 0..16 {
+        let action = (0..actions::ACTION_COUNT)
+            .find(|&a| {
+                let mut copy = episode.clone();
+                let reached = copy.act(a).unwrap();
+                reached.in_region() && copy.advance(&reached).unwrap().zmp.is_some()
+            })
+            .unwrap_or_else(|| {
+                panic!(
+                    "no action balances phase {:?} from {now:?}",
+                    episode.phase()
+                )
+            });
+        let reached = episode.act(action).unwrap();
+        now = episode.advance(&reached).unwrap();
+        assert!(now.zmp.is_some());
+    }
+    let record = episode.record();
+    assert!(record.cycles >= 3, "{record:?}");
+    let step = Gait::default().step_m;
     assert!(
-        episode.record().distance_m > 0.005,
-        "{:?}",
-        episode.record()
+        record.distance_m > 0.8 * 2.0 * step * record.cycles as f64,
+        "the robot walked {record:?}"
     );
 }
 
