@@ -296,8 +296,14 @@ fn last_window(episodes: usize) -> std::ops::Range<usize> {
 }
 
 /// The random policy on the seed's last window of episodes (its start
-/// postures are those the learner met there).
-fn random_baseline(scenario: &Task, config: &TrainConfig, seed: u64) -> Result<Vec<EpisodeRecord>> {
+/// postures are those the learner met there); with `open_loop`, the
+/// walking gait without balance actions instead.
+fn baseline(
+    scenario: &Task,
+    config: &TrainConfig,
+    seed: u64,
+    open_loop: bool,
+) -> Result<Vec<EpisodeRecord>> {
     let unused = learner::QTable::zeros(
         scenario.encoder().state_count(),
         robot::actions::ACTION_COUNT,
@@ -309,34 +315,24 @@ fn random_baseline(scenario: &Task, config: &TrainConfig, seed: u64) -> Result<V
         config,
         seed,
         last_window(config.episodes),
-        false,
+        open_loop,
     )?)
 }
 
-/// The walking gait without balance actions on the seed's last window of
-/// episodes; nothing for balance.
+fn random_baseline(scenario: &Task, config: &TrainConfig, seed: u64) -> Result<Vec<EpisodeRecord>> {
+    baseline(scenario, config, seed, false)
+}
+
+/// The open-loop gait's episodes, for walking only.
 fn open_loop_baseline(
     scenario: &Task,
     config: &TrainConfig,
     seed: u64,
 ) -> Result<Option<Vec<EpisodeRecord>>> {
-    if scenario.balance().is_some() {
-        return Ok(None);
+    match scenario {
+        Task::Balance(_) => Ok(None),
+        Task::Walk(_) => baseline(scenario, config, seed, true).map(Some),
     }
-    let unused = learner::QTable::zeros(
-        scenario.encoder().state_count(),
-        robot::actions::ACTION_COUNT,
-    );
-    let records = run_policy(
-        scenario,
-        &unused,
-        Policy::Random,
-        config,
-        seed,
-        last_window(config.episodes),
-        true,
-    )?;
-    Ok(Some(records))
 }
 
 /// A seed's run before its first episode: zeros, or the `init_q` table.

@@ -369,7 +369,10 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
     // The scripted gait alone, on the same episodes: it walks the plain
     // (the default key postures do not fall without balance actions).
     let open = &summary["open_loop"];
-    assert!(open["distance_last_100_m"].as_f64().unwrap() > 0.1, "{open}");
+    assert!(
+        open["distance_last_100_m"].as_f64().unwrap() > 0.1,
+        "{open}"
+    );
     let config = read(&plain.join("config.toml"));
     assert!(config.contains("temperature = 500.0"), "{config}");
     assert!(config.contains("[gait]"), "{config}");

@@ -17,10 +17,10 @@
 //! ideal region reached, or at once in the open-loop gait) while the free
 //! foot still carries [`FREE_FOOT_LOAD_FRACTION`] of the weight, so that
 //! the paradigm motion would drag or swing a loaded foot. The key postures
-//! lean the hips only part of the way over the stance foot
-//! ([`robot::gait::GAIT_LEAN_RAD`]): as a single-support phase begins the
-//! robot still rests partly on its free foot, and the balance actions must
-//! carry the weight over before the gait can go on.
+//! lean the legs only part of the way toward the stance foot
+//! ([`Gait::lean_rad`]), so on one foot the ZMP starts off the ideal region,
+//! toward the free foot, and the balance actions must finish the weight
+//! shift before the gait goes on.
 
 use crate::balance::FREE_FOOT_LOAD_FRACTION;
 use crate::episode::{Environment, Observation};
