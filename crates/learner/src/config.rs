@@ -364,6 +364,27 @@ mod tests {
     }
 
     #[test]
+    fn walking_defaults_are_the_papers_table_2() {
+        let discrete = TrainConfig::defaults_for(Scenario::Walk, RewardKind::Discrete);
+        assert_eq!(discrete.episodes, 3000);
+        assert_eq!(discrete.schedule(), Exploration::Constant { epsilon: 0.05 });
+        let continuous = TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous);
+        assert_eq!(
+            continuous.schedule(),
+            Exploration::Logistic { temperature: 500.0 }
+        );
+        assert_eq!(continuous.encoder().state_count(), 401);
+        let balance = TrainConfig::defaults_for(Scenario::Balance, RewardKind::Discrete);
+        assert_eq!(
+            (balance.episodes, balance.reward),
+            (1000, RewardKind::Discrete)
+        );
+        let mut bad = continuous;
+        bad.gait.step_m = 0.2;
+        assert_eq!(bad.validate().unwrap_err().field, "gait.step_m");
+    }
+
+    #[test]
     fn out_of_range_values_are_named() {
         let field = |change: fn(&mut TrainConfig)| {
             let mut config = TrainConfig::default();
