@@ -892,8 +892,14 @@ where
 /// Films a saved Q-table balancing greedily from start `args.start`, until
 /// `args.steps` actions or the stance is lost.
 fn replay(q: &Path, args: &RenderArgs, options: &RecordOptions) -> Result<Recording> {
-    let probe = learner::StateEncoder { phases: 1 };
-    let file = learner::qfile::QFile::load(q, &probe)?;
+    let file = learner::qfile::QFile::load_any(q)?;
+    if file.config.scenario != learner::config::Scenario::Balance {
+        bail!(
+            "{}: a {} table; `biped render --q` films one-leg balance tables only",
+            q.display(),
+            file.config.scenario
+        );
+    }
     let robot = args.scene.robot_with(file.config.robot.clone())?;
     let balance = learner::balance::Balance::new(&robot)?;
     if args.start >= balance.start_count() {
