@@ -412,7 +412,11 @@ fn comparison(
         Row {
             claim,
             paper: format!("about {paper:.0} episodes"),
-            ours: format!("{mean:.0} ± {sd:.0} episodes ({n} of {seeds} seeds stable)"),
+            ours: if n == 0 {
+                format!("no seed stable in {:.0} episodes", 3000.0 * scale)
+            } else {
+                format!("{mean:.0} ± {sd:.0} episodes ({n} of {seeds} seeds stable)")
+            },
             reproduced: n == seeds && mean <= limit,
             why: format!(
                 "reproduced when every seed becomes stable, on average by episode {limit:.0}"
@@ -442,7 +446,7 @@ fn comparison(
         Row {
             claim: "Continuous reward learns faster than discrete",
             paper: "2200 against 2600 episodes".into(),
-            ours: format!("{plain_c:.0} against {plain_d:.0}"),
+            ours: format!("{} against {}", episodes_or_never(plain_c), episodes_or_never(plain_d)),
             reproduced: plain_c < plain_d,
             why: "reproduced when the continuous runs' mean is the earlier (over the seeds that became stable)".into(),
         },
@@ -485,7 +489,11 @@ fn comparison(
         Row {
             claim: "The seesaw learned from Qp is stable earlier than from scratch (Figs. 25, 26)",
             paper: "faster from Qp".into(),
-            ours: format!("{from_qp:.0} against {scratch:.0} episodes"),
+            ours: format!(
+                "{} against {} episodes",
+                episodes_or_never(from_qp),
+                episodes_or_never(scratch)
+            ),
             reproduced: from_qp < scratch,
             why: "reproduced when the mean episodes to stability from Qp is the smaller".into(),
         },
@@ -502,6 +510,15 @@ fn comparison(
             why: "reproduced when it walks 300 steps without a fall".into(),
         },
     ]
+}
+
+/// A mean episode count, or "never" when no seed got there.
+fn episodes_or_never(mean: f64) -> String {
+    if mean.is_nan() {
+        "never".into()
+    } else {
+        format!("{mean:.0}")
+    }
 }
 
 /// The CPU and core count of this machine.
