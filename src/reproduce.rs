@@ -82,100 +82,41 @@ impl ReproduceArgs {
             flags
         };
         let qp = self.qp().display().to_string();
+        let balancing = |extra: &[&str]| {
+            let flags = [
+                &["--scenario", "balance", "--reward", "continuous"][..],
+                extra,
+            ]
+            .concat();
+            common(balance, &flags)
+        };
+        let walking = |reward: &str, terrain: &str, extra: &[&str]| {
+            let flags = [
+                &[
+                    "--scenario",
+                    "walk",
+                    "--reward",
+                    reward,
+                    "--terrain",
+                    terrain,
+                ][..],
+                extra,
+            ]
+            .concat();
+            common(walk, &flags)
+        };
+        let training = |name, flags| Training { name, flags };
         vec![
-            Training {
-                name: "balance",
-                flags: common(
-                    balance,
-                    &["--scenario", "balance", "--reward", "continuous"],
-                ),
-            },
-            Training {
-                name: "balance-payload",
-                flags: common(
-                    balance,
-                    &[
-                        "--scenario",
-                        "balance",
-                        "--reward",
-                        "continuous",
-                        "--payload-kg",
-                        "0.2",
-                    ],
-                ),
-            },
-            Training {
-                name: "plain-discrete",
-                flags: common(
-                    walk,
-                    &[
-                        "--scenario",
-                        "walk",
-                        "--reward",
-                        "discrete",
-                        "--terrain",
-                        "plain",
-                    ],
-                ),
-            },
-            Training {
-                name: "plain-continuous",
-                flags: common(
-                    walk,
-                    &[
-                        "--scenario",
-                        "walk",
-                        "--reward",
-                        "continuous",
-                        "--terrain",
-                        "plain",
-                    ],
-                ),
-            },
-            Training {
-                name: "seesaw-discrete",
-                flags: common(
-                    walk,
-                    &[
-                        "--scenario",
-                        "walk",
-                        "--reward",
-                        "discrete",
-                        "--terrain",
-                        "seesaw",
-                    ],
-                ),
-            },
-            Training {
-                name: "seesaw-continuous",
-                flags: common(
-                    walk,
-                    &[
-                        "--scenario",
-                        "walk",
-                        "--reward",
-                        "continuous",
-                        "--terrain",
-                        "seesaw",
-                    ],
-                ),
-            },
-            Training {
-                name: "seesaw-from-qp",
-                flags: common(
-                    walk,
-                    &[
-                        "--scenario",
-                        "walk",
-                        "--reward",
-                        "continuous",
-                        "--terrain",
-                        "seesaw",
-                        "--init-q",
-                        &qp,
-                    ],
-                ),
-            },
+            training("balance", balancing(&[])),
+            training("balance-payload", balancing(&["--payload-kg", "0.2"])),
+            training("plain-discrete", walking("discrete", "plain", &[])),
+            training("plain-continuous", walking("continuous", "plain", &[])),
+            training("seesaw-discrete", walking("discrete", "seesaw", &[])),
+            training("seesaw-continuous", walking("continuous", "seesaw", &[])),
+            training(
+                "seesaw-from-qp",
+                walking("continuous", "seesaw", &["--init-q", &qp]),
+            ),
         ]
     }
 

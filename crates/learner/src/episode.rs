@@ -115,7 +115,7 @@ impl EpisodeRecord {
 /// # Errors
 /// As [`Environment::act`].
 pub fn run_episode(
-    env: &mut impl Environment,
+    env: &mut (impl Environment + ?Sized),
     table: &mut QTable,
     policy: Policy,
     reward: &Reward,

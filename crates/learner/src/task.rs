@@ -3,7 +3,7 @@
 
 use crate::balance::Balance;
 use crate::config::{Scenario, TrainConfig};
-use crate::episode::{run_episode, EpisodeRecord, Policy};
+use crate::episode::{run_episode, Environment, EpisodeRecord, Policy};
 use crate::walk::Walk;
 use crate::{episode_rng, QTable, StateEncoder, Stream};
 use rand::RngExt;
@@ -73,27 +73,19 @@ impl Task {
     ) -> Result<EpisodeRecord, RobotError> {
         let start = start_of(seed, episode, self.start_count());
         let mut rng = episode_rng(seed, episode, Stream::Actions);
-        let (reward, steps) = (config.reward_fn(), config.max_steps);
-        let mut record = match self {
-            Task::Balance(balance) => run_episode(
-                &mut balance.episode(start),
-                table,
-                policy,
-                &reward,
-                steps,
-                &mut rng,
-                record_zmp,
-            )?,
-            Task::Walk(walk) => run_episode(
-                &mut walk.episode(open_loop),
-                table,
-                policy,
-                &reward,
-                steps,
-                &mut rng,
-                record_zmp,
-            )?,
+        let mut env: Box<dyn Environment + '_> = match self {
+            Task::Balance(balance) => Box::new(balance.episode(start)),
+            Task::Walk(walk) => Box::new(walk.episode(open_loop)),
         };
+        let mut record = run_episode(
+            env.as_mut(),
+            table,
+            policy,
+            &config.reward_fn(),
+            config.max_steps,
+            &mut rng,
+            record_zmp,
+        )?;
         record.start = start;
         Ok(record)
     }
