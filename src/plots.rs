@@ -2,6 +2,7 @@
 
 use anyhow::{anyhow, Result};
 use learner::episode::EpisodeRecord;
+use learner::train::GreedyCheck;
 use plotters::prelude::*;
 use robot::actions::MeasuredShift;
 use std::path::Path;
@@ -283,6 +284,67 @@ pub fn learning_curve(
         chart
             .draw_series(LineSeries::new(mean, BLUE.stroke_width(2)))?
             .label("mean over seeds")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// The greedy checks of a walking run: actions walked and distance of each
+/// seed's greedy episode against the episodes learned, and their mean.
+pub fn greedy_curve(
+    path: &Path,
+    title: &str,
+    runs: &[&[GreedyCheck]],
+    max_steps: usize,
+) -> Result<()> {
+    register_font()?;
+    let root = BitMapBackend::new(path, (900, 700)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let areas = root.split_evenly((2, 1));
+    let checks = runs.iter().map(|r| r.len()).min().unwrap_or(0);
+    let last = runs
+        .iter()
+        .filter_map(|r| r.last())
+        .map(|c| c.episodes)
+        .max()
+        .unwrap_or(1);
+    for (i, (area, (label, measure))) in areas.iter().zip([SURVIVED, DISTANCE]).enumerate() {
+        let value = |r: &EpisodeRecord| measure(r, max_steps);
+        let top = runs
+            .iter()
+            .flat_map(|r| r.iter().map(|c| value(&c.record)))
+            .fold(if i == 0 { max_steps as f64 } else { 0.0 }, f64::max);
+        let mut chart = ChartBuilder::on(area)
+            .caption(if i == 0 { title } else { "" }, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(35)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..last.max(1) as f64, 0.0..(top * 1.05).max(1e-3))?;
+        chart
+            .configure_mesh()
+            .x_desc("episodes learned")
+            .y_desc(format!("greedy episode: {label}"))
+            .draw()?;
+        for run in runs {
+            chart.draw_series(LineSeries::new(
+                run.iter().map(|c| (c.episodes as f64, value(&c.record))),
+                BLUE.mix(0.25),
+            ))?;
+        }
+        let mean = (0..checks).map(|k| {
+            let sum: f64 = runs.iter().map(|r| value(&r[k].record)).sum();
+            (runs[0][k].episodes as f64, sum / runs.len() as f64)
+        });
+        chart
+            .draw_series(LineSeries::new(mean, BLUE.stroke_width(2)))?
+            .label("mean over seeds (thin: each seed)")
             .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
         chart
             .configure_series_labels()

@@ -10,7 +10,7 @@ use learner::config::{RewardKind, Scenario, TrainConfig};
 use learner::episode::{EpisodeRecord, Metrics, Policy};
 use learner::qfile::{write_atomic, QFile};
 use learner::task::Task;
-use learner::train::{run_policy, train_seed, SeedRun};
+use learner::train::{greedy_stable_from, run_policy, train_seed, walked, GreedyCheck, SeedRun};
 use learner::walk::{episodes_to_stable, WalkMetrics};
 use rayon::prelude::*;
 use robot::{Robot, Terrain};
@@ -156,6 +156,9 @@ struct Checkpoint {
     /// The walking gait without balance actions on the same episodes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     open_loop: Option<Vec<EpisodeRecord>>,
+    /// Walking: the greedy checks so far.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    greedy: Vec<GreedyCheck>,
 }
 
 /// The files of a run directory.
@@ -239,7 +242,13 @@ impl RunDir {
         let records = serde_json::from_value(value["records"].take());
         let random = serde_json::from_value(value["random"].take());
         let open_loop = serde_json::from_value(value["open_loop"].take());
-        let (Ok(records), Ok(random), Ok(open_loop)) = (records, random, open_loop) else {
+        let greedy = match value["greedy"].take() {
+            Value::Null => Ok(Vec::new()),
+            checks => serde_json::from_value(checks),
+        };
+        let (Ok(records), Ok(random), Ok(open_loop), Ok(greedy)) =
+            (records, random, open_loop, greedy)
+        else {
             bail!("{name}: not a complete checkpoint (its episodes are unreadable)");
         };
         Ok(Some(Checkpoint {
@@ -247,6 +256,7 @@ impl RunDir {
             records,
             random,
             open_loop,
+            greedy,
         }))
     }
 
@@ -361,6 +371,7 @@ fn run_seed(
     if let Some(checkpoint) = dir.load_checkpoint(seed, &scenario)? {
         run.table = checkpoint.qtable.table();
         run.records = checkpoint.records;
+        run.greedy = checkpoint.greedy;
         random = checkpoint.random;
         open_loop = checkpoint.open_loop;
     }
@@ -371,6 +382,7 @@ fn run_seed(
         records: run.records.clone(),
         random,
         open_loop,
+        greedy: run.greedy.clone(),
     };
     train_seed(
         &scenario,
@@ -457,6 +469,7 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
             records: run.records.clone(),
             random: None,
             open_loop: None,
+            greedy: Vec::new(),
         })?;
         eprintln!(
             "episode {episode}: {} actions{}",
@@ -477,6 +490,7 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
         records: run.records,
         random: Some(random),
         open_loop: None,
+        greedy: Vec::new(),
     };
     dir.save_checkpoint(&done)?;
     done.qtable.save(&dir.qtable(seed))?;
@@ -564,7 +578,7 @@ fn figures(scenario: Scenario) -> &'static [&'static str] {
             "zmp_last_5_episodes.png",
             "learning_curve.png",
         ],
-        Scenario::Walk => &["learning_curve.png"],
+        Scenario::Walk => &["learning_curve.png", "greedy_checks.png"],
     }
 }
 
@@ -643,7 +657,12 @@ fn write_outputs(
                 row = merge(row, walk_json(&records[last.clone()]));
                 row = merge(
                     row,
-                    json!({"episodes_to_stable": episodes_to_stable(records, WINDOW, STABLE_FALLS)}),
+                    json!({
+                        "episodes_to_stable": episodes_to_stable(records, WINDOW, STABLE_FALLS),
+                        "greedy_stable_from": greedy_stable_from(&run.greedy, steps),
+                        "greedy_last_steps": run.greedy.last().map(|c| c.record.steps),
+                        "greedy_last_distance_m": run.greedy.last().and_then(|c| c.record.walk).map(|w| w.distance_m),
+                    }),
                 );
             }
             row
@@ -693,6 +712,11 @@ fn write_outputs(
             .filter(|s| s["episodes_to_stable"].is_u64())
             .count();
         summary["mean"]["seeds_stable"] = json!(stable);
+        summary["mean"]["seeds_greedy_stable"] = json!(per_seed
+            .iter()
+            .filter(|s| s["greedy_stable_from"].is_u64())
+            .count());
+        summary["greedy_check_every"] = json!(config.checkpoint_every);
         summary["stable_window"] = json!({"episodes": WINDOW, "falls_at_most": STABLE_FALLS});
         summary["open_loop"] = merge(mean_of(&open_loop), json!({"per_seed": open_loop}));
     }
@@ -725,6 +749,27 @@ fn write_outputs(
         }
     }
     write_atomic(&dir.file("episodes.csv"), csv.as_bytes())?;
+    if walking {
+        let mut csv =
+            String::from("seed,episodes_learned,steps,fell,cycles,distance_m,seconds,walked\n");
+        for run in runs {
+            for check in &run.greedy {
+                let walk = check.record.walk.unwrap_or_default();
+                csv += &format!(
+                    "{},{},{},{},{},{},{},{}\n",
+                    run.qtable.seed,
+                    check.episodes,
+                    check.record.steps,
+                    check.record.fell,
+                    walk.cycles,
+                    walk.distance_m,
+                    walk.seconds,
+                    walked(check, steps)
+                );
+            }
+        }
+        write_atomic(&dir.file("greedy_checks.csv"), csv.as_bytes())?;
+    }
     let shown = runs
         .iter()
         .find(|r| r.records.iter().any(|e| !e.zmp.is_empty()))
@@ -760,6 +805,18 @@ fn write_outputs(
             &curves,
             steps,
             &[plots::SURVIVED, plots::FELL, plots::DISTANCE],
+        )?;
+        let checks: Vec<&[GreedyCheck]> = runs.iter().map(|r| r.greedy.as_slice()).collect();
+        plots::greedy_curve(
+            &dir.file("greedy_checks.png"),
+            &format!(
+                "Greedy walks during learning, {} on {}: {} seeds",
+                config.reward,
+                config.terrain,
+                runs.len()
+            ),
+            &checks,
+            steps,
         )?;
         return Ok(());
     }

@@ -270,6 +270,18 @@ impl TrainConfig {
             ),
         )?;
         check(
+            (0.0..=0.05).contains(&gait.raise_m),
+            "gait.raise_m",
+            gait.raise_m,
+            "a raise in [0, 0.05] m",
+        )?;
+        check(
+            (0.0..=5.0).contains(&gait.settle_s),
+            "gait.settle_s",
+            gait.settle_s,
+            "a rest in [0, 5] s",
+        )?;
+        check(
             (0.0..=0.05).contains(&gait.lift_m),
             "gait.lift_m",
             gait.lift_m,

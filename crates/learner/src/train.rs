@@ -6,6 +6,7 @@ use crate::episode::{EpisodeRecord, Policy};
 use crate::task::Task;
 use crate::QTable;
 use robot::RobotError;
+use serde::{Deserialize, Serialize};
 use std::ops::Range;
 
 pub use crate::task::start_of;
@@ -19,6 +20,38 @@ pub struct SeedRun {
     pub table: QTable,
     /// Every finished episode, in order.
     pub records: Vec<EpisodeRecord>,
+    /// Walking only: the greedy walk of the table after every
+    /// `checkpoint_every` episodes.
+    pub greedy: Vec<GreedyCheck>,
+}
+
+/// One greedy episode of the table as it stood after `episodes` episodes
+/// of learning: with exploration switched off, does the policy walk?
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GreedyCheck {
+    /// Episodes learned before the check.
+    pub episodes: usize,
+    /// The greedy episode.
+    pub record: EpisodeRecord,
+}
+
+/// Whether a check walked: `max_steps` actions without a fall, through at
+/// least one gait cycle per 8 actions (at most 2 actions per learned phase
+/// on average), so that standing still does not count.
+pub fn walked(check: &GreedyCheck, max_steps: usize) -> bool {
+    let cycles = check.record.walk.map_or(0, |w| w.cycles);
+    !check.record.fell && check.record.steps >= max_steps && cycles * 8 >= max_steps
+}
+
+/// The episodes learned at the first check from which every later check
+/// [`walked`]; `None` when the last did not.
+pub fn greedy_stable_from(checks: &[GreedyCheck], max_steps: usize) -> Option<usize> {
+    let walks = |c: &GreedyCheck| walked(c, max_steps);
+    let failing = checks.iter().rposition(|c| !walks(c));
+    match failing {
+        None => checks.first().map(|c| c.episodes),
+        Some(k) => checks.get(k + 1).map(|c| c.episodes),
+    }
 }
 
 impl SeedRun {
@@ -29,13 +62,16 @@ impl SeedRun {
             seed,
             table: QTable::zeros(states, robot::actions::ACTION_COUNT),
             records: Vec::new(),
+            greedy: Vec::new(),
         }
     }
 }
 
 /// Learns from episode `run.records.len()` to `config.episodes`, calling
 /// `after_episode` after each (for progress and checkpoints). With
-/// `record_zmp` every episode keeps its ZMP samples.
+/// `record_zmp` every episode keeps its ZMP samples. Walking adds a
+/// [`GreedyCheck`] every `config.checkpoint_every` episodes, before
+/// `after_episode`, so that a checkpoint holds the checks up to it.
 ///
 /// # Errors
 /// The simulation fails, or `after_episode` does.
@@ -63,6 +99,23 @@ pub fn train_seed<E: From<RobotError>>(
             false,
         )?;
         run.records.push(record);
+        let learned = run.records.len();
+        if matches!(scenario, Task::Walk(_)) && learned % config.checkpoint_every == 0 {
+            let mut table = run.table.clone();
+            let record = scenario.run(
+                &mut table,
+                Policy::Greedy,
+                config,
+                run.seed,
+                learned,
+                false,
+                false,
+            )?;
+            run.greedy.push(GreedyCheck {
+                episodes: learned,
+                record,
+            });
+        }
         after_episode(run)?;
     }
     Ok(())

@@ -31,9 +31,6 @@ use robot::posture::Posture;
 use robot::{Robot, RobotError};
 use serde::{Deserialize, Serialize};
 
-/// Rest after each key posture of the paradigm motion (s), for the sway to die.
-pub const PARADIGM_SETTLE_S: f64 = 0.3;
-
 /// What a walking episode achieved, beside the balance measures.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct WalkRecord {
@@ -190,8 +187,8 @@ impl WalkEpisode<'_> {
 
     /// Moves the goal to `target` at the gait's speed, a little
     /// every physics step so the servos follow smoothly, then rests for
-    /// [`PARADIGM_SETTLE_S`]; stops early at a fall.
-    fn move_to(&mut self, target: &Posture) -> Result<(), RobotError> {
+    /// `rest_s`; stops early at a fall.
+    fn move_to(&mut self, target: &Posture, rest_s: f64) -> Result<(), RobotError> {
         let from = *self.robot.goal();
         let largest = from
             .iter()
@@ -202,23 +199,22 @@ impl WalkEpisode<'_> {
         let steps = (largest / self.scenario.gait.speed_rad_s / dt)
             .ceil()
             .max(1.0) as usize;
+        let rest = (rest_s / dt).round() as usize;
         let per_check = self.robot.steps_per_control();
-        for k in 1..=steps {
-            let t = k as f64 / steps as f64;
-            let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
-            self.robot.set_goal(&goal);
+        for k in 1..=steps + rest {
+            if k <= steps {
+                let t = k as f64 / steps as f64;
+                let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
+                self.robot.set_goal(&goal);
+            }
             self.robot.step_physics()?;
-            if k % per_check == 0 {
+            if k % per_check == 0 || k == steps + rest {
                 self.note_tilt();
                 if self.robot.fallen() {
                     self.fell = true;
                     return Ok(());
                 }
             }
-        }
-        let rest = (PARADIGM_SETTLE_S / self.robot.config().control_interval_s).ceil() as usize;
-        for _ in 0..rest {
-            self.interval()?;
         }
         Ok(())
     }
@@ -236,7 +232,14 @@ impl WalkEpisode<'_> {
                 Some(_) if keep => actions::apply(key, &self.offset),
                 _ => *key,
             };
-            self.move_to(&target)?;
+            // Only a phase's last key posture rests: the motion flows
+            // through the others.
+            let rest = if k + 1 == keys.len() {
+                self.scenario.gait.settle_s
+            } else {
+                0.0
+            };
+            self.move_to(&target, rest)?;
             if self.fell {
                 return Ok(());
             }

@@ -2,7 +2,8 @@
 //! and without balance actions.
 
 use learner::episode::Environment;
-use learner::walk::{episodes_to_stable, Walk};
+use learner::train::{greedy_stable_from, GreedyCheck};
+use learner::walk::{episodes_to_stable, Walk, WalkRecord};
 use robot::actions::{self, Direction};
 use robot::gait::{Gait, Phase};
 use robot::{Foot, ModelFiles, Robot, RobotConfig, Terrain};
@@ -22,23 +23,34 @@ fn largest(direction: Direction) -> usize {
 }
 
 #[test]
-fn a_gait_that_leaves_the_weight_on_the_free_foot_stumbles_without_balance_actions() {
-    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).unwrap();
-    let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).unwrap();
-    let leaner = Gait {
-        lean_rad: 0.1,
-        lift_m: 0.01,
-        ..Gait::default()
-    };
-    let walk = Walk::new(&robot, leaner).unwrap();
+fn the_scripted_gait_falls_in_its_first_step_and_east_actions_unload_the_free_foot() {
+    let walk = walk(Terrain::Plain);
     let mut open = walk.episode(true);
     assert_eq!(open.phase(), Phase::RightLift);
-    let reached = open.act(0).unwrap();
-    let free: f64 = open.robot.foot_forces(Foot::Left).iter().sum();
-    assert!(free > 1.0, "the free foot carries only {free} N");
-    let next = open.advance(&reached).unwrap();
-    assert!(next.zmp.is_none(), "the scripted gait went on: {next:?}");
-    // East actions carry the weight over: the free foot lifts by itself.
+    // On the key posture alone the free foot is barely off the floor and
+    // the ZMP at the stance sole's inner edge.
+    let zmp = open.observe().zmp.expect("standing on the right foot");
+    assert!(zmp.right < -0.025, "{zmp:?}");
+    // Swinging on, the robot tips toward the free foot and falls.
+    let mut fell = false;
+    for _ in 0..8 {
+        let reached = open.act(0).unwrap();
+        if reached.zmp.is_none() || open.advance(&reached).unwrap().zmp.is_none() {
+            fell = true;
+            break;
+        }
+    }
+    let record = open.record();
+    assert!(
+        fell && record.cycles == 0,
+        "the scripted gait walked: {record:?}"
+    );
+    assert!(
+        open.robot.torso_uprightness() < 0.95,
+        "the robot is still upright: {}",
+        open.robot.torso_uprightness()
+    );
+    // East actions carry the weight over: the free foot is unloaded.
     let mut episode = walk.episode(false);
     let mut reached = episode.observe();
     for _ in 0..4 {
@@ -127,4 +139,43 @@ fn stability_is_the_first_episode_after_the_last_bad_window() {
     assert_eq!(episodes_to_stable(&unstable, 100, 2), None);
     let clean: Vec<_> = (0..400).map(|_| record(false)).collect();
     assert_eq!(episodes_to_stable(&clean, 100, 2), Some(0));
+}
+
+#[test]
+fn greedy_stability_needs_every_later_check_to_walk_its_cycles() {
+    use learner::episode::EpisodeRecord;
+    let check = |episodes, steps, fell, cycles| GreedyCheck {
+        episodes,
+        record: EpisodeRecord {
+            start: 0,
+            steps,
+            fell,
+            total_reward: 0.0,
+            steps_to_center: None,
+            steps_in_center_after: 0,
+            zmp: vec![],
+            walk: Some(WalkRecord {
+                cycles,
+                ..WalkRecord::default()
+            }),
+        },
+    };
+    let walking = check(0, 100, false, 25);
+    let standing_still = check(0, 100, false, 3);
+    let falling = check(0, 40, true, 10);
+    let at = |c: &GreedyCheck, episodes| GreedyCheck {
+        episodes,
+        ..c.clone()
+    };
+    let checks = [
+        at(&falling, 50),
+        at(&walking, 100),
+        at(&standing_still, 150),
+        at(&walking, 200),
+        at(&walking, 250),
+    ];
+    assert_eq!(greedy_stable_from(&checks, 100), Some(200));
+    assert_eq!(greedy_stable_from(&checks[..3], 100), None);
+    assert_eq!(greedy_stable_from(&checks[1..2], 100), Some(100));
+    assert_eq!(greedy_stable_from(&[], 100), None);
 }

@@ -18,9 +18,12 @@
 //! The postures come from the legs' kinematics alone ([`leg_pitch`]): feet
 //! placed, soles level, the legs leaning sideways toward the supporting
 //! foot by [`Gait::lean_rad`], which by default is well short of what
-//! would put the weight over that foot. The gait therefore walks only with
-//! balance actions that finish the weight shift (see the walk scenario in
-//! the learner crate for how a stumble is judged).
+//! would put the weight over that foot. Entering phases 2 and 5 the free
+//! foot is only unloaded ([`Gait::raise_m`], 5 mm); it is carried high
+//! ([`Gait::lift_m`]) as it swings. Without balance actions that finish the
+//! weight shift the robot tips toward the free foot as it swings and falls
+//! in the first step; with them it walks (see the walk scenario in the
+//! learner crate, and its tests).
 
 use crate::posture::{Posture, Side, HOME};
 use crate::Foot;
@@ -46,7 +49,11 @@ pub struct Gait {
     /// How far each step carries a foot past the other (m); a gait cycle
     /// (phases 2 to 7) moves the robot twice this far.
     pub step_m: f64,
-    /// How high the free foot is lifted (m).
+    /// How high the free foot is raised on entering single support
+    /// (phases 2 and 5), before it swings (m).
+    pub raise_m: f64,
+    /// How high the free foot is carried while it swings ahead (phases 3
+    /// and 6) (m).
     pub lift_m: f64,
     /// Sideways lean of both legs toward the supporting foot (rad of hip
     /// roll, the ankles rolling back to keep the soles level).
@@ -54,6 +61,9 @@ pub struct Gait {
     /// Speed of the paradigm motion between key postures (rad/s of the
     /// joint that moves most).
     pub speed_rad_s: f64,
+    /// Rest at the end of each phase's paradigm motion (s), for the sway to
+    /// die down before the ZMP is read or the weight moves on.
+    pub settle_s: f64,
     /// How far the hips move ahead of the stance foot while the free foot
     /// is swung ahead (m), carrying the weight toward the toes before the
     /// free foot lands.
@@ -61,23 +71,28 @@ pub struct Gait {
 }
 
 impl Default for Gait {
-    /// 0.14 m high, 3.5 cm steps, the free foot lifted 2 cm, a lean of
-    /// 0.2 rad, 1 rad/s, the hips kept over the stance foot. The lean moves
-    /// the hips 28 mm toward the supporting foot, short of the 37 mm that
-    /// would put them over it ([`Gait::hips_over_foot_rad`]): on one foot
-    /// the ZMP then lies about 15 mm inside the sole's centre, outside the
-    /// ideal region, and the balance actions must finish the weight shift.
-    /// (Measured in issue 4: a lean of 0.12 rad or less, or a 1 cm lift
-    /// with a lean of 0.1 rad, topples the robot onto its free foot before
-    /// any action; a 1 cm lift scuffs the floor and the gait makes no
-    /// headway.)
+    /// 0.13 m high, 3.5 cm steps, the free foot raised 5 mm and swung 2 cm
+    /// high, a lean of 0.1 rad, 2 rad/s with a 0.25 s rest at the end of
+    /// each phase. The lean moves the hips 13 mm toward the supporting foot,
+    /// a third of the 37 mm that would put them over it
+    /// ([`Gait::hips_over_foot_rad`]): on one foot the ZMP lies at the
+    /// sole's inner edge, and the balance actions must finish the weight
+    /// shift. Measured in issue 4, on the plain: the scripted gait alone
+    /// tips over (torso 39 degrees from upright) in the first swing; a
+    /// policy that looks one action ahead walks 100 actions, 25 cycles,
+    /// 1.84 m at 0.85 m/min. Longer steps (4 cm and more) slip and lose
+    /// headway; at 3 rad/s or with shorter rests the swing's sway makes
+    /// the falls erratic; 1 rad/s with a 0.3 s rest after every key
+    /// posture walked at 0.47 m/min.
     fn default() -> Gait {
         Gait {
-            height_m: 0.14,
+            height_m: 0.13,
             step_m: 0.035,
+            raise_m: 0.005,
             lift_m: 0.02,
-            lean_rad: 0.2,
-            speed_rad_s: 1.0,
+            lean_rad: 0.1,
+            speed_rad_s: 2.0,
+            settle_s: 0.25,
             shift_m: 0.0,
         }
     }
@@ -204,7 +219,7 @@ impl Gait {
     /// lifted at `free_forward_m` ahead of the hips, that leg hanging
     /// straight down (no roll).
     pub fn single_support(&self, stance: Foot, free_forward_m: f64) -> Posture {
-        self.single_support_at(stance, 0.0, free_forward_m)
+        self.single_support_at(stance, 0.0, free_forward_m, self.raise_m)
     }
 
     /// As [`Gait::single_support`], the stance foot `stance_forward_m` ahead
@@ -214,13 +229,14 @@ impl Gait {
         stance: Foot,
         stance_forward_m: f64,
         free_forward_m: f64,
+        lift_m: f64,
     ) -> Posture {
         let mut p = self.stance();
         let lean = self.lean_toward(stance);
         set_leg(&mut p, stance, stance_forward_m, self.height_m, lean);
         // The hips are lower by the stance leg's lean; the free sole clears
         // the ground by the lift.
-        let free_height = self.height_m * lean.cos() - self.lift_m;
+        let free_height = self.height_m * lean.cos() - lift_m;
         set_leg(&mut p, stance.other(), free_forward_m, free_height, 0.0);
         p
     }
@@ -228,7 +244,12 @@ impl Gait {
     /// Standing on `stance` with the free foot swung a step ahead of it,
     /// the hips [`Gait::shift_m`] ahead of the stance foot.
     pub fn swung(&self, stance: Foot) -> Posture {
-        self.single_support_at(stance, -self.shift_m, self.step_m - self.shift_m)
+        self.single_support_at(
+            stance,
+            -self.shift_m,
+            self.step_m - self.shift_m,
+            self.lift_m,
+        )
     }
 
     /// The key postures the paradigm motion passes through, in order, to
