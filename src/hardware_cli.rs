@@ -118,6 +118,10 @@ pub struct LinkArgs {
     /// interval (wall clock) still spans the simulated time it should.
     #[arg(long, default_value_t = 1.0)]
     emulator_speed: f64,
+    /// How long the servo bus waits for a servo's answer (ms) before it
+    /// resends; raise it on a loaded machine or a slow adapter.
+    #[arg(long, default_value_t = 20)]
+    bus_timeout_ms: u64,
 }
 
 /// The ports and files every `biped robot` subcommand takes.
@@ -141,6 +145,17 @@ impl std::ops::Deref for PortArgs {
 }
 
 impl LinkArgs {
+    /// The bus settings: the defaults with `--bus-timeout-ms`.
+    fn bus_config(&self) -> Result<BusConfig> {
+        if self.bus_timeout_ms == 0 {
+            bail!("--bus-timeout-ms 0: expected a positive time");
+        }
+        Ok(BusConfig {
+            timeout: Duration::from_millis(self.bus_timeout_ms),
+            ..BusConfig::default()
+        })
+    }
+
     /// Connects to the robot with these ports and files, `control_interval_s`
     /// apart (wall clock).
     pub fn connect(&self, control_interval_s: f64) -> Result<HardwareRobot> {
@@ -157,6 +172,7 @@ impl LinkArgs {
             servo_baud: self.baud,
             sensor_baud: self.sensor_baud,
             control_interval_s,
+            bus: self.bus_config()?,
             ..HardwareConfig::default()
         };
         let servo_port = self.servo_port(&calibration);
@@ -209,8 +225,9 @@ impl LinkArgs {
     fn open_bus(&self, calibration: &RobotCalibration) -> Result<(Bus<servos::BoxedPort>, String)> {
         let path = self.servo_port(calibration);
         let baud = self.baud(calibration)?;
-        let port = hardware::open_port(&path, baud, BusConfig::default().timeout, "servo bus")?;
-        let bus = Bus::new(servos::BoxedPort(Box::new(port)), BusConfig::default());
+        let config = self.bus_config()?;
+        let port = hardware::open_port(&path, baud, config.timeout, "servo bus")?;
+        let bus = Bus::new(servos::BoxedPort(Box::new(port)), config);
         Ok((bus, path))
     }
 
@@ -767,6 +784,7 @@ fn hold(args: &HoldArgs) -> Result<()> {
         servo_baud: args.ports.baud,
         sensor_baud: args.ports.sensor_baud,
         control_interval_s: args.interval_s,
+        bus: args.ports.bus_config()?,
         ..HardwareConfig::default()
     };
     config.safety.sensor_timeout = Duration::from_millis(args.sensor_timeout_ms);

@@ -253,7 +253,7 @@ fn calibration(out: &Path) -> Result<Figure> {
 
 /// The figures of the training runs, named by the paper's numbers.
 fn training_figures(summaries: &serde_json::Map<String, Value>) -> Vec<Figure> {
-    let entries: [(&str, &str, &str); 10] = [
+    let entries: [(&str, &str, &str); 15] = [
         ("15", "balance", "zmp_all_episodes.png"),
         ("16", "balance", "zmp_last_5_episodes.png"),
         ("17", "balance-payload", "zmp_all_episodes.png"),
@@ -263,6 +263,11 @@ fn training_figures(summaries: &serde_json::Map<String, Value>) -> Vec<Figure> {
         ("22", "seesaw-discrete", "learning_curve.png"),
         ("23", "seesaw-continuous", "learning_curve.png"),
         ("25, 26", "seesaw-from-qp", "learning_curve.png"),
+        ("19 (greedy)", "plain-discrete", "greedy_checks.png"),
+        ("20, 21 (greedy)", "plain-continuous", "greedy_checks.png"),
+        ("22 (greedy)", "seesaw-discrete", "greedy_checks.png"),
+        ("23 (greedy)", "seesaw-continuous", "greedy_checks.png"),
+        ("25, 26 (greedy)", "seesaw-from-qp", "greedy_checks.png"),
         ("15-18 (curve)", "balance", "learning_curve.png"),
     ];
     entries
@@ -275,9 +280,18 @@ fn training_figures(summaries: &serde_json::Map<String, Value>) -> Vec<Figure> {
                     mean["falls_last_100"].as_f64().unwrap_or(f64::NAN),
                     mean["stay_fraction_last_100"].as_f64().unwrap_or(f64::NAN)
                 )
+            } else if file.starts_with("greedy") {
+                format!(
+                    "the greedy policy of each seed every {} episodes: {} of the seeds walk every later check (from episode {:.0} on average); last check {:.0} actions, {:.2} m",
+                    summaries[run]["greedy_check_every"],
+                    mean["seeds_greedy_stable"],
+                    mean["greedy_stable_from"].as_f64().unwrap_or(f64::NAN),
+                    mean["greedy_last_steps"].as_f64().unwrap_or(f64::NAN),
+                    mean["greedy_last_distance_m"].as_f64().unwrap_or(f64::NAN)
+                )
             } else {
                 format!(
-                    "last 100 episodes: {:.1} falls, {:.2} m per episode; {} of the seeds stable",
+                    "last 100 episodes (exploring): {:.1} falls, {:.2} m per episode; {} of the seeds stable",
                     mean["falls_last_100"].as_f64().unwrap_or(f64::NAN),
                     mean["distance_last_100_m"].as_f64().unwrap_or(f64::NAN),
                     mean["seeds_stable"]
@@ -349,18 +363,31 @@ fn comparison(
     };
     let stable_row = |claim, run: &str, paper: f64| {
         let (mean, sd, n) = stable(run);
+        let (greedy, greedy_sd, greedy_n) = spread(&runs[run], "greedy_stable_from");
+        let falls = runs[run]["mean"]["falls_last_100"]
+            .as_f64()
+            .unwrap_or(f64::NAN);
         let limit = paper * scale;
+        let exploring = if n == 0 {
+            format!(
+                "no seed stable in {:.0} episodes (last 100: {falls:.0} falls)",
+                3000.0 * scale
+            )
+        } else {
+            format!("{mean:.0} ± {sd:.0} episodes ({n} of {seeds} seeds stable)")
+        };
+        let greedy = if greedy_n == 0 {
+            "no seed's greedy policy walks every later check".to_string()
+        } else {
+            format!("greedy policy walks from {greedy:.0} ± {greedy_sd:.0} ({greedy_n} of {seeds} seeds)")
+        };
         Row {
             claim,
             paper: format!("about {paper:.0} episodes"),
-            ours: if n == 0 {
-                format!("no seed stable in {:.0} episodes", 3000.0 * scale)
-            } else {
-                format!("{mean:.0} ± {sd:.0} episodes ({n} of {seeds} seeds stable)")
-            },
+            ours: format!("{exploring}; {greedy}"),
             reproduced: n == seeds && mean <= limit,
             why: format!(
-                "reproduced when every seed becomes stable, on average by episode {limit:.0}"
+                "reproduced when every seed becomes stable (at most 2 falls in every later 100 episodes, exploration included), on average by episode {limit:.0}"
             ),
         }
     };
@@ -394,7 +421,10 @@ fn comparison(
         Row {
             claim: "Walking speed after learning on the plain",
             paper: "approaching 0.9 m/min".into(),
-            ours: format!("{speed:.2} ± {speed_sd:.2} m/min"),
+            ours: format!(
+                "{speed:.2} ± {speed_sd:.2} m/min over the last 100 episodes; Qp greedily {:.2} m/min",
+                walk("qp-plain", "speed_m_per_min").as_f64().unwrap_or(f64::NAN)
+            ),
             reproduced: speed >= 0.9,
             why: "the gait's pace is set by its key postures and the paradigm motion's speed (see the README)".into(),
         },

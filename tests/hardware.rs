@@ -13,6 +13,10 @@ use hardware::{Backend, HardwareConfig, HardwareRobot};
 use robot::{posture, Foot, ModelFiles, Robot, RobotConfig, Terrain};
 use serde_json::Value;
 
+/// The servo bus's answer timeout in these tests (ms): the emulator shares
+/// the cores with the other tests, and the default 20 ms was missed under load.
+const BUS_TIMEOUT_MS: &str = "200";
+
 fn biped() -> Command {
     let mut command = Command::new(env!("CARGO_BIN_EXE_biped"));
     command.current_dir(std::env::temp_dir());
@@ -103,7 +107,15 @@ impl Drop for Emulate {
 fn emulate_serves_the_robot_commands() {
     let mut emu = Emulate::spawn();
     let (servo, sensor) = (emu.servo_port.clone(), emu.sensor_port.clone());
-    let ping = json_of(&["robot", "ping", "--servo-port", &servo, "--json"]);
+    let ping = json_of(&[
+        "robot",
+        "ping",
+        "--servo-port",
+        &servo,
+        "--bus-timeout-ms",
+        BUS_TIMEOUT_MS,
+        "--json",
+    ]);
     let servos = ping["servos"].as_array().expect("servos");
     assert_eq!(servos.len(), 18);
     for (i, s) in servos.iter().enumerate() {
@@ -115,6 +127,8 @@ fn emulate_serves_the_robot_commands() {
         "read",
         "--servo-port",
         &servo,
+        "--bus-timeout-ms",
+        BUS_TIMEOUT_MS,
         "--sensor-port",
         &sensor,
         "--seconds",
@@ -132,8 +146,18 @@ fn emulate_serves_the_robot_commands() {
     assert!(read["sensors"]["zmp"]["right"]["forward_m"].is_f64());
 
     // The controller's library against the same emulator.
-    let mut hw = HardwareRobot::connect(&servo, &sensor, HardwareConfig::default())
-        .expect("connects to biped emulate");
+    let mut hw = HardwareRobot::connect(
+        &servo,
+        &sensor,
+        HardwareConfig {
+            bus: hardware::dynamixel::BusConfig {
+                timeout: Duration::from_millis(BUS_TIMEOUT_MS.parse().unwrap()),
+                ..Default::default()
+            },
+            ..HardwareConfig::default()
+        },
+    )
+    .expect("connects to biped emulate");
     // Shifting the weight at once would make the robot lurch (and fall)
     // under servos at full speed: go there over 3 s, then hold.
     let (from, to) = (*hw.goal(), posture::weight_over(Foot::Right));
@@ -157,7 +181,15 @@ fn emulate_serves_the_robot_commands() {
     );
     drop(hw);
 
-    let off = json_of(&["robot", "torque-off", "--servo-port", &servo, "--json"]);
+    let off = json_of(&[
+        "robot",
+        "torque-off",
+        "--servo-port",
+        &servo,
+        "--bus-timeout-ms",
+        BUS_TIMEOUT_MS,
+        "--json",
+    ]);
     assert_eq!(off["unconfirmed"].as_array().map(Vec::len), Some(0));
     let status = emu.command("status");
     assert!(status["torque_enabled"]
@@ -168,7 +200,14 @@ fn emulate_serves_the_robot_commands() {
     assert!(emu.command("fault 7 silent")["ok"].is_string());
     assert!(emu.command("fault 11 overheating")["ok"].is_string());
     fails_naming(
-        &["robot", "ping", "--servo-port", &servo],
+        &[
+            "robot",
+            "ping",
+            "--servo-port",
+            &servo,
+            "--bus-timeout-ms",
+            BUS_TIMEOUT_MS,
+        ],
         &[
             "2 servos failed",
             &servo,
@@ -321,6 +360,8 @@ fn sigterm_turns_the_torque_off() {
             "hold",
             "--servo-port",
             emu.servo_port(),
+            "--bus-timeout-ms",
+            BUS_TIMEOUT_MS,
             "--sensor-port",
             emu.sensor_port(),
             "--seconds",
@@ -510,6 +551,8 @@ fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
         "hardware",
         "--servo-port",
         &emu.servo_port,
+        "--bus-timeout-ms",
+        BUS_TIMEOUT_MS,
         "--sensor-port",
         &emu.sensor_port,
         "--emulator-speed",
@@ -585,6 +628,8 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
         "1",
         "--servo-port",
         &emu.servo_port,
+        "--bus-timeout-ms",
+        BUS_TIMEOUT_MS,
         "--sensor-port",
         &emu.sensor_port,
         "--emulator-speed",
