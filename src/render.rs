@@ -63,7 +63,9 @@ pub enum PostureArg {
 pub struct RenderArgs {
     #[command(flatten)]
     scene: SceneArgs,
-    /// Control intervals to simulate (of the robot's `control_interval_s` each).
+    /// Control intervals to simulate (of the robot's `control_interval_s`
+    /// each); for a walking --q, actions (each with the paradigm motion
+    /// that follows it).
     #[arg(long, default_value_t = 50)]
     steps: usize,
     /// Output: FILE.mp4 (needs ffmpeg), FILE.gif, or DIR/ for PNG frames.
@@ -85,8 +87,8 @@ pub struct RenderArgs {
     #[arg(long, value_enum, default_value_t = PostureArg::Home)]
     posture: PostureArg,
     /// A Q-table from `biped train` (qtables/seed-NNNN.json): replay it
-    /// greedily on one leg, from start posture --start, instead of holding
-    /// a posture. --terrain and --payload-kg still choose the scene; the
+    /// greedily instead of holding a posture: a balance table on one leg
+    /// from start posture --start, a walking table along its gait. --terrain and --payload-kg still choose the scene; the
     /// table's robot settings (control interval, servo speeds) are used.
     #[arg(long)]
     q: Option<PathBuf>,
@@ -226,45 +228,10 @@ where
 {
     options.validate()?;
     let start = Instant::now();
-    let start_time = robot.time();
-    let settings = RenderSettings {
-        samples: options.samples,
-        ..RenderSettings::default()
-    };
-    let mut renderer = Renderer::with_settings(
-        robot.shared_model(),
-        options.width,
-        options.height,
-        &settings,
-    )?;
-    see_through_feet(robot, &mut renderer)?;
-    let camera = options.view.camera(robot);
-    let per_frame = ((1.0 / (f64::from(options.fps) * robot.timestep())).round() as usize).max(1);
+    let per_frame = frame_steps(robot, options);
     let per_control = robot.steps_per_control();
-    let total_frames = steps * per_control / per_frame + 1;
-    let bar = progress_bar(options.progress, total_frames as u64);
-    let mut panel = Panel::new(options)?;
-    let mut image = Image::new(options.width, options.height);
-    let mut frames = 0;
-    let mut render_s = 0.0;
-    let mut foot = options.stance.unwrap_or_else(|| loaded_foot(robot, None));
-    let mut film = |robot: &Robot, image: &mut Image, frames: &mut usize| -> Result<()> {
-        if options.stance.is_none() {
-            foot = loaded_foot(robot, Some(foot));
-        }
-        let zmp = robot.zmp(foot);
-        let markers = sole_markers(robot, foot, zmp.as_ref(), &options.ideal);
-        let t = Instant::now();
-        renderer.render_into(robot.data(), &camera, &markers, image)?;
-        render_s += t.elapsed().as_secs_f64();
-        panel.push(foot, zmp);
-        panel.draw(image, foot, robot.time() - start_time)?;
-        sink.push(image)?;
-        *frames += 1;
-        bar.inc(1);
-        Ok(())
-    };
-    film(robot, &mut image, &mut frames)?;
+    let mut filmer = Filmer::new(robot, options, (steps * per_control / per_frame + 1) as u64)?;
+    filmer.film(robot, robot.time(), sink)?;
     let (mut control_steps, mut fell, mut physics) = (0, robot.fallen(), 0usize);
     let mut stopped = None;
     'steps: for k in 0..steps {
@@ -279,24 +246,114 @@ where
             }
             physics += 1;
             if physics % per_frame == 0 {
-                film(robot, &mut image, &mut frames)?;
+                filmer.film(robot, robot.time(), sink)?;
             }
         }
         control_steps += 1;
         fell |= robot.fallen();
     }
-    sink.finish()?;
-    bar.finish_and_clear();
-    Ok(Recording {
-        frames,
+    let simulated_s = robot.time() - filmer.start_time;
+    filmer.finish(
+        sink,
         control_steps,
-        physics_steps_per_frame: per_frame,
-        simulated_s: robot.time() - start_time,
+        per_frame,
+        simulated_s,
         fell,
         stopped,
-        render_fps: frames as f64 / render_s.max(1e-9),
-        wall_s: start.elapsed().as_secs_f64(),
-    })
+        start,
+    )
+}
+
+/// Physics steps between two frames at the options' rate.
+fn frame_steps(robot: &Robot, options: &RecordOptions) -> usize {
+    ((1.0 / (f64::from(options.fps) * robot.timestep())).round() as usize).max(1)
+}
+
+/// The renderer, camera, panel and counters of one recording.
+struct Filmer<'a> {
+    options: &'a RecordOptions,
+    renderer: Renderer<std::sync::Arc<mujoco::Model>>,
+    camera: Camera,
+    panel: Panel,
+    image: Image,
+    foot: Foot,
+    start_time: f64,
+    frames: usize,
+    render_s: f64,
+    bar: indicatif::ProgressBar,
+}
+
+impl<'a> Filmer<'a> {
+    fn new(robot: &Robot, options: &'a RecordOptions, frames: u64) -> Result<Filmer<'a>> {
+        let settings = RenderSettings {
+            samples: options.samples,
+            ..RenderSettings::default()
+        };
+        let mut renderer = Renderer::with_settings(
+            robot.shared_model(),
+            options.width,
+            options.height,
+            &settings,
+        )?;
+        see_through_feet(robot, &mut renderer)?;
+        Ok(Filmer {
+            options,
+            renderer,
+            camera: options.view.camera(robot),
+            panel: Panel::new(options)?,
+            image: Image::new(options.width, options.height),
+            foot: options.stance.unwrap_or_else(|| loaded_foot(robot, None)),
+            start_time: robot.time(),
+            frames: 0,
+            render_s: 0.0,
+            bar: progress_bar(options.progress, frames),
+        })
+    }
+
+    /// One frame of `robot` as it is, stamped `time` (simulated s).
+    fn film(&mut self, robot: &Robot, time: f64, sink: &mut dyn FrameSink) -> Result<()> {
+        if self.options.stance.is_none() {
+            self.foot = loaded_foot(robot, Some(self.foot));
+        }
+        let zmp = robot.zmp(self.foot);
+        let markers = sole_markers(robot, self.foot, zmp.as_ref(), &self.options.ideal);
+        let t = Instant::now();
+        self.renderer
+            .render_into(robot.data(), &self.camera, &markers, &mut self.image)?;
+        self.render_s += t.elapsed().as_secs_f64();
+        self.panel.push(self.foot, zmp);
+        self.panel
+            .draw(&mut self.image, self.foot, time - self.start_time)?;
+        sink.push(&self.image)?;
+        self.frames += 1;
+        self.bar.inc(1);
+        Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        self,
+        sink: &mut dyn FrameSink,
+        control_steps: usize,
+        per_frame: usize,
+        simulated_s: f64,
+        fell: bool,
+        stopped: Option<String>,
+        started: Instant,
+    ) -> Result<Recording> {
+        sink.finish()?;
+        self.bar.finish_and_clear();
+        Ok(Recording {
+            frames: self.frames,
+            control_steps,
+            physics_steps_per_frame: per_frame,
+            simulated_s,
+            fell,
+            stopped,
+            render_fps: self.frames as f64 / self.render_s.max(1e-9),
+            wall_s: started.elapsed().as_secs_f64(),
+        })
+    }
 }
 
 fn progress_bar(show: bool, frames: u64) -> indicatif::ProgressBar {
@@ -893,14 +950,10 @@ where
 /// `args.steps` actions or the stance is lost.
 fn replay(q: &Path, args: &RenderArgs, options: &RecordOptions) -> Result<Recording> {
     let file = learner::qfile::QFile::load_any(q)?;
-    if file.config.scenario != learner::config::Scenario::Balance {
-        bail!(
-            "{}: a {} table; `biped render --q` films one-leg balance tables only",
-            q.display(),
-            file.config.scenario
-        );
-    }
     let robot = args.scene.robot_with(file.config.robot.clone())?;
+    if file.config.scenario == learner::config::Scenario::Walk {
+        return replay_walk(&file, robot, args.steps, &args.out, options);
+    }
     let balance = learner::balance::Balance::new(&robot)?;
     if args.start >= balance.start_count() {
         bail!(
@@ -919,6 +972,67 @@ fn replay(q: &Path, args: &RenderArgs, options: &RecordOptions) -> Result<Record
         balance.command(robot, table.greedy(seen.state));
         Ok(ControlFlow::Continue(()))
     })
+}
+
+/// Films a walking table greedily on `robot`'s scene for `actions` actions
+/// or until it falls: the walk is simulated first, keeping a snapshot per
+/// frame, then drawn. The ideal region drawn is the sole's centre (phases
+/// 3 and 6 aim at its front end).
+///
+/// # Errors
+/// The gait does not start, the simulation or the renderer fails.
+pub fn replay_walk(
+    file: &learner::qfile::QFile,
+    robot: Robot,
+    actions: usize,
+    out: &Path,
+    options: &RecordOptions,
+) -> Result<Recording> {
+    use learner::episode::Environment;
+    // Whichever foot carries the weight: the stance changes every phase.
+    let options = &RecordOptions {
+        stance: None,
+        ..options.clone()
+    };
+    options.validate()?;
+    let started = Instant::now();
+    let walk = learner::walk::Walk::new(&robot, file.config.gait)?;
+    let table = file.table();
+    let mut episode = walk.episode(false);
+    let per_frame = frame_steps(&episode.robot, options);
+    let (start_time, first) = (episode.robot.time(), episode.robot.clone());
+    episode.robot.start_trace(per_frame);
+    let mut seen = episode.observe();
+    let mut taken = 0;
+    while taken < actions && seen.zmp.is_some() {
+        let reached = episode.act(table.greedy(seen.state))?;
+        taken += 1;
+        seen = if reached.zmp.is_some() {
+            episode.advance(&reached)?
+        } else {
+            reached
+        };
+    }
+    let trace = episode.robot.take_trace();
+    let mut sink = sink_for(out, options)?;
+    let mut robot = first;
+    let mut filmer = Filmer::new(&robot, options, trace.len() as u64 + 1)?;
+    filmer.film(&robot, start_time, sink.as_mut())?;
+    for snapshot in &trace {
+        robot.show(snapshot);
+        filmer.film(&robot, snapshot.time, sink.as_mut())?;
+    }
+    let simulated_s = episode.robot.time() - start_time;
+    let fell = seen.zmp.is_none();
+    filmer.finish(
+        sink.as_mut(),
+        taken,
+        per_frame,
+        simulated_s,
+        fell,
+        None,
+        started,
+    )
 }
 
 /// `biped render`.

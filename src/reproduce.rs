@@ -7,7 +7,7 @@
 //! stopped and started again at any point.
 
 use crate::commands::model_files;
-use crate::{plots, train};
+use crate::{plots, render, train};
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use learner::qfile::write_atomic;
@@ -31,6 +31,10 @@ pub struct ReproduceArgs {
     /// Worker threads (default: every core).
     #[arg(long)]
     threads: Option<usize>,
+    /// Actions in each clip of Qp walking on the plain and the seesaw
+    /// (MP4, 640 x 480); 0 films none.
+    #[arg(long, default_value_t = 24)]
+    clip_actions: usize,
 }
 
 #[derive(Parser)]
@@ -197,9 +201,10 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         evals.insert(name.into(), value);
     }
     figures.extend(training_figures(&summaries));
+    let clips = clips(args)?;
     let elapsed = started.elapsed().as_secs_f64();
     let rows = comparison(&summaries, &evals, args);
-    let report = report_text(args, &figures, &rows, elapsed);
+    let report = report_text(args, &figures, &clips, &rows, elapsed);
     write_atomic(&args.out.join("report.md"), report.as_bytes())?;
     let summary = json!({
         "seeds": args.seeds,
@@ -220,6 +225,32 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         args.out.join("report.md").display()
     );
     Ok(())
+}
+
+/// Clips of Qp walking greedily on the plain and the seesaw (Figure 24 as
+/// video); a clip already in the directory is kept.
+fn clips(args: &ReproduceArgs) -> Result<Vec<String>> {
+    if args.clip_actions == 0 {
+        return Ok(Vec::new());
+    }
+    let file = learner::qfile::QFile::load_any(&args.qp())?;
+    let mut names = Vec::new();
+    for terrain in ["plain", "seesaw"] {
+        let name = format!("qp-{terrain}.mp4");
+        let out = args.out.join(&name);
+        if !out.exists() {
+            eprintln!("reproduce: filming {name}");
+            let terrain: Terrain = terrain.parse().map_err(anyhow::Error::msg)?;
+            let robot = Robot::load(&model_files(), &terrain, file.config.robot.clone())?;
+            let options = render::RecordOptions {
+                progress: false,
+                ..render::RecordOptions::default()
+            };
+            render::replay_walk(&file, robot, args.clip_actions, &out, &options)?;
+        }
+        names.push(name);
+    }
+    Ok(names)
 }
 
 fn read_json(path: &Path) -> Result<Value> {
@@ -507,7 +538,13 @@ fn machine() -> String {
     format!("{cpu}, {cores} cores")
 }
 
-fn report_text(args: &ReproduceArgs, figures: &[Figure], rows: &[Row], elapsed: f64) -> String {
+fn report_text(
+    args: &ReproduceArgs,
+    figures: &[Figure],
+    clips: &[String],
+    rows: &[Row],
+    elapsed: f64,
+) -> String {
     let mut text = format!(
         "# Reproduction of Hwang, Lin, Li (2015), simulation section\n\n\
          {} seeds per training, episodes scaled by {} (1: the paper's 1000 and 3000). \
@@ -529,6 +566,17 @@ fn report_text(args: &ReproduceArgs, figures: &[Figure], rows: &[Row], elapsed: 
             } else {
                 format!("not reproduced: {}", row.why)
             }
+        );
+    }
+    if !clips.is_empty() {
+        text += &format!(
+            "\n## Clips\n\nQp (the plain's table, seed 0) walking greedily for {} actions: {}.\n",
+            args.clip_actions,
+            clips
+                .iter()
+                .map(|c| format!("[{c}]({c})"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
     text += "\n## Figures\n\n";

@@ -478,6 +478,8 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         "1",
         "--episodes-scale",
         "0.002",
+        "--clip-actions",
+        "2",
     ];
     let first = succeeds(&args);
     assert!(String::from_utf8_lossy(&first.stderr).contains("balance"));
@@ -488,8 +490,13 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         "Figure 15",
         "Figure 25, 26",
         "cores",
+        "(qp-seesaw.mp4)",
     ] {
         assert!(report.contains(needle), "report.md lacks `{needle}`");
+    }
+    for clip in ["qp-plain.mp4", "qp-seesaw.mp4"] {
+        let bytes = std::fs::metadata(out.join(clip)).map_or(0, |m| m.len());
+        assert!(bytes > 1000, "{clip}: {bytes} bytes");
     }
     let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
     assert_eq!(summary["comparison"].as_array().map(Vec::len), Some(12));
@@ -500,6 +507,10 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         stderr.matches("finished: reusing it").count(),
         7,
         "{stderr}"
+    );
+    assert!(
+        !stderr.contains("filming"),
+        "the clips were filmed again: {stderr}"
     );
     assert_eq!(
         read(&out.join("plain-continuous").join("episodes.csv")),

@@ -23,6 +23,6 @@ mod sim;
 mod terrain;
 mod zmp;
 
-pub use sim::{Robot, RobotConfig, RobotError};
+pub use sim::{Robot, RobotConfig, RobotError, Snapshot};
 pub use terrain::{ModelFiles, Terrain};
 pub use zmp::{median, zmp_from_forces, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M, FORCE_SENSORS};

@@ -250,6 +250,26 @@ pub struct Robot {
     history: Vec<[f64; 8]>,
     history_next: usize,
     start_height: f64,
+    trace: Option<Trace>,
+}
+
+/// One recorded instant of a simulation: enough to draw it again.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    /// Simulated time (s).
+    pub time: f64,
+    /// Joint positions (MuJoCo's `qpos`).
+    pub qpos: Vec<f64>,
+    /// The filtered force sensors, as [`Robot::forces`] gave them (N).
+    pub forces: [f64; 8],
+}
+
+/// Snapshots taken every `every` physics steps.
+#[derive(Clone, Debug)]
+struct Trace {
+    every: usize,
+    steps: usize,
+    snapshots: Vec<Snapshot>,
 }
 
 impl Robot {
@@ -300,6 +320,7 @@ impl Robot {
             command_rate: [0.0; 18],
             history_next: 0,
             start_height: 0.0,
+            trace: None,
         };
         robot.reset()?;
         Ok(robot)
@@ -542,6 +563,20 @@ impl Robot {
         let now = self.raw_forces();
         self.history[self.history_next] = now;
         self.history_next = (self.history_next + 1) % self.history.len();
+        let due = self.trace.as_mut().is_some_and(|trace| {
+            trace.steps += 1;
+            trace.steps % trace.every == 0
+        });
+        if due {
+            let snapshot = Snapshot {
+                time: self.data.time(),
+                qpos: self.data.qpos().to_vec(),
+                forces: self.forces(),
+            };
+            if let Some(trace) = &mut self.trace {
+                trace.snapshots.push(snapshot);
+            }
+        }
         Ok(())
     }
 
@@ -697,6 +732,31 @@ impl Robot {
             (robot_part(a) && !self.layout.robot_geoms[b])
                 || (robot_part(b) && !self.layout.robot_geoms[a])
         })
+    }
+
+    /// From now on, keeps a [`Snapshot`] every `every_steps` physics steps
+    /// (for filming a run whose steps someone else drives, e.g. a walk).
+    pub fn start_trace(&mut self, every_steps: usize) {
+        self.trace = Some(Trace {
+            every: every_steps.max(1),
+            steps: 0,
+            snapshots: Vec::new(),
+        });
+    }
+
+    /// The snapshots kept since [`Robot::start_trace`]; stops keeping them.
+    pub fn take_trace(&mut self) -> Vec<Snapshot> {
+        self.trace.take().map_or_else(Vec::new, |t| t.snapshots)
+    }
+
+    /// Puts the robot where `snapshot` was, for drawing: positions,
+    /// kinematics and the force readings (velocities are zeroed; not for
+    /// simulating on).
+    pub fn show(&mut self, snapshot: &Snapshot) {
+        self.data.qpos_mut().copy_from_slice(&snapshot.qpos);
+        self.data.qvel_mut().fill(0.0);
+        self.data.forward();
+        self.history.fill(snapshot.forces);
     }
 
     /// Positions and velocities, for comparing runs bit for bit.
