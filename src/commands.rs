@@ -226,7 +226,8 @@ pub struct BenchArgs {
 
 /// `biped bench`: the training loop's physics (servo model and sensor reads
 /// in the loop) against bare `mj_step` calls, both holding the home posture
-/// from the `home` keyframe's state on the plain.
+/// from the `home` keyframe's state on the plain; then one walking episode
+/// ([`bench_walk`]).
 pub fn bench(args: &BenchArgs) -> Result<()> {
     if args.steps == 0 {
         bail!("--steps 0: expected at least one step");
@@ -281,9 +282,76 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         "ours_over_bare": bare_s / ours_s,
         "timestep_s": ours.timestep(),
         "physics_steps_per_control_interval": per_control,
+        "walk": bench_walk(&ours)?,
     });
     print(args.json, &value, || {
         serde_json::to_string_pretty(&value).unwrap_or_default()
     });
     Ok(())
+}
+
+/// Where a walking action's time goes: one 100-action episode of the
+/// default gait on `robot`'s scene under a fixed balance policy (the
+/// middle east action on the right foot, the middle west one on the left,
+/// which walks it), timed as a whole.
+fn bench_walk(robot: &Robot) -> Result<serde_json::Value> {
+    use learner::episode::Environment;
+    use robot::actions::{self, Direction};
+    let gait = robot::gait::Gait::default();
+    let walk = learner::walk::Walk::new(robot, gait)?;
+    let table = actions::table();
+    let middle = |direction| {
+        table
+            .iter()
+            .position(|a| a.direction == direction && a.level == 2)
+            .context("the action table has level-2 actions")
+    };
+    let (east, west) = (middle(Direction::E)?, middle(Direction::W)?);
+    let mut episode = walk.episode(false);
+    let mut seen = episode.observe();
+    let (mut actions, mut phases) = (0usize, 0usize);
+    let start = Instant::now();
+    while actions < 100 && seen.zmp.is_some() {
+        let action = match episode.phase().stance() {
+            Some(robot::Foot::Right) => east,
+            _ => west,
+        };
+        let reached = episode.act(action)?;
+        actions += 1;
+        let phase = episode.phase();
+        seen = if reached.zmp.is_some() {
+            episode.advance(&reached)?
+        } else {
+            reached
+        };
+        if episode.phase() != phase {
+            // Into the next learned phase, through a transfer on a change of foot.
+            phases += if phase.stance() == episode.phase().stance() {
+                1
+            } else {
+                2
+            };
+        }
+    }
+    let cpu_s = start.elapsed().as_secs_f64();
+    let record = episode.record();
+    let control_s = actions as f64 * robot.config().control_interval_s;
+    let settle_s = phases as f64 * gait.settle_s;
+    let n = actions.max(1) as f64;
+    Ok(json!({
+        "policy": "E2 standing on the right foot, W2 on the left",
+        "actions": actions,
+        "fell": seen.zmp.is_none(),
+        "cycles": record.cycles,
+        "distance_m": record.distance_m,
+        "speed_m_per_min": record.distance_m / record.seconds * 60.0,
+        "simulated_s": record.seconds,
+        "simulated_s_per_action": record.seconds / n,
+        "physics_steps_per_action": record.seconds / robot.timestep() / n,
+        "share_control_intervals": control_s / record.seconds,
+        "share_paradigm_rests": settle_s / record.seconds,
+        "share_paradigm_motion": 1.0 - (control_s + settle_s) / record.seconds,
+        "cpu_ms_per_action": cpu_s / n * 1e3,
+        "actions_per_s": n / cpu_s,
+    }))
 }

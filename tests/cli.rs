@@ -87,6 +87,21 @@ fn bench_reports_its_scene_and_rates() {
     assert!(bench["physics_steps_per_s"].as_f64().unwrap() > 0.0);
     let scene = bench["scene"].as_str().unwrap();
     assert!(std::path::Path::new(scene).exists(), "{scene}");
+    // The fixed east/west policy walks the gait: 100 actions, a cycle per
+    // four, each step 3.5 cm.
+    let walk = &bench["walk"];
+    assert_eq!(walk["fell"], false, "{walk}");
+    assert_eq!(walk["actions"], 100, "{walk}");
+    assert!(walk["cycles"].as_u64().unwrap() >= 20, "{walk}");
+    assert!(walk["distance_m"].as_f64().unwrap() > 1.5, "{walk}");
+    let shares = [
+        "share_control_intervals",
+        "share_paradigm_rests",
+        "share_paradigm_motion",
+    ]
+    .map(|k| walk[k].as_f64().unwrap());
+    assert!(shares.iter().all(|s| *s > 0.0), "{walk}");
+    assert!((shares.iter().sum::<f64>() - 1.0).abs() < 1e-9);
 }
 
 #[test]
