@@ -354,8 +354,17 @@ fn init_q_starts_learning_from_a_saved_table() {
 fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table() {
     let dir = scratch("walk");
     let plain = dir.join("plain");
+    let every = dir.join("every-6.toml");
+    std::fs::write(&every, "checkpoint_every = 6\n").unwrap();
     let short = ["--scenario", "walk", "--episodes", "12", "--seeds", "1"];
-    succeeds(&[&["train", "--out", plain.to_str().unwrap()][..], &short[..]].concat());
+    succeeds(
+        &[
+            &["train", "--out", plain.to_str().unwrap()][..],
+            &["--config", every.to_str().unwrap()][..],
+            &short[..],
+        ]
+        .concat(),
+    );
     let summary: Value = serde_json::from_str(&read(&plain.join("summary.json"))).unwrap();
     assert_eq!(summary["scenario"], "walk");
     let seed = &summary["per_seed"][0];
@@ -366,11 +375,23 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
     ] {
         assert!(seed.get(key).is_some(), "per_seed lacks {key}: {seed}");
     }
-    // The scripted gait alone, on the same episodes: it walks the plain
-    // (the default key postures do not fall without balance actions).
-    let open = &summary["open_loop"];
+    for key in ["greedy_stable_from", "greedy_last_steps"] {
+        assert!(seed.get(key).is_some(), "per_seed lacks {key}: {seed}");
+    }
+    // A greedy walk of the table after episodes 6 and 12.
+    let checks = read(&plain.join("greedy_checks.csv"));
+    let rows: Vec<&str> = checks.lines().collect();
+    assert!(rows[0].starts_with("seed,episodes_learned,"), "{checks}");
     assert!(
-        open["distance_last_100_m"].as_f64().unwrap() > 0.1,
+        rows.len() == 3 && rows[1].starts_with("0,6,") && rows[2].starts_with("0,12,"),
+        "{checks}"
+    );
+    // The scripted gait alone, on the same episodes: it falls in each, in
+    // its first step.
+    let open = &summary["open_loop"];
+    assert_eq!(open["falls_last_100"].as_f64(), Some(12.0), "{open}");
+    assert!(
+        open["distance_last_100_m"].as_f64().unwrap() < 0.05,
         "{open}"
     );
     let config = read(&plain.join("config.toml"));
