@@ -204,12 +204,19 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     let clips = clips(args)?;
     let elapsed = started.elapsed().as_secs_f64();
     let rows = comparison(&summaries, &evals, args);
-    let report = report_text(args, &figures, &clips, &rows, elapsed);
+    // Each training's own time, summed over its seeds and over every
+    // invocation that worked on it (a reused run takes none now).
+    let training_s: f64 = summaries
+        .values()
+        .filter_map(|s| s["seed_seconds_total"].as_f64())
+        .sum();
+    let report = report_text(args, &figures, &clips, &rows, elapsed, training_s);
     write_atomic(&args.out.join("report.md"), report.as_bytes())?;
     let summary = json!({
         "seeds": args.seeds,
         "episodes_scale": args.episodes_scale,
         "elapsed_s": elapsed,
+        "training_seed_seconds": training_s,
         "machine": machine(),
         "comparison": rows.iter().map(Row::to_json).collect::<Vec<_>>(),
         "runs": summaries,
@@ -544,16 +551,25 @@ fn report_text(
     clips: &[String],
     rows: &[Row],
     elapsed: f64,
+    training_s: f64,
 ) -> String {
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let mut text = format!(
         "# Reproduction of Hwang, Lin, Li (2015), simulation section\n\n\
-         {} seeds per training, episodes scaled by {} (1: the paper's 1000 and 3000). \
-         Ran {:.0} s on {}.\n\n## The paper's numbers beside ours\n\n\
+         {} seeds per training, episodes scaled by {} (1: the paper's 1000 and 3000), on {}. \
+         The trainings took {:.0} s of one core per seed, summed over seeds and over every \
+         invocation that worked on them (about {:.1} h of wall time on {} threads); this \
+         invocation ran {:.0} s.\n\n## The paper's numbers beside ours\n\n\
          | claim | paper | ours (mean ± spread over seeds) | verdict |\n|---|---|---|---|\n",
         args.seeds,
         args.episodes_scale,
-        elapsed,
-        machine()
+        machine(),
+        training_s,
+        training_s / threads as f64 / 3600.0,
+        threads,
+        elapsed
     );
     for row in rows {
         text += &format!(

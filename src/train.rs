@@ -159,6 +159,10 @@ struct Checkpoint {
     /// Walking: the greedy checks so far.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     greedy: Vec<GreedyCheck>,
+    /// Wall time spent on this seed (s), summed over every invocation
+    /// that learned or ran its baselines.
+    #[serde(default)]
+    seconds: f64,
 }
 
 /// The files of a run directory.
@@ -246,6 +250,7 @@ impl RunDir {
             Value::Null => Ok(Vec::new()),
             checks => serde_json::from_value(checks),
         };
+        let seconds = value["seconds"].as_f64().unwrap_or(0.0);
         let (Ok(records), Ok(random), Ok(open_loop), Ok(greedy)) =
             (records, random, open_loop, greedy)
         else {
@@ -257,6 +262,7 @@ impl RunDir {
             random,
             open_loop,
             greedy,
+            seconds,
         }))
     }
 
@@ -367,14 +373,16 @@ fn run_seed(
     let scenario = scenario_for(config)?;
     let encoder = scenario.encoder();
     let mut run = fresh_run(config, seed, &scenario)?;
-    let (mut random, mut open_loop) = (None, None);
+    let (mut random, mut open_loop, mut earlier_s) = (None, None, 0.0);
     if let Some(checkpoint) = dir.load_checkpoint(seed, &scenario)? {
         run.table = checkpoint.qtable.table();
         run.records = checkpoint.records;
         run.greedy = checkpoint.greedy;
         random = checkpoint.random;
         open_loop = checkpoint.open_loop;
+        earlier_s = checkpoint.seconds;
     }
+    let started = Instant::now();
     bar.inc(run.records.len() as u64 + random.as_ref().map_or(0, |r| r.len() as u64));
     let mut actions = 0;
     let checkpoint = |run: &SeedRun, random, open_loop| Checkpoint {
@@ -383,6 +391,7 @@ fn run_seed(
         random,
         open_loop,
         greedy: run.greedy.clone(),
+        seconds: earlier_s + started.elapsed().as_secs_f64(),
     };
     train_seed(
         &scenario,
@@ -433,9 +442,11 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
     };
     let encoder = task.encoder();
     let mut run = fresh_run(config, seed, &task)?;
+    let mut earlier_s = 0.0;
     if let Some(checkpoint) = dir.load_checkpoint(seed, &task)? {
         run.table = checkpoint.qtable.table();
         run.records = checkpoint.records;
+        earlier_s = checkpoint.seconds;
     }
     let mut robot = args.link.connect(config.robot.control_interval_s)?;
     let started = Instant::now();
@@ -470,6 +481,7 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
             random: None,
             open_loop: None,
             greedy: Vec::new(),
+            seconds: earlier_s + started.elapsed().as_secs_f64(),
         })?;
         eprintln!(
             "episode {episode}: {} actions{}",
@@ -491,6 +503,7 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
         random: Some(random),
         open_loop: None,
         greedy: Vec::new(),
+        seconds: earlier_s + started.elapsed().as_secs_f64(),
     };
     dir.save_checkpoint(&done)?;
     done.qtable.save(&dir.qtable(seed))?;
@@ -701,6 +714,7 @@ fn write_outputs(
         "window_episodes": last.len(),
         "elapsed_s": elapsed_s,
         "actions_per_s": actions_per_s,
+        "seed_seconds_total": runs.iter().map(|r| r.seconds).sum::<f64>(),
         "threads": rayon::current_num_threads(),
         "mean": merge(mean_of(&per_seed), json!({"falls_last_100_max": max_falls})),
         "random_policy": merge(mean_of(&random), json!({"per_seed": random})),

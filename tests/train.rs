@@ -69,7 +69,12 @@ fn train(out: &Path, extra: &[&str]) -> Output {
 
 fn summary_without_timings(dir: &Path) -> Value {
     let mut summary: Value = serde_json::from_str(&read(&dir.join("summary.json"))).unwrap();
-    for key in ["elapsed_s", "actions_per_s", "threads"] {
+    for key in [
+        "elapsed_s",
+        "actions_per_s",
+        "seed_seconds_total",
+        "threads",
+    ] {
         summary.as_object_mut().unwrap().remove(key);
     }
     summary
