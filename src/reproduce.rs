@@ -320,10 +320,10 @@ fn training_figures(summaries: &serde_json::Map<String, Value>) -> Vec<Figure> {
                 )
             } else if file.starts_with("greedy") {
                 format!(
-                    "the greedy policy of each seed every {} episodes: {} of the seeds walk every later check (from episode {:.0} on average); last check {:.0} actions, {:.2} m",
+                    "the greedy policy of each seed every {} episodes: {} of the seeds walk every later check (from episode {} on average); last check {:.0} actions, {:.2} m",
                     summaries[run]["greedy_check_every"],
                     mean["seeds_greedy_stable"],
-                    mean["greedy_stable_from"].as_f64().unwrap_or(f64::NAN),
+                    episodes_or_never(mean["greedy_stable_from"].as_f64().unwrap_or(f64::NAN)),
                     mean["greedy_last_steps"].as_f64().unwrap_or(f64::NAN),
                     mean["greedy_last_distance_m"].as_f64().unwrap_or(f64::NAN)
                 )
