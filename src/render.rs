@@ -7,8 +7,10 @@
 //! box) on the sole,
 //! with the feet drawn see-through so both show, and a panel in the top
 //! right corner with the ZMP's trajectory on the sole. [`record`] drives the
-//! simulation and the camera; what the robot does is the caller's policy (for
-//! now `biped render` holds a posture).
+//! simulation and the camera, what the robot does being the caller's policy
+//! (a held posture, a balance table); a walking table's gait steps the
+//! physics itself, so [`replay_walk`] simulates the walk with snapshots
+//! first and draws them after.
 
 use crate::commands::SceneArgs;
 use anyhow::{anyhow, bail, Context, Result};
@@ -88,7 +90,8 @@ pub struct RenderArgs {
     posture: PostureArg,
     /// A Q-table from `biped train` (qtables/seed-NNNN.json): replay it
     /// greedily instead of holding a posture: a balance table on one leg
-    /// from start posture --start, a walking table along its gait. --terrain and --payload-kg still choose the scene; the
+    /// from start posture --start, a walking table along its gait.
+    /// --terrain and --payload-kg still choose the scene; the
     /// table's robot settings (control interval, servo speeds) are used.
     #[arg(long)]
     q: Option<PathBuf>,

@@ -8,10 +8,10 @@
 //! | phase | support | key posture reached on entering it |
 //! |---|---|---|
 //! | 1 | both | [`Gait::stance`]: both feet under the hips, knees bent |
-//! | 2 | right | leaning toward the right foot, the left lifted where it was |
-//! | 3 | right | the left foot swung a step ahead of the right |
+//! | 2 | right | leaning toward the right foot, the left raised where it was |
+//! | 3 | right | the left foot lifted and swung a step ahead of the right |
 //! | 4 | both | the left foot down; the hips carried forward over it, leaning left |
-//! | 5 | left | the right (rear) foot lifted |
+//! | 5 | left | the right (rear) foot raised |
 //! | 6 | left | the right foot swung a step ahead of the left |
 //! | 7 | both | the right foot down; the hips carried forward over it, leaning right |
 //!
@@ -216,14 +216,14 @@ impl Gait {
     }
 
     /// Leaning toward `stance`, its foot under the hips, the other foot
-    /// lifted at `free_forward_m` ahead of the hips, that leg hanging
-    /// straight down (no roll).
+    /// raised [`Gait::raise_m`] at `free_forward_m` ahead of the hips, that
+    /// leg hanging straight down (no roll).
     pub fn single_support(&self, stance: Foot, free_forward_m: f64) -> Posture {
         self.single_support_at(stance, 0.0, free_forward_m, self.raise_m)
     }
 
     /// As [`Gait::single_support`], the stance foot `stance_forward_m` ahead
-    /// of the hips.
+    /// of the hips and the free foot `lift_m` off the floor.
     fn single_support_at(
         &self,
         stance: Foot,
