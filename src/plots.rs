@@ -3,6 +3,7 @@
 use anyhow::{anyhow, Result};
 use learner::episode::EpisodeRecord;
 use learner::train::GreedyCheck;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use robot::actions::MeasuredShift;
 use std::path::Path;
@@ -285,12 +286,7 @@ pub fn learning_curve(
             .draw_series(LineSeries::new(mean, BLUE.stroke_width(2)))?
             .label("mean over seeds")
             .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()?;
+        draw_legend(&mut chart)?;
     }
     root.present()?;
     Ok(())
@@ -346,13 +342,24 @@ pub fn greedy_curve(
             .draw_series(LineSeries::new(mean, BLUE.stroke_width(2)))?
             .label("mean over seeds (thin: each seed)")
             .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()?;
+        draw_legend(&mut chart)?;
     }
     root.present()?;
+    Ok(())
+}
+
+/// The legend of a curve panel: the series' labels in a framed box.
+fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .draw()?;
     Ok(())
 }
