@@ -230,10 +230,11 @@ where
     P: FnMut(&mut Robot, usize) -> Result<ControlFlow<()>>,
 {
     options.validate()?;
-    let start = Instant::now();
+    let started = Instant::now();
     let per_frame = frame_steps(robot, options);
     let per_control = robot.steps_per_control();
-    let mut filmer = Filmer::new(robot, options, (steps * per_control / per_frame + 1) as u64)?;
+    let frames = (steps * per_control / per_frame + 1) as u64;
+    let mut filmer = Filmer::new(robot, options, frames, started)?;
     filmer.film(robot, robot.time(), sink)?;
     let (mut control_steps, mut fell, mut physics) = (0, robot.fallen(), 0usize);
     let mut stopped = None;
@@ -255,16 +256,7 @@ where
         control_steps += 1;
         fell |= robot.fallen();
     }
-    let simulated_s = robot.time() - filmer.start_time;
-    filmer.finish(
-        sink,
-        control_steps,
-        per_frame,
-        simulated_s,
-        fell,
-        stopped,
-        start,
-    )
+    filmer.finish(sink, control_steps, robot.time(), fell, stopped)
 }
 
 /// Physics steps between two frames at the options' rate.
@@ -281,13 +273,22 @@ struct Filmer<'a> {
     image: Image,
     foot: Foot,
     start_time: f64,
+    per_frame: usize,
+    started: Instant,
     frames: usize,
     render_s: f64,
     bar: indicatif::ProgressBar,
 }
 
 impl<'a> Filmer<'a> {
-    fn new(robot: &Robot, options: &'a RecordOptions, frames: u64) -> Result<Filmer<'a>> {
+    /// A filmer for about `frames` frames of `robot`, the recording's wall
+    /// time counted from `started`.
+    fn new(
+        robot: &Robot,
+        options: &'a RecordOptions,
+        frames: u64,
+        started: Instant,
+    ) -> Result<Filmer<'a>> {
         let settings = RenderSettings {
             samples: options.samples,
             ..RenderSettings::default()
@@ -307,6 +308,8 @@ impl<'a> Filmer<'a> {
             image: Image::new(options.width, options.height),
             foot: options.stance.unwrap_or_else(|| loaded_foot(robot, None)),
             start_time: robot.time(),
+            per_frame: frame_steps(robot, options),
+            started,
             frames: 0,
             render_s: 0.0,
             bar: progress_bar(options.progress, frames),
@@ -333,28 +336,26 @@ impl<'a> Filmer<'a> {
         Ok(())
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// Completes the output; `end_time` is the simulated time reached.
     fn finish(
         self,
         sink: &mut dyn FrameSink,
         control_steps: usize,
-        per_frame: usize,
-        simulated_s: f64,
+        end_time: f64,
         fell: bool,
         stopped: Option<String>,
-        started: Instant,
     ) -> Result<Recording> {
         sink.finish()?;
         self.bar.finish_and_clear();
         Ok(Recording {
             frames: self.frames,
             control_steps,
-            physics_steps_per_frame: per_frame,
-            simulated_s,
+            physics_steps_per_frame: self.per_frame,
+            simulated_s: end_time - self.start_time,
             fell,
             stopped,
             render_fps: self.frames as f64 / self.render_s.max(1e-9),
-            wall_s: started.elapsed().as_secs_f64(),
+            wall_s: self.started.elapsed().as_secs_f64(),
         })
     }
 }
@@ -1019,23 +1020,14 @@ pub fn replay_walk(
     let trace = episode.robot.take_trace();
     let mut sink = sink_for(out, options)?;
     let mut robot = first;
-    let mut filmer = Filmer::new(&robot, options, trace.len() as u64 + 1)?;
+    let mut filmer = Filmer::new(&robot, options, trace.len() as u64 + 1, started)?;
     filmer.film(&robot, start_time, sink.as_mut())?;
     for snapshot in &trace {
         robot.show(snapshot);
         filmer.film(&robot, snapshot.time, sink.as_mut())?;
     }
-    let simulated_s = episode.robot.time() - start_time;
     let fell = seen.zmp.is_none();
-    filmer.finish(
-        sink.as_mut(),
-        taken,
-        per_frame,
-        simulated_s,
-        fell,
-        None,
-        started,
-    )
+    filmer.finish(sink.as_mut(), taken, episode.robot.time(), fell, None)
 }
 
 /// `biped render`.
