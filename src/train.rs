@@ -461,6 +461,7 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
             epsilon: schedule.epsilon(episode),
             alpha: config.alpha,
             gamma: config.gamma,
+            chain_stages: config.chain_phases,
         };
         let mut record = learner::episode::run_episode(
             &mut env,

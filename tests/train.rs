@@ -311,6 +311,45 @@ fn a_learned_table_beats_the_random_policy() {
 }
 
 #[test]
+fn a_learned_walk_beats_the_random_policy() {
+    let dir = scratch("learned-walk");
+    let config = dir.join("quick.toml");
+    // Exploration all but gone by episode 250 and a gentler learning rate:
+    // at the paper's T = 500 and alpha 0.9 the gait takes thousands of
+    // episodes (see the README's walking section).
+    std::fs::write(&config, "alpha = 0.3\ntemperature = 40.0\n").unwrap();
+    let out = dir.join("run");
+    succeeds(&[
+        "train",
+        "--scenario",
+        "walk",
+        "--out",
+        out.to_str().unwrap(),
+        "--config",
+        config.to_str().unwrap(),
+        "--episodes",
+        "300",
+        "--max-steps",
+        "40",
+        "--seeds",
+        "2",
+    ]);
+    let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).expect("JSON");
+    // The same seeds' episodes under the random policy.
+    let (learned, random) = (&summary["mean"], &summary["random_policy"]);
+    let of = |m: &Value, key: &str| m[key].as_f64().unwrap();
+    assert!(
+        of(learned, "falls_last_100") < 0.6 * of(random, "falls_last_100"),
+        "learned {learned} vs random {random}"
+    );
+    assert!(
+        of(learned, "distance_last_100_m") > 0.3
+            && of(learned, "distance_last_100_m") > 10.0 * of(random, "distance_last_100_m"),
+        "learned {learned} vs random {random}"
+    );
+}
+
+#[test]
 fn init_q_starts_learning_from_a_saved_table() {
     let dir = scratch("init-q");
     let (first, second, fresh) = (dir.join("first"), dir.join("second"), dir.join("fresh"));

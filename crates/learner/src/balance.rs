@@ -251,6 +251,7 @@ impl Balance {
             state: zmp.map_or(self.encoder.fallen(), |z| self.encoder.encode(0, &z)),
             zmp,
             region: self.region,
+            stage: 0,
         }
     }
 

@@ -82,6 +82,12 @@ pub struct TrainConfig {
     pub alpha: f64,
     /// Discount of eq. (1), in [0, 1).
     pub gamma: f64,
+    /// Walking: whether eq. (1)'s update of the action that reaches a
+    /// phase's ideal region bootstraps from the next learned phase's value
+    /// (`true`, one Q-learning task over the whole gait) or takes reaching
+    /// the region as that phase's goal (`false`, each learned phase its
+    /// own balance task, as one-leg balance is). No effect on balance.
+    pub chain_phases: bool,
     /// Episodes per seed.
     pub episodes: usize,
     /// Actions per episode at most.
@@ -120,6 +126,7 @@ impl Default for TrainConfig {
             psi_per_cm: 0.35,
             alpha: 0.9,
             gamma: 0.9,
+            chain_phases: true,
             episodes: 1000,
             max_steps: 100,
             exploration: ExplorationKind::Logistic,

@@ -17,6 +17,8 @@ pub struct Observation {
     pub zmp: Option<Zmp>,
     /// The ideal region the reward is measured against.
     pub region: IdealRegion,
+    /// The task's stage: which learned gait phase (always 0 in balance).
+    pub stage: usize,
 }
 
 impl Observation {
@@ -66,6 +68,11 @@ pub enum Policy {
         alpha: f64,
         /// Discount of eq. (1).
         gamma: f64,
+        /// Whether the update of an action that ends a stage (reaches a
+        /// gait phase's ideal region) looks on into the next stage's value;
+        /// otherwise reaching the region is that stage's goal, worth its
+        /// reward alone.
+        chain_stages: bool,
     },
     /// The table's best action, no learning.
     Greedy,
@@ -153,8 +160,15 @@ pub fn run_episode(
             Some(_) => reward.of(reached.zmp.as_ref(), &reached.region),
             None => FALL_REWARD,
         };
-        if let Policy::Learn { alpha, gamma, .. } = policy {
-            let future = next.zmp.map(|_| next.state);
+        if let Policy::Learn {
+            alpha,
+            gamma,
+            chain_stages,
+            ..
+        } = policy
+        {
+            let goes_on = chain_stages || next.stage == now.stage;
+            let future = next.zmp.filter(|_| goes_on).map(|_| next.state);
             table.update(now.state, action, r, future, alpha, gamma);
         }
         record.steps = step;

@@ -88,6 +88,7 @@ pub fn train_seed<E: From<RobotError>>(
             epsilon: schedule.epsilon(episode),
             alpha: config.alpha,
             gamma: config.gamma,
+            chain_stages: config.chain_phases,
         };
         let record = scenario.run(
             &mut run.table,

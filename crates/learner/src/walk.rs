@@ -274,6 +274,7 @@ impl Environment for WalkEpisode<'_> {
             }),
             zmp,
             region,
+            stage: learned,
         }
     }
 

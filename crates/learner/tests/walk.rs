@@ -1,9 +1,10 @@
 //! The walking scenario in the real MuJoCo model: what the gait does with
 //! and without balance actions.
 
-use learner::episode::Environment;
+use learner::episode::{run_episode, Environment, Policy};
 use learner::train::{greedy_stable_from, GreedyCheck};
 use learner::walk::{episodes_to_stable, Walk, WalkRecord};
+use learner::{episode_rng, QTable, Reward, Stream};
 use robot::actions::{self, Direction};
 use robot::gait::{Gait, Phase};
 use robot::{Foot, ModelFiles, Robot, RobotConfig, Terrain};
@@ -178,4 +179,43 @@ fn greedy_stability_needs_every_later_check_to_walk_its_cycles() {
     assert_eq!(greedy_stable_from(&checks[..3], 100), None);
     assert_eq!(greedy_stable_from(&checks[1..2], 100), Some(100));
     assert_eq!(greedy_stable_from(&[], 100), None);
+}
+
+#[test]
+fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
+    let walk = walk(Terrain::Plain);
+    let encoder = walk.encoder();
+    let east = actions::table()
+        .iter()
+        .position(|a| a.direction == Direction::E && a.level == 2)
+        .unwrap();
+    let learned_after = |chain_stages: bool| {
+        let mut episode = walk.episode(false);
+        let start = episode.observe().state;
+        let mut table = QTable::zeros(encoder.state_count(), actions::ACTION_COUNT);
+        // Phase 3's states look bad; the greedy first action is E2, which
+        // brings phase 2's ZMP into the centre region (see above).
+        let phase_3 = Phase::RightSwing.learned_index().unwrap();
+        for label in 0..100 {
+            table.values.row_mut(phase_3 * 100 + label).fill(-50.0);
+        }
+        table.values[[start, east]] = 1.0;
+        let policy = Policy::Learn {
+            epsilon: 0.0,
+            alpha: 1.0,
+            gamma: 0.9,
+            chain_stages,
+        };
+        let reward = Reward::Continuous { psi: 0.35 };
+        let mut rng = episode_rng(0, 0, Stream::Actions);
+        let record =
+            run_episode(&mut episode, &mut table, policy, &reward, 1, &mut rng, false).unwrap();
+        assert_eq!((record.steps, record.fell), (1, false));
+        assert_eq!(episode.phase(), Phase::RightSwing);
+        table.values[[start, east]]
+    };
+    // In the region the reward is 0; chained, eq. (1) adds gamma times the
+    // best value of the phase-3 state reached.
+    assert_eq!(learned_after(false), 0.0);
+    assert_eq!(learned_after(true), 0.9 * -50.0);
 }
