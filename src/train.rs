@@ -64,6 +64,9 @@ pub struct TrainArgs {
     /// Discount, in [0, 1).
     #[arg(long, allow_negative_numbers = true)]
     gamma: Option<f64>,
+    /// Temperature T of eq. (5), in episodes (with `exploration = "logistic"`).
+    #[arg(long, allow_negative_numbers = true)]
+    temperature: Option<f64>,
     /// Terrain: plain, seesaw, slope:DEG or an MJCF file.
     #[arg(long)]
     terrain: Option<String>,
@@ -121,6 +124,7 @@ impl TrainArgs {
         }
         set!(episodes => config.episodes, max_steps => config.max_steps, seeds => config.seeds,
              first_seed => config.first_seed, alpha => config.alpha, gamma => config.gamma,
+             temperature => config.temperature,
              terrain => config.terrain, payload_kg => config.robot.payload_kg);
         if let Some(path) = &self.init_q {
             config.init_q = Some(path.clone());

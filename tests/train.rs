@@ -564,13 +564,13 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         assert!(bytes > 1000, "{clip}: {bytes} bytes");
     }
     let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
-    assert_eq!(summary["comparison"].as_array().map(Vec::len), Some(12));
+    assert_eq!(summary["comparison"].as_array().map(Vec::len), Some(13));
     let episodes = read(&out.join("plain-continuous").join("episodes.csv"));
     let again = succeeds(&args);
     let stderr = String::from_utf8_lossy(&again.stderr);
     assert_eq!(
         stderr.matches("finished: reusing it").count(),
-        7,
+        8,
         "{stderr}"
     );
     assert!(

@@ -208,8 +208,16 @@ fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
         };
         let reward = Reward::Continuous { psi: 0.35 };
         let mut rng = episode_rng(0, 0, Stream::Actions);
-        let record =
-            run_episode(&mut episode, &mut table, policy, &reward, 1, &mut rng, false).unwrap();
+        let record = run_episode(
+            &mut episode,
+            &mut table,
+            policy,
+            &reward,
+            1,
+            &mut rng,
+            false,
+        )
+        .unwrap();
         assert_eq!((record.steps, record.fell), (1, false));
         assert_eq!(episode.phase(), Phase::RightSwing);
         table.values[[start, east]]
