@@ -268,6 +268,7 @@ pub fn learning_curve(
         chart
             .configure_mesh()
             .x_desc("episode")
+            .x_label_formatter(&|e| format!("{e:.0}"))
             .y_desc(format!("{label}, {SMOOTHING}-episode mean"))
             .draw()?;
         let band: Vec<(f64, f64)> = (0..episodes)
@@ -326,6 +327,7 @@ pub fn greedy_curve(
         chart
             .configure_mesh()
             .x_desc("episodes learned")
+            .x_label_formatter(&|e| format!("{e:.0}"))
             .y_desc(format!("greedy episode: {label}"))
             .draw()?;
         for run in runs {

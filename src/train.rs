@@ -811,15 +811,16 @@ fn write_outputs(
         String::new()
     };
     let curves: Vec<&[EpisodeRecord]> = runs.iter().map(|r| r.records.as_slice()).collect();
+    let seed_count = |n: usize| format!("{n} seed{}", if n == 1 { "" } else { "s" });
     if walking {
         // The paper's Figures 19 and 20 (plain) or 22 and 23 (seesaw).
         plots::learning_curve(
             &dir.file("learning_curve.png"),
             &format!(
-                "Walking on {}, {} reward{payload}: {} seeds",
+                "Walking on {}, {} reward{payload}: {}",
                 config.terrain,
                 config.reward,
-                runs.len()
+                seed_count(runs.len())
             ),
             &curves,
             steps,
@@ -829,10 +830,10 @@ fn write_outputs(
         plots::greedy_curve(
             &dir.file("greedy_checks.png"),
             &format!(
-                "Greedy walks during learning, {} on {}: {} seeds",
+                "Greedy walks during learning, {} on {}: {}",
                 config.reward,
                 config.terrain,
-                runs.len()
+                seed_count(runs.len())
             ),
             &checks,
             steps,
@@ -869,9 +870,9 @@ fn write_outputs(
     plots::learning_curve(
         &dir.file("learning_curve.png"),
         &format!(
-            "One-leg balance, {} reward{payload}: {} seeds",
+            "One-leg balance, {} reward{payload}: {}",
             config.reward,
-            runs.len()
+            seed_count(runs.len())
         ),
         &curves,
         steps,
