@@ -322,7 +322,7 @@ impl<'a> Filmer<'a> {
             self.foot = loaded_foot(robot, Some(self.foot));
         }
         let zmp = robot.zmp(self.foot);
-        let markers = sole_markers(robot, self.foot, zmp.as_ref(), &self.options.ideal);
+        let markers = sole_markers(robot, self.foot, zmp.as_ref(), &self.panel.ideal);
         let t = Instant::now();
         self.renderer
             .render_into(robot.data(), &self.camera, &markers, &mut self.image)?;
@@ -456,6 +456,8 @@ struct Panel {
     trail: Vec<Option<Zmp>>,
     /// The sole of the trail.
     foot: Option<Foot>,
+    /// The ideal region drawn, on the sole and in the panel (a walk's
+    /// changes with its phase).
     ideal: IdealRegion,
     shown: bool,
 }
@@ -980,8 +982,8 @@ fn replay(q: &Path, args: &RenderArgs, options: &RecordOptions) -> Result<Record
 
 /// Films a walking table greedily on `robot`'s scene for `actions` actions
 /// or until it falls: the walk is simulated first, keeping a snapshot per
-/// frame, then drawn. The ideal region drawn is the sole's centre (phases
-/// 3 and 6 aim at its front end).
+/// frame, then drawn, each frame with the ideal region of the phase it
+/// belongs to (the one the paradigm motion is carrying the gait into).
 ///
 /// # Errors
 /// The gait does not start, the simulation or the renderer fails.
@@ -1007,23 +1009,33 @@ pub fn replay_walk(
     let (start_time, first) = (episode.robot.time(), episode.robot.clone());
     episode.robot.start_trace(per_frame);
     let mut seen = episode.observe();
+    // From which snapshot on each region is drawn.
+    let seen_first = seen.region;
+    let mut regions = vec![(0, seen_first)];
     let mut taken = 0;
     while taken < actions && seen.zmp.is_some() {
         let reached = episode.act(table.greedy(seen.state))?;
         taken += 1;
-        seen = if reached.zmp.is_some() {
-            episode.advance(&reached)?
+        if reached.zmp.is_some() {
+            let motion_starts = episode.robot.trace_len();
+            seen = episode.advance(&reached)?;
+            regions.push((motion_starts, learner::walk::ideal_region(episode.phase())));
         } else {
-            reached
-        };
+            seen = reached;
+        }
     }
     let trace = episode.robot.take_trace();
     let mut sink = sink_for(out, options)?;
     let mut robot = first;
     let mut filmer = Filmer::new(&robot, options, trace.len() as u64 + 1, started)?;
+    filmer.panel.ideal = seen_first;
     filmer.film(&robot, start_time, sink.as_mut())?;
-    for snapshot in &trace {
+    for (k, snapshot) in trace.iter().enumerate() {
         robot.show(snapshot);
+        // `regions` starts at snapshot 0, so one always applies.
+        if let Some((_, region)) = regions.iter().rev().find(|(from, _)| *from <= k) {
+            filmer.panel.ideal = *region;
+        }
         filmer.film(&robot, snapshot.time, sink.as_mut())?;
     }
     let fell = seen.zmp.is_none();

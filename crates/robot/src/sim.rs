@@ -744,6 +744,11 @@ impl Robot {
         });
     }
 
+    /// How many snapshots [`Robot::start_trace`] has kept so far.
+    pub fn trace_len(&self) -> usize {
+        self.trace.as_ref().map_or(0, |t| t.snapshots.len())
+    }
+
     /// The snapshots kept since [`Robot::start_trace`]; stops keeping them.
     pub fn take_trace(&mut self) -> Vec<Snapshot> {
         self.trace.take().map_or_else(Vec::new, |t| t.snapshots)
