@@ -100,7 +100,7 @@ impl ReproduceArgs {
             .concat();
             common(balance, &flags)
         };
-        let walking = |reward: &str, terrain: &str, extra: &[&str]| {
+        let walking_for = |episodes: usize, reward: &str, terrain: &str, extra: &[&str]| {
             let flags = [
                 &[
                     "--scenario",
@@ -113,8 +113,10 @@ impl ReproduceArgs {
                 extra,
             ]
             .concat();
-            common(walk, &flags)
+            common(episodes, &flags)
         };
+        let walking =
+            |reward: &str, terrain: &str, extra: &[&str]| walking_for(walk, reward, terrain, extra);
         let training = |name, flags| Training { name, flags };
         vec![
             training("balance", balancing(&[])),
@@ -131,20 +133,11 @@ impl ReproduceArgs {
             // a gentler learning rate, which make the plain stable.
             training(
                 "plain-continuous-fast",
-                common(
+                walking_for(
                     self.episodes(FAST_EPISODES),
-                    &[
-                        "--scenario",
-                        "walk",
-                        "--reward",
-                        "continuous",
-                        "--terrain",
-                        "plain",
-                        "--alpha",
-                        FAST_ALPHA,
-                        "--temperature",
-                        FAST_TEMPERATURE,
-                    ],
+                    "continuous",
+                    "plain",
+                    &["--alpha", FAST_ALPHA, "--temperature", FAST_TEMPERATURE],
                 ),
             ),
         ]
