@@ -268,18 +268,15 @@ fn bad_q_table_files_are_refused_by_name() {
 
 #[test]
 fn a_learned_table_beats_the_random_policy() {
-    let dir = scratch("learned");
-    let config = dir.join("quick.toml");
+    let out = scratch("learned").join("run");
     // Short episodes and a quick decay of exploration: a small run that
     // still learns.
-    std::fs::write(&config, "temperature = 30.0\n").unwrap();
-    let out = dir.join("run");
     succeeds(&[
         "train",
         "--out",
         out.to_str().unwrap(),
-        "--config",
-        config.to_str().unwrap(),
+        "--temperature",
+        "30",
         "--episodes",
         "300",
         "--max-steps",
@@ -312,21 +309,20 @@ fn a_learned_table_beats_the_random_policy() {
 
 #[test]
 fn a_learned_walk_beats_the_random_policy() {
-    let dir = scratch("learned-walk");
-    let config = dir.join("quick.toml");
+    let out = scratch("learned-walk").join("run");
     // Exploration all but gone by episode 250 and a gentler learning rate:
     // at the paper's T = 500 and alpha 0.9 the gait takes thousands of
     // episodes (see the README's walking section).
-    std::fs::write(&config, "alpha = 0.3\ntemperature = 40.0\n").unwrap();
-    let out = dir.join("run");
     succeeds(&[
         "train",
         "--scenario",
         "walk",
         "--out",
         out.to_str().unwrap(),
-        "--config",
-        config.to_str().unwrap(),
+        "--alpha",
+        "0.3",
+        "--temperature",
+        "40",
         "--episodes",
         "300",
         "--max-steps",
