@@ -1010,8 +1010,7 @@ pub fn replay_walk(
     episode.robot.start_trace(per_frame);
     let mut seen = episode.observe();
     // From which snapshot on each region is drawn.
-    let seen_first = seen.region;
-    let mut regions = vec![(0, seen_first)];
+    let mut regions = vec![(0, seen.region)];
     let mut taken = 0;
     while taken < actions && seen.zmp.is_some() {
         let reached = episode.act(table.greedy(seen.state))?;
@@ -1028,12 +1027,12 @@ pub fn replay_walk(
     let mut sink = sink_for(out, options)?;
     let mut robot = first;
     let mut filmer = Filmer::new(&robot, options, trace.len() as u64 + 1, started)?;
-    filmer.panel.ideal = seen_first;
+    filmer.panel.ideal = regions[0].1;
     filmer.film(&robot, start_time, sink.as_mut())?;
+    let mut upcoming = regions.iter().peekable();
     for (k, snapshot) in trace.iter().enumerate() {
         robot.show(snapshot);
-        // `regions` starts at snapshot 0, so one always applies.
-        if let Some((_, region)) = regions.iter().rev().find(|(from, _)| *from <= k) {
+        while let Some((_, region)) = upcoming.next_if(|(from, _)| *from <= k) {
             filmer.panel.ideal = *region;
         }
         filmer.film(&robot, snapshot.time, sink.as_mut())?;

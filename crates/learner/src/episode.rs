@@ -168,7 +168,7 @@ pub fn run_episode(
         } = policy
         {
             let goes_on = chain_stages || next.stage == now.stage;
-            let future = next.zmp.filter(|_| goes_on).map(|_| next.state);
+            let future = (next.zmp.is_some() && goes_on).then_some(next.state);
             table.update(now.state, action, r, future, alpha, gamma);
         }
         record.steps = step;
