@@ -40,7 +40,7 @@ enum Command {
     /// Film the robot headless (MuJoCo's renderer on EGL) into an MP4, a GIF or PNG frames.
     Render(render::RenderArgs),
     /// Learn by Q-learning over many seeds; write the tables, metrics and figures.
-    Train(train::TrainArgs),
+    Train(Box<train::TrainArgs>),
     /// Run a saved Q-table greedily against a random policy on the same starts.
     Eval(train::EvalArgs),
     /// Run every simulation experiment of the paper and write a report against its numbers.

@@ -67,6 +67,9 @@ pub struct TrainArgs {
     /// Temperature T of eq. (5), in episodes (with `exploration = "logistic"`).
     #[arg(long, allow_negative_numbers = true)]
     temperature: Option<f64>,
+    /// The value every Q-table entry starts from (without --init-q).
+    #[arg(long, allow_negative_numbers = true)]
+    initial_q: Option<f64>,
     /// Terrain: plain, seesaw, slope:DEG or an MJCF file.
     #[arg(long)]
     terrain: Option<String>,
@@ -124,7 +127,7 @@ impl TrainArgs {
         }
         set!(episodes => config.episodes, max_steps => config.max_steps, seeds => config.seeds,
              first_seed => config.first_seed, alpha => config.alpha, gamma => config.gamma,
-             temperature => config.temperature,
+             temperature => config.temperature, initial_q => config.initial_q,
              terrain => config.terrain, payload_kg => config.robot.payload_kg);
         if let Some(path) = &self.init_q {
             config.init_q = Some(path.clone());
@@ -355,9 +358,9 @@ fn open_loop_baseline(
     }
 }
 
-/// A seed's run before its first episode: zeros, or the `init_q` table.
+/// A seed's run before its first episode: every value `initial_q`, or the `init_q` table.
 fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Task) -> Result<SeedRun> {
-    let mut run = SeedRun::new(seed, scenario);
+    let mut run = SeedRun::new(seed, scenario, config.initial_q);
     if let Some(path) = &config.init_q {
         run.table = QFile::load(path, &scenario.encoder())
             .context("--init-q")?

@@ -194,6 +194,7 @@ fn bad_parameters_are_refused_by_name() {
     fails_naming(&["train", "--out", out, "--alpha", "0"], "alpha");
     fails_naming(&["train", "--out", out, "--gamma", "1"], "gamma");
     fails_naming(&["train", "--out", out, "--episodes", "0"], "episodes");
+    fails_naming(&["train", "--out", out, "--initial-q", "inf"], "initial_q");
     fails_naming(
         &["train", "--out", out, "--reward", "sparse"],
         "reward `sparse`",

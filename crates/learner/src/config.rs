@@ -88,6 +88,11 @@ pub struct TrainConfig {
     /// the region as that phase's goal (`false`, each learned phase its
     /// own balance task, as one-leg balance is). No effect on balance.
     pub chain_phases: bool,
+    /// The value every Q-table entry starts from when no `init_q` is
+    /// given (the paper: "initial Q(s,a) arbitrarily"). 0, the best any
+    /// reward gives, makes every untried action look best; the fall
+    /// reward, -10, makes the agent keep to actions it has seen survive.
+    pub initial_q: f64,
     /// Episodes per seed.
     pub episodes: usize,
     /// Actions per episode at most.
@@ -127,6 +132,7 @@ impl Default for TrainConfig {
             alpha: 0.9,
             gamma: 0.9,
             chain_phases: true,
+            initial_q: 0.0,
             episodes: 1000,
             max_steps: 100,
             exploration: ExplorationKind::Logistic,
@@ -221,6 +227,12 @@ impl TrainConfig {
             "psi_per_cm",
             self.psi_per_cm,
             "a positive penalty per cm",
+        )?;
+        check(
+            self.initial_q.is_finite(),
+            "initial_q",
+            self.initial_q,
+            "a finite value",
         )?;
         check(self.episodes > 0, "episodes", self.episodes, "at least 1")?;
         check(
@@ -411,6 +423,7 @@ mod tests {
             config.validate().unwrap_err().field
         };
         assert_eq!(field(|c| c.alpha = 0.0), "alpha");
+        assert_eq!(field(|c| c.initial_q = f64::NAN), "initial_q");
         assert_eq!(field(|c| c.alpha = 1.01), "alpha");
         assert_eq!(field(|c| c.gamma = 1.0), "gamma");
         assert_eq!(field(|c| c.gamma = -0.1), "gamma");

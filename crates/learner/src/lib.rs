@@ -181,8 +181,13 @@ pub struct QTable {
 impl QTable {
     /// All zeros.
     pub fn zeros(states: usize, actions: usize) -> QTable {
+        QTable::filled(states, actions, 0.0)
+    }
+
+    /// Every entry `value`.
+    pub fn filled(states: usize, actions: usize, value: f64) -> QTable {
         QTable {
-            values: Array2::zeros((states, actions)),
+            values: Array2::from_elem((states, actions), value),
         }
     }
 
@@ -271,6 +276,13 @@ mod tests {
         let continuous = Reward::Continuous { psi: 0.35 };
         assert!((continuous.of(Some(&edge), &region) + 1.4).abs() < 1e-12);
         assert_eq!(continuous.of(None, &region), FALL_REWARD);
+    }
+
+    #[test]
+    fn a_filled_table_starts_every_entry_at_its_value() {
+        let table = QTable::filled(401, 24, -2.0);
+        assert_eq!(table.values.dim(), (401, 24));
+        assert!(table.values.iter().all(|&q| q == -2.0));
     }
 
     #[test]

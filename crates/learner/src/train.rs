@@ -55,12 +55,12 @@ pub fn greedy_stable_from(checks: &[GreedyCheck], max_steps: usize) -> Option<us
 }
 
 impl SeedRun {
-    /// A run that has not started: a table of zeros.
-    pub fn new(seed: u64, scenario: &Task) -> SeedRun {
+    /// A run that has not started: every value `initial_q`.
+    pub fn new(seed: u64, scenario: &Task, initial_q: f64) -> SeedRun {
         let states = scenario.encoder().state_count();
         SeedRun {
             seed,
-            table: QTable::zeros(states, robot::actions::ACTION_COUNT),
+            table: QTable::filled(states, robot::actions::ACTION_COUNT, initial_q),
             records: Vec::new(),
             greedy: Vec::new(),
         }

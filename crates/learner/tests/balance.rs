@@ -80,7 +80,7 @@ fn a_learned_table_falls_less_and_centres_faster_than_random() {
         ..TrainConfig::default()
     };
     let task = Task::Balance(Box::new(balance));
-    let mut run = SeedRun::new(3, &task);
+    let mut run = SeedRun::new(3, &task, 0.0);
     train_seed::<RobotError>(&task, &config, &mut run, false, |_| Ok(())).unwrap();
     let later = 200..230;
     let greedy = run_policy(
@@ -112,7 +112,7 @@ fn a_table_file_reads_back_bit_for_bit_and_refuses_damage() {
     };
     let encoder = balance.encoder();
     let task = Task::Balance(Box::new(balance));
-    let mut run = SeedRun::new(1, &task);
+    let mut run = SeedRun::new(1, &task, 0.0);
     train_seed::<RobotError>(&task, &config, &mut run, false, |_| Ok(())).unwrap();
     assert!(run
         .table
