@@ -159,27 +159,32 @@ impl LinkArgs {
     /// Connects to the robot with these ports and files, `control_interval_s`
     /// apart (wall clock).
     pub fn connect(&self, control_interval_s: f64) -> Result<HardwareRobot> {
+        self.connect_with(self.hardware_config(control_interval_s)?)
+    }
+
+    /// The link's settings, `control_interval_s` apart (simulated time,
+    /// scaled by `--emulator-speed`).
+    fn hardware_config(&self, control_interval_s: f64) -> Result<HardwareConfig> {
         if !(self.emulator_speed > 0.0 && self.emulator_speed <= 100.0) {
             bail!(
                 "--emulator-speed {}: expected a factor in (0, 100]",
                 self.emulator_speed
             );
         }
-        let control_interval_s = control_interval_s / self.emulator_speed;
-        let calibration = self.calibration()?;
-        let config = HardwareConfig {
+        Ok(HardwareConfig {
+            calibration: self.calibration()?,
             foot: self.foot()?,
             servo_baud: self.baud,
             sensor_baud: self.sensor_baud,
-            control_interval_s,
+            control_interval_s: control_interval_s / self.emulator_speed,
             bus: self.bus_config()?,
             ..HardwareConfig::default()
-        };
-        let servo_port = self.servo_port(&calibration);
-        let config = HardwareConfig {
-            calibration,
-            ..config
-        };
+        })
+    }
+
+    /// Connects with `config` to this link's ports.
+    fn connect_with(&self, config: HardwareConfig) -> Result<HardwareRobot> {
+        let servo_port = self.servo_port(&config.calibration);
         Ok(HardwareRobot::connect(
             &servo_port,
             self.sensor_port()?,
@@ -778,18 +783,9 @@ fn hold(args: &HoldArgs) -> Result<()> {
         );
         return Ok(());
     }
-    let mut config = HardwareConfig {
-        calibration,
-        foot: args.ports.foot()?,
-        servo_baud: args.ports.baud,
-        sensor_baud: args.ports.sensor_baud,
-        control_interval_s: args.interval_s,
-        bus: args.ports.bus_config()?,
-        ..HardwareConfig::default()
-    };
+    let mut config = args.ports.hardware_config(args.interval_s)?;
     config.safety.sensor_timeout = Duration::from_millis(args.sensor_timeout_ms);
-    let servo_port = args.ports.servo_port(&config.calibration);
-    let mut robot = HardwareRobot::connect(&servo_port, args.ports.sensor_port()?, config)?;
+    let mut robot = args.ports.connect_with(config)?;
     if let Some(target) = target {
         robot.set_goal(&target);
     }
