@@ -49,11 +49,13 @@ struct EvalCli {
     args: train::EvalArgs,
 }
 
-/// Episodes, learning rate and eq. (5)'s temperature of the one training
-/// that departs from the paper's parameters, `plain-continuous-fast`.
+/// Episodes, learning rate, eq. (5)'s temperature and the tables' initial
+/// value of the one training that departs from the paper's parameters,
+/// `plain-continuous-fast`.
 const FAST_EPISODES: usize = 600;
 const FAST_ALPHA: &str = "0.3";
 const FAST_TEMPERATURE: &str = "40";
+const FAST_INITIAL_Q: &str = "-2";
 
 /// One training of the reproduction: its directory name and flags.
 struct Training {
@@ -129,15 +131,23 @@ impl ReproduceArgs {
                 "seesaw-from-qp",
                 walking("continuous", "seesaw", &["--init-q", &qp]),
             ),
-            // Not the paper's: exploration all but gone by episode 300 and
-            // a gentler learning rate, which make the plain stable.
+            // Not the paper's: exploration all but gone by episode 300, a
+            // gentler learning rate, and untried actions valued below the
+            // ones seen to walk, which make the plain stable.
             training(
                 "plain-continuous-fast",
                 walking_for(
                     self.episodes(FAST_EPISODES),
                     "continuous",
                     "plain",
-                    &["--alpha", FAST_ALPHA, "--temperature", FAST_TEMPERATURE],
+                    &[
+                        "--alpha",
+                        FAST_ALPHA,
+                        "--temperature",
+                        FAST_TEMPERATURE,
+                        "--initial-q",
+                        FAST_INITIAL_Q,
+                    ],
                 ),
             ),
         ]
@@ -478,7 +488,7 @@ fn comparison(
         stable_row("Plain, continuous reward: stable walking (Figs. 19-21)", "plain-continuous", 2200.0),
         stable_row("Plain, discrete reward: stable walking (Figs. 19-21)", "plain-discrete", 2600.0),
         stable_row(
-            "Plain, continuous reward, not the paper's parameters: exploration all but gone by episode 300 (T = 40) and alpha 0.3",
+            "Plain, continuous reward, not the paper's parameters: exploration all but gone by episode 300 (T = 40), alpha 0.3, tables starting at -2",
             "plain-continuous-fast",
             2200.0,
         ),

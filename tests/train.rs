@@ -311,9 +311,11 @@ fn a_learned_table_beats_the_random_policy() {
 #[test]
 fn a_learned_walk_beats_the_random_policy() {
     let out = scratch("learned-walk").join("run");
-    // Exploration all but gone by episode 250 and a gentler learning rate:
-    // at the paper's T = 500 and alpha 0.9 the gait takes thousands of
-    // episodes (see the README's walking section).
+    // Exploration all but gone by episode 250, a gentler learning rate and
+    // untried actions valued below those seen to walk: at the paper's
+    // T = 500 and alpha 0.9 the gait takes thousands of episodes (see the
+    // README's walking section). At this size one seed of three (0) still
+    // falls in every episode: the mean over three is what beats random.
     succeeds(&[
         "train",
         "--scenario",
@@ -324,12 +326,14 @@ fn a_learned_walk_beats_the_random_policy() {
         "0.3",
         "--temperature",
         "40",
+        "--initial-q",
+        "-2",
         "--episodes",
         "300",
         "--max-steps",
         "40",
         "--seeds",
-        "2",
+        "3",
     ]);
     let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).expect("JSON");
     // The same seeds' episodes under the random policy.

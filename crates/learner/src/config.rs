@@ -318,6 +318,18 @@ impl TrainConfig {
             gait.speed_rad_s,
             "a speed in (0, 6.2] rad/s (the servos' limit)",
         )?;
+        check(
+            gait.transfer_speed_rad_s > 0.0 && gait.transfer_speed_rad_s <= 6.2,
+            "gait.transfer_speed_rad_s",
+            gait.transfer_speed_rad_s,
+            "a speed in (0, 6.2] rad/s (the servos' limit)",
+        )?;
+        check(
+            (0.0..=5.0).contains(&gait.transfer_settle_s),
+            "gait.transfer_settle_s",
+            gait.transfer_settle_s,
+            "a rest in [0, 5] s",
+        )?;
         if let Err(message) = self.terrain.parse::<Terrain>() {
             return Err(ConfigError {
                 field: "terrain",

@@ -188,7 +188,12 @@ impl WalkEpisode<'_> {
     /// Moves the goal to `target` at the gait's speed, a little
     /// every physics step so the servos follow smoothly, then rests for
     /// `rest_s`; stops early at a fall.
-    fn move_to(&mut self, target: &Posture, rest_s: f64) -> Result<(), RobotError> {
+    fn move_to(
+        &mut self,
+        target: &Posture,
+        speed_rad_s: f64,
+        rest_s: f64,
+    ) -> Result<(), RobotError> {
         let from = *self.robot.goal();
         let largest = from
             .iter()
@@ -196,9 +201,7 @@ impl WalkEpisode<'_> {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         let dt = self.robot.timestep();
-        let steps = (largest / self.scenario.gait.speed_rad_s / dt)
-            .ceil()
-            .max(1.0) as usize;
+        let steps = (largest / speed_rad_s / dt).ceil().max(1.0) as usize;
         let rest = (rest_s / dt).round() as usize;
         let per_check = self.robot.steps_per_control();
         for k in 1..=steps + rest {
@@ -233,13 +236,15 @@ impl WalkEpisode<'_> {
                 _ => *key,
             };
             // Only a phase's last key posture rests: the motion flows
-            // through the others.
-            let rest = if k + 1 == keys.len() {
-                self.scenario.gait.settle_s
-            } else {
-                0.0
+            // through the others. A weight transfer moves between two
+            // planted feet and may go faster.
+            let gait = &self.scenario.gait;
+            let (speed, settle) = match phase.stance() {
+                Some(_) => (gait.speed_rad_s, gait.settle_s),
+                None => (gait.transfer_speed_rad_s, gait.transfer_settle_s),
             };
-            self.move_to(&target, rest)?;
+            let rest = if k + 1 == keys.len() { settle } else { 0.0 };
+            self.move_to(&target, speed, rest)?;
             if self.fell {
                 return Ok(());
             }
