@@ -90,8 +90,10 @@ pub struct TrainConfig {
     pub chain_phases: bool,
     /// The value every Q-table entry starts from when no `init_q` is
     /// given (the paper: "initial Q(s,a) arbitrarily"). 0, the best any
-    /// reward gives, makes every untried action look best; the fall
-    /// reward, -10, makes the agent keep to actions it has seen survive.
+    /// reward gives, makes every untried action look best, so a table
+    /// keeps trying the untried actions of the states it falls from; -2
+    /// puts them below the actions seen to walk and above those seen to
+    /// fall; the fall reward, -10, makes standing still look best.
     pub initial_q: f64,
     /// Episodes per seed.
     pub episodes: usize,

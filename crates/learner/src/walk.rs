@@ -185,7 +185,7 @@ impl WalkEpisode<'_> {
         Ok(())
     }
 
-    /// Moves the goal to `target` at the gait's speed, a little
+    /// Moves the goal to `target` at `speed_rad_s`, a little
     /// every physics step so the servos follow smoothly, then rests for
     /// `rest_s`; stops early at a fall.
     fn move_to(
