@@ -437,8 +437,16 @@ mod tests {
             config.validate().unwrap_err().field
         };
         assert_eq!(field(|c| c.alpha = 0.0), "alpha");
-        assert_eq!(field(|c| c.initial_q = f64::NAN), "initial_q");
         assert_eq!(field(|c| c.alpha = 1.01), "alpha");
+        assert_eq!(field(|c| c.initial_q = f64::NAN), "initial_q");
+        assert_eq!(
+            field(|c| c.gait.transfer_speed_rad_s = 0.0),
+            "gait.transfer_speed_rad_s"
+        );
+        assert_eq!(
+            field(|c| c.gait.transfer_settle_s = -1.0),
+            "gait.transfer_settle_s"
+        );
         assert_eq!(field(|c| c.gamma = 1.0), "gamma");
         assert_eq!(field(|c| c.gamma = -0.1), "gamma");
         assert_eq!(field(|c| c.episodes = 0), "episodes");
