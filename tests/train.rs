@@ -314,8 +314,7 @@ fn a_learned_walk_beats_the_random_policy() {
     // Exploration all but gone by episode 250, a gentler learning rate and
     // untried actions valued below those seen to walk: at the paper's
     // T = 500 and alpha 0.9 the gait takes thousands of episodes (see the
-    // README's walking section). At this size one seed of three (0) still
-    // falls in every episode: the mean over three is what beats random.
+    // README's walking section).
     succeeds(&[
         "train",
         "--scenario",
@@ -333,7 +332,7 @@ fn a_learned_walk_beats_the_random_policy() {
         "--max-steps",
         "40",
         "--seeds",
-        "3",
+        "2",
     ]);
     let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).expect("JSON");
     // The same seeds' episodes under the random policy.

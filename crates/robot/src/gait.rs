@@ -79,20 +79,20 @@ pub struct Gait {
 impl Default for Gait {
     /// 0.13 m high, 3.5 cm steps, the free foot raised 5 mm and swung 2 cm
     /// high, a lean of 0.1 rad, 2 rad/s with a 0.25 s rest at the end of
-    /// each single-support phase, and the weight transfers at 2.5 rad/s
-    /// with a 0.1 s rest. The lean moves the hips 13 mm toward the
-    /// supporting foot, a third of the 37 mm that would put them over it
-    /// ([`Gait::hips_over_foot_rad`]): on one foot the ZMP lies at the
-    /// sole's inner edge, and the balance actions must finish the weight
-    /// shift. Measured in issue 4, on the plain: the scripted gait alone
-    /// tips over (torso 39 degrees from upright) in the first swing; a
-    /// policy that looks one action ahead walks 100 actions, 25 cycles,
-    /// 1.83 m at 0.96 m/min (0.85 with the transfers as slow as the
-    /// rest), and 100 actions over the seesaw's pivot. Longer steps (4 cm
-    /// and more) slip and lose headway; at 3 rad/s or with shorter rests
-    /// the swing's sway makes the falls erratic; transfers at 3 rad/s
-    /// topple the robot on the seesaw within 4 actions; 1 rad/s with a
-    /// 0.3 s rest after every key posture walked at 0.47 m/min.
+    /// each phase, the weight transfers included. The lean moves the hips
+    /// 13 mm toward the supporting foot, a third of the 37 mm that would
+    /// put them over it ([`Gait::hips_over_foot_rad`]): on one foot the ZMP
+    /// lies at the sole's inner edge, and the balance actions must finish
+    /// the weight shift. Measured in issue 4, on the plain: the scripted
+    /// gait alone tips over (torso 39 degrees from upright) in the first
+    /// swing; a policy that looks one action ahead walks 100 actions, 25
+    /// cycles, 1.84 m at 0.85 m/min. Transfers at 2.5 rad/s with a 0.1 s
+    /// rest walk faster (0.96 m/min) but fewer seeds learn them (13 of
+    /// 18 against 10 of 10; see the README); at 3 rad/s the robot falls on
+    /// the seesaw within 4 actions. Longer steps (4 cm and more) slip and
+    /// lose headway; at 3 rad/s or with shorter rests the swing's sway
+    /// makes the falls erratic; 1 rad/s with a 0.3 s rest after every key
+    /// posture walked at 0.47 m/min.
     fn default() -> Gait {
         Gait {
             height_m: 0.13,
@@ -102,8 +102,8 @@ impl Default for Gait {
             lean_rad: 0.1,
             speed_rad_s: 2.0,
             settle_s: 0.25,
-            transfer_speed_rad_s: 2.5,
-            transfer_settle_s: 0.1,
+            transfer_speed_rad_s: 2.0,
+            transfer_settle_s: 0.25,
             shift_m: 0.0,
         }
     }
