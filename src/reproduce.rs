@@ -50,12 +50,18 @@ struct EvalCli {
 }
 
 /// Episodes, learning rate, eq. (5)'s temperature and the tables' initial
-/// value of the one training that departs from the paper's parameters,
-/// `plain-continuous-fast`.
+/// value of the trainings that depart from the paper's parameters (the
+/// `-fast` ones).
 const FAST_EPISODES: usize = 600;
 const FAST_ALPHA: &str = "0.3";
 const FAST_TEMPERATURE: &str = "40";
 const FAST_INITIAL_Q: &str = "-2";
+
+/// The seesaw's gait: the hips lead the stance foot by 1 cm while the free
+/// foot swings. On the board's uphill half the robot stands tilted back
+/// with it, its ZMP about 9 mm further back than on the plain, and with the
+/// plain's gait (no lead) no seed learned the board (see the README).
+const SEESAW_SHIFT_M: &str = "0.01";
 
 /// One training of the reproduction: its directory name and flags.
 struct Training {
@@ -119,35 +125,48 @@ impl ReproduceArgs {
         };
         let walking =
             |reward: &str, terrain: &str, extra: &[&str]| walking_for(walk, reward, terrain, extra);
+        let seesaw = |reward: &str, extra: &[&str]| {
+            walking(
+                reward,
+                "seesaw",
+                &[&["--shift-m", SEESAW_SHIFT_M][..], extra].concat(),
+            )
+        };
+        // Not the paper's: exploration all but gone by episode 300, a
+        // gentler learning rate, and untried actions valued below the ones
+        // seen to walk, which make the plain stable.
+        let fast = |terrain: &str, extra: &[&str]| {
+            let schedule = [
+                "--alpha",
+                FAST_ALPHA,
+                "--temperature",
+                FAST_TEMPERATURE,
+                "--initial-q",
+                FAST_INITIAL_Q,
+            ];
+            let flags = [&schedule[..], extra].concat();
+            walking_for(self.episodes(FAST_EPISODES), "continuous", terrain, &flags)
+        };
+        let qp_fast = self.qp_fast().display().to_string();
         let training = |name, flags| Training { name, flags };
         vec![
             training("balance", balancing(&[])),
             training("balance-payload", balancing(&["--payload-kg", "0.2"])),
             training("plain-discrete", walking("discrete", "plain", &[])),
             training("plain-continuous", walking("continuous", "plain", &[])),
-            training("seesaw-discrete", walking("discrete", "seesaw", &[])),
-            training("seesaw-continuous", walking("continuous", "seesaw", &[])),
+            training("seesaw-discrete", seesaw("discrete", &[])),
+            training("seesaw-continuous", seesaw("continuous", &[])),
+            training("seesaw-from-qp", seesaw("continuous", &["--init-q", &qp])),
+            training("plain-continuous-fast", fast("plain", &[])),
             training(
-                "seesaw-from-qp",
-                walking("continuous", "seesaw", &["--init-q", &qp]),
+                "seesaw-continuous-fast",
+                fast("seesaw", &["--shift-m", SEESAW_SHIFT_M]),
             ),
-            // Not the paper's: exploration all but gone by episode 300, a
-            // gentler learning rate, and untried actions valued below the
-            // ones seen to walk, which make the plain stable.
             training(
-                "plain-continuous-fast",
-                walking_for(
-                    self.episodes(FAST_EPISODES),
-                    "continuous",
-                    "plain",
-                    &[
-                        "--alpha",
-                        FAST_ALPHA,
-                        "--temperature",
-                        FAST_TEMPERATURE,
-                        "--initial-q",
-                        FAST_INITIAL_Q,
-                    ],
+                "seesaw-from-qp-fast",
+                fast(
+                    "seesaw",
+                    &["--shift-m", SEESAW_SHIFT_M, "--init-q", &qp_fast],
                 ),
             ),
         ]
@@ -161,6 +180,17 @@ impl ReproduceArgs {
     /// Qp': Qp after learning on the seesaw.
     fn qp_prime(&self) -> PathBuf {
         self.out.join("seesaw-from-qp/qtables/seed-0000.json")
+    }
+
+    /// Qp of the fast trainings.
+    fn qp_fast(&self) -> PathBuf {
+        self.out
+            .join("plain-continuous-fast/qtables/seed-0000.json")
+    }
+
+    /// Qp' of the fast trainings.
+    fn qp_prime_fast(&self) -> PathBuf {
+        self.out.join("seesaw-from-qp-fast/qtables/seed-0000.json")
     }
 }
 
@@ -212,6 +242,9 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         ("qp-plain", args.qp(), "plain"),
         ("qp-seesaw", args.qp(), "seesaw"),
         ("qp-prime-plain", args.qp_prime(), "plain"),
+        ("qp-fast-plain", args.qp_fast(), "plain"),
+        ("qp-fast-seesaw", args.qp_fast(), "seesaw"),
+        ("qp-prime-fast-plain", args.qp_prime_fast(), "plain"),
     ];
     let mut evals = serde_json::Map::new();
     for (name, table, terrain) in walks {
@@ -320,7 +353,7 @@ fn calibration(out: &Path) -> Result<Figure> {
 
 /// The figures of the training runs, named by the paper's numbers.
 fn training_figures(summaries: &serde_json::Map<String, Value>) -> Vec<Figure> {
-    let entries: [(&str, &str, &str); 17] = [
+    let entries: [(&str, &str, &str); 21] = [
         ("15", "balance", "zmp_all_episodes.png"),
         ("16", "balance", "zmp_last_5_episodes.png"),
         ("17", "balance-payload", "zmp_all_episodes.png"),
@@ -343,6 +376,26 @@ fn training_figures(summaries: &serde_json::Map<String, Value>) -> Vec<Figure> {
         (
             "20, 21 (fast exploration, greedy)",
             "plain-continuous-fast",
+            "greedy_checks.png",
+        ),
+        (
+            "23 (fast exploration)",
+            "seesaw-continuous-fast",
+            "learning_curve.png",
+        ),
+        (
+            "23 (fast exploration, greedy)",
+            "seesaw-continuous-fast",
+            "greedy_checks.png",
+        ),
+        (
+            "25, 26 (fast exploration)",
+            "seesaw-from-qp-fast",
+            "learning_curve.png",
+        ),
+        (
+            "25, 26 (fast exploration, greedy)",
+            "seesaw-from-qp-fast",
             "greedy_checks.png",
         ),
         ("15-18 (curve)", "balance", "learning_curve.png"),
@@ -479,9 +532,52 @@ fn comparison(
         .as_f64()
         .unwrap_or(0.0);
     let (plain_c, plain_d) = (stable("plain-continuous").0, stable("plain-discrete").0);
-    let (scratch, from_qp) = (stable("seesaw-continuous").0, stable("seesaw-from-qp").0);
-    let qp_seesaw_fell = walk("qp-seesaw", "fell").as_bool().unwrap_or(false);
-    let qp_prime_fell = walk("qp-prime-plain", "fell").as_bool().unwrap_or(true);
+    let qp_on_seesaw_row = |claim, qp_plain: &str, qp_seesaw: &str| {
+        let fell = walk(qp_seesaw, "fell").as_bool().unwrap_or(false);
+        let steps = walk(qp_seesaw, "steps").as_u64().unwrap_or(u64::MAX);
+        Row {
+            claim,
+            paper: "falls after about 30 steps; walks 1 m in about 300 steps on the plain".into(),
+            ours: format!(
+                "seesaw: {steps} steps, fell {fell}; plain: {} steps, {:.2} m, fell {}",
+                walk(qp_plain, "steps"),
+                walk(qp_plain, "distance_m").as_f64().unwrap_or(f64::NAN),
+                walk(qp_plain, "fell")
+            ),
+            reproduced: fell && steps <= 100,
+            why: "reproduced when the plain's table falls on the seesaw within 100 steps".into(),
+        }
+    };
+    let from_qp_row = |claim, scratch: &str, from_qp: &str| {
+        let (scratch, from_qp) = (stable(scratch).0, stable(from_qp).0);
+        Row {
+            claim,
+            paper: "faster from Qp".into(),
+            ours: format!(
+                "{} against {} episodes",
+                episodes_or_never(from_qp),
+                episodes_or_never(scratch)
+            ),
+            reproduced: from_qp < scratch,
+            why: "reproduced when the mean episodes to stability from Qp is the smaller".into(),
+        }
+    };
+    let qp_prime_row = |claim, qp_prime_plain: &str| {
+        let fell = walk(qp_prime_plain, "fell").as_bool().unwrap_or(true);
+        Row {
+            claim,
+            paper: "nothing forgotten".into(),
+            ours: format!(
+                "{} steps, {:.2} m, fell {fell}",
+                walk(qp_prime_plain, "steps"),
+                walk(qp_prime_plain, "distance_m")
+                    .as_f64()
+                    .unwrap_or(f64::NAN),
+            ),
+            reproduced: !fell,
+            why: "reproduced when it walks 300 steps without a fall".into(),
+        }
+    };
     vec![
         balance_row("One-leg balance (Figs. 15, 16)", "balance"),
         balance_row("One-leg balance carrying 200 g (Figs. 17, 18)", "balance-payload"),
@@ -524,43 +620,29 @@ fn comparison(
             why: "reproduced at 2 degrees or more".into(),
         },
         stable_row("Seesaw from scratch: stable walking (Figs. 22, 23)", "seesaw-continuous", 2800.0),
-        Row {
-            claim: "Qp on the seesaw falls within 100 steps (Fig. 24)",
-            paper: "falls after about 30 steps; walks 1 m in about 300 steps on the plain".into(),
-            ours: format!(
-                "seesaw: {} steps, fell {}; plain: {} steps, {:.2} m, fell {}",
-                walk("qp-seesaw", "steps"),
-                qp_seesaw_fell,
-                walk("qp-plain", "steps"),
-                walk("qp-plain", "distance_m").as_f64().unwrap_or(f64::NAN),
-                walk("qp-plain", "fell")
-            ),
-            reproduced: qp_seesaw_fell && walk("qp-seesaw", "steps").as_u64().unwrap_or(u64::MAX) <= 100,
-            why: "reproduced when the plain's table falls on the seesaw within 100 steps".into(),
-        },
-        Row {
-            claim: "The seesaw learned from Qp is stable earlier than from scratch (Figs. 25, 26)",
-            paper: "faster from Qp".into(),
-            ours: format!(
-                "{} against {} episodes",
-                episodes_or_never(from_qp),
-                episodes_or_never(scratch)
-            ),
-            reproduced: from_qp < scratch,
-            why: "reproduced when the mean episodes to stability from Qp is the smaller".into(),
-        },
-        Row {
-            claim: "Qp' still walks the plain (Fig. 27)",
-            paper: "nothing forgotten".into(),
-            ours: format!(
-                "{} steps, {:.2} m, fell {}",
-                walk("qp-prime-plain", "steps"),
-                walk("qp-prime-plain", "distance_m").as_f64().unwrap_or(f64::NAN),
-                qp_prime_fell
-            ),
-            reproduced: !qp_prime_fell,
-            why: "reproduced when it walks 300 steps without a fall".into(),
-        },
+        stable_row(
+            "Seesaw from scratch, the fast exploration: stable walking",
+            "seesaw-continuous-fast",
+            2800.0,
+        ),
+        qp_on_seesaw_row("Qp on the seesaw falls within 100 steps (Fig. 24)", "qp-plain", "qp-seesaw"),
+        qp_on_seesaw_row(
+            "Qp of the fast exploration on the seesaw falls within 100 steps",
+            "qp-fast-plain",
+            "qp-fast-seesaw",
+        ),
+        from_qp_row(
+            "The seesaw learned from Qp is stable earlier than from scratch (Figs. 25, 26)",
+            "seesaw-continuous",
+            "seesaw-from-qp",
+        ),
+        from_qp_row(
+            "The same with the fast exploration",
+            "seesaw-continuous-fast",
+            "seesaw-from-qp-fast",
+        ),
+        qp_prime_row("Qp' still walks the plain (Fig. 27)", "qp-prime-plain"),
+        qp_prime_row("Qp' of the fast exploration still walks the plain", "qp-prime-fast-plain"),
     ]
 }
 

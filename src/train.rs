@@ -73,10 +73,14 @@ pub struct TrainArgs {
     /// Terrain: plain, seesaw, slope:DEG or an MJCF file.
     #[arg(long)]
     terrain: Option<String>,
+    /// Walking: how far the hips lead the stance foot while the free foot
+    /// swings (m; the gait's `shift_m`). 0.01 makes the seesaw learnable.
+    #[arg(long, allow_negative_numbers = true)]
+    shift_m: Option<f64>,
     /// Mass carried on the torso's back (kg): the paper's item is 0.2.
     #[arg(long, allow_negative_numbers = true)]
     payload_kg: Option<f64>,
-    /// Start every seed from this Q-table (qtables/seed-NNNN.json) instead of zeros.
+    /// Start every seed from this Q-table (qtables/seed-NNNN.json) instead of a table filled with --initial-q.
     #[arg(long)]
     init_q: Option<PathBuf>,
     /// Where to learn: the simulation, or the real robot (or `biped
@@ -128,7 +132,8 @@ impl TrainArgs {
         set!(episodes => config.episodes, max_steps => config.max_steps, seeds => config.seeds,
              first_seed => config.first_seed, alpha => config.alpha, gamma => config.gamma,
              temperature => config.temperature, initial_q => config.initial_q,
-             terrain => config.terrain, payload_kg => config.robot.payload_kg);
+             terrain => config.terrain, payload_kg => config.robot.payload_kg,
+             shift_m => config.gait.shift_m);
         if let Some(path) = &self.init_q {
             config.init_q = Some(path.clone());
         }
@@ -747,14 +752,14 @@ fn write_outputs(
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     let mut csv = String::from(
-        "seed,episode,start,steps,fell,return,steps_to_center,stay_fraction,distance_m,cycles,seconds,max_board_tilt_deg\n",
+        "seed,episode,start,steps,fell,return,steps_to_center,stay_fraction,distance_m,cycles,seconds,max_board_tilt_deg,finished\n",
     );
     for run in runs {
         for (episode, r) in run.records.iter().enumerate() {
-            let walk = r.walk.map_or(",,,".into(), |w| {
+            let walk = r.walk.map_or(",,,,".into(), |w| {
                 format!(
-                    "{},{},{},{}",
-                    w.distance_m, w.cycles, w.seconds, w.max_board_tilt_deg
+                    "{},{},{},{},{}",
+                    w.distance_m, w.cycles, w.seconds, w.max_board_tilt_deg, w.finished
                 )
             });
             csv += &format!(
@@ -1039,6 +1044,8 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
     if let (Some(walked), Some(w)) = (greedy.first(), WalkMetrics::of(&greedy)) {
         value["steps"] = json!(walked.steps);
         value["fell"] = json!(walked.fell);
+        let finished = walked.walk.is_some_and(|w| w.finished);
+        value["finished"] = json!(finished);
         value["distance_m"] = json!(w.distance_m);
         value["speed_m_per_min"] = json!(w.speed_m_per_min);
         value["max_board_tilt_deg"] = json!(w.max_board_tilt_deg);
@@ -1047,7 +1054,11 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
                 "walked greedily on {} for {} actions{}: {:.3} m at {:.2} m/min, seesaw tilt up to {:.1} deg\nrandom policy: {:.3} m",
                 config.terrain,
                 walked.steps,
-                if walked.fell { " and fell" } else { " without a fall" },
+                match (walked.fell, finished) {
+                    (true, _) => " and fell",
+                    (false, true) => " to the finish line without a fall",
+                    (false, false) => " without a fall",
+                },
                 w.distance_m,
                 w.speed_m_per_min,
                 w.max_board_tilt_deg,

@@ -204,6 +204,7 @@ fn bad_parameters_are_refused_by_name() {
         "scenario `juggle`",
     );
     fails_naming(&["train", "--out", out, "--payload-kg", "-1"], "payload_kg");
+    fails_naming(&["train", "--out", out, "--shift-m", "0.2"], "gait.shift_m");
     let toml = dir.join("bad.toml");
     std::fs::write(&toml, "alpha = 0.9\nlearning_rate = 0.5\n").unwrap();
     fails_naming(
@@ -564,13 +565,13 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         assert!(bytes > 1000, "{clip}: {bytes} bytes");
     }
     let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
-    assert_eq!(summary["comparison"].as_array().map(Vec::len), Some(13));
+    assert_eq!(summary["comparison"].as_array().map(Vec::len), Some(17));
     let episodes = read(&out.join("plain-continuous").join("episodes.csv"));
     let again = succeeds(&args);
     let stderr = String::from_utf8_lossy(&again.stderr);
     assert_eq!(
         stderr.matches("finished: reusing it").count(),
-        8,
+        10,
         "{stderr}"
     );
     assert!(

@@ -115,7 +115,7 @@ pub struct TrainConfig {
     pub terrain: String,
     /// Episodes between two checkpoints of a seed (resume granularity).
     pub checkpoint_every: usize,
-    /// A Q-table file every seed starts from instead of zeros (the paper's
+    /// A Q-table file every seed starts from instead of one filled with `initial_q` (the paper's
     /// transfer: a table learned in simulation, or on another terrain).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub init_q: Option<std::path::PathBuf>,
@@ -332,6 +332,12 @@ impl TrainConfig {
             gait.transfer_settle_s,
             "a rest in [0, 5] s",
         )?;
+        check(
+            (-0.05..=0.05).contains(&gait.shift_m),
+            "gait.shift_m",
+            gait.shift_m,
+            "a lead of the hips in [-0.05, 0.05] m",
+        )?;
         if let Err(message) = self.terrain.parse::<Terrain>() {
             return Err(ConfigError {
                 field: "terrain",
@@ -447,6 +453,7 @@ mod tests {
             field(|c| c.gait.transfer_settle_s = -1.0),
             "gait.transfer_settle_s"
         );
+        assert_eq!(field(|c| c.gait.shift_m = 0.2), "gait.shift_m");
         assert_eq!(field(|c| c.gamma = 1.0), "gamma");
         assert_eq!(field(|c| c.gamma = -0.1), "gamma");
         assert_eq!(field(|c| c.episodes = 0), "episodes");

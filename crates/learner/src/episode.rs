@@ -1,5 +1,5 @@
 //! One episode: an action per control interval, learning as it goes, until
-//! a fall or the step limit; and the metrics the paper's figures are read by.
+//! a fall, the step limit or the end of the course; and the metrics the paper's figures are read by.
 
 use crate::walk::WalkRecord;
 use crate::{epsilon_greedy, IdealRegion, QTable, Reward, FALL_REWARD};
@@ -49,6 +49,12 @@ pub trait Environment {
     /// As [`Environment::act`].
     fn advance(&mut self, reached: &Observation) -> Result<Observation, RobotError> {
         Ok(*reached)
+    }
+
+    /// Whether the task's course is done, so the episode ends now without a
+    /// fall (a walk past the scene's finish line). By default never.
+    fn finished(&self) -> bool {
+        false
     }
 
     /// The walking measures so far, for a walking task.
@@ -187,6 +193,9 @@ pub fn run_episode(
             }
         }
         now = next;
+        if env.finished() {
+            break;
+        }
     }
     record.walk = env.walk_record();
     Ok(record)

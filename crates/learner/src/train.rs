@@ -35,12 +35,14 @@ pub struct GreedyCheck {
     pub record: EpisodeRecord,
 }
 
-/// Whether a check walked: `max_steps` actions without a fall, through at
-/// least one gait cycle per 8 actions (at most 2 actions per learned phase
-/// on average), so that standing still does not count.
+/// Whether a check walked: `max_steps` actions, or to the finish line,
+/// without a fall, through at least one gait cycle per 8 actions (at most
+/// 2 actions per learned phase on average), so that standing still does
+/// not count.
 pub fn walked(check: &GreedyCheck, max_steps: usize) -> bool {
-    let cycles = check.record.walk.map_or(0, |w| w.cycles);
-    !check.record.fell && check.record.steps >= max_steps && cycles * 8 >= max_steps
+    let walk = check.record.walk.unwrap_or_default();
+    let steps = check.record.steps;
+    !check.record.fell && (walk.finished || steps >= max_steps) && walk.cycles * 8 >= steps
 }
 
 /// The episodes learned at the first check from which every later check

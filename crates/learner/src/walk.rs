@@ -42,6 +42,10 @@ pub struct WalkRecord {
     pub seconds: f64,
     /// Largest tilt of the seesaw board (degrees; 0 without one).
     pub max_board_tilt_deg: f64,
+    /// Whether the walk reached the scene's finish line (the seesaw
+    /// board's far end), which ends an episode without a fall.
+    #[serde(default)]
+    pub finished: bool,
 }
 
 /// The scenario: the robot at rest in phase 2 of the first cycle, built
@@ -157,6 +161,7 @@ impl WalkEpisode<'_> {
         let mut record = self.record;
         record.distance_m = self.robot.torso_position()[0] - self.scenario.start_x;
         record.seconds = self.robot.time() - self.scenario.start_time;
+        record.finished = self.finished();
         record
     }
 
@@ -313,6 +318,10 @@ impl Environment for WalkEpisode<'_> {
             }
         }
         Ok(self.observe())
+    }
+
+    fn finished(&self) -> bool {
+        !self.fell && self.robot.past_finish()
     }
 
     fn walk_record(&self) -> Option<WalkRecord> {

@@ -227,3 +227,71 @@ fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
     assert_eq!(learned_after(false), 0.0);
     assert_eq!(learned_after(true), 0.9 * -50.0);
 }
+
+#[test]
+fn a_walk_ends_without_a_fall_at_the_scenes_finish_line() {
+    // "East on the right foot, west on the left" walks the plain; returns
+    // the record of 16 actions at most and where the torso ended (x).
+    let walk_on = |terrain: Terrain| {
+        let walk = walk(terrain);
+        let mut table = QTable::zeros(walk.encoder().state_count(), actions::ACTION_COUNT);
+        let level_2 = |d: Direction| {
+            actions::table()
+                .iter()
+                .position(|a| a.direction == d && a.level == 2)
+                .unwrap()
+        };
+        for phase in [
+            Phase::RightLift,
+            Phase::RightSwing,
+            Phase::LeftLift,
+            Phase::LeftSwing,
+        ] {
+            let toward_stance = match phase.stance() {
+                Some(Foot::Right) => level_2(Direction::E),
+                _ => level_2(Direction::W),
+            };
+            let first_state = phase.learned_index().unwrap() * 100;
+            for state in first_state..first_state + 100 {
+                table.values[[state, toward_stance]] = 1.0;
+            }
+        }
+        let mut episode = walk.episode(false);
+        let mut rng = episode_rng(0, 0, Stream::Actions);
+        let reward = Reward::Continuous { psi: 0.35 };
+        let record = run_episode(
+            &mut episode,
+            &mut table,
+            Policy::Greedy,
+            &reward,
+            16,
+            &mut rng,
+            false,
+        )
+        .unwrap();
+        (record, episode.robot.torso_position()[0])
+    };
+    let finish_x = 0.1;
+    let dir = std::env::temp_dir().join(format!("biped-test-finish-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).unwrap();
+    let scene = files.get("plain.xml").unwrap().replace(
+        "</worldbody>",
+        &format!("<site name=\"finish\" pos=\"{finish_x} 0 0\"/></worldbody>"),
+    );
+    std::fs::write(dir.join("finish.xml"), scene).unwrap();
+
+    let (no_line, no_line_x) = walk_on(Terrain::Plain);
+    assert!(
+        !no_line.fell
+            && no_line.steps == 16
+            && no_line_x > finish_x
+            && !no_line.walk.unwrap().finished,
+        "{no_line:?}"
+    );
+    let (line, line_x) = walk_on(Terrain::File(dir.join("finish.xml")));
+    assert!(
+        !line.fell && line.walk.unwrap().finished && line.steps < 16 && line_x > finish_x,
+        "ended at x = {line_x}: {line:?}"
+    );
+}

@@ -144,6 +144,7 @@ struct Layout {
     torso: usize,
     root_qpos: usize,
     start_site: Option<usize>,
+    finish_site: Option<usize>,
     seesaw_qpos: Option<usize>,
     mass: f64,
 }
@@ -163,6 +164,7 @@ impl Layout {
             torso: model.id(ObjKind::Body, "torso")?,
             root_qpos: 0,
             start_site: model.id(ObjKind::Site, "start").ok(),
+            finish_site: model.id(ObjKind::Site, "finish").ok(),
             seesaw_qpos: None,
             mass: 0.0,
         };
@@ -710,6 +712,15 @@ impl Robot {
         self.layout
             .seesaw_qpos
             .map(|adr| self.data.qpos()[adr].to_degrees())
+    }
+
+    /// Whether the torso has passed the scene's `finish` site along x, the
+    /// walking direction (never in a scene without one): a walk ends there,
+    /// before the terrain does.
+    pub fn past_finish(&self) -> bool {
+        self.layout
+            .finish_site
+            .is_some_and(|s| self.torso_position()[0] > self.data.site_xpos(s)[0])
     }
 
     /// The fall test: the robot has fallen when its torso tilts more than
