@@ -248,12 +248,20 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     ];
     let mut evals = serde_json::Map::new();
     for (name, table, terrain) in walks {
+        // Each terrain is walked with its own gait, whichever table walks it.
+        let shift = if terrain == "seesaw" {
+            SEESAW_SHIFT_M
+        } else {
+            "0"
+        };
         let argv = [
             "eval",
             "--q",
             table.to_str().context("a UTF-8 path")?,
             "--terrain",
             terrain,
+            "--shift-m",
+            shift,
             "--steps",
             "300",
             "--json",

@@ -910,6 +910,9 @@ pub struct EvalArgs {
     /// Actions per episode at most (default: the table's).
     #[arg(long)]
     steps: Option<usize>,
+    /// Walking: the gait's hip lead `shift_m` (m; default: the table's).
+    #[arg(long, allow_negative_numbers = true)]
+    shift_m: Option<f64>,
     /// Machine-readable output (JSON on stdout).
     #[arg(long)]
     json: bool,
@@ -995,6 +998,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
     }
     if let Some(n) = args.steps {
         config.max_steps = n;
+    }
+    if let Some(shift) = args.shift_m {
+        config.gait.shift_m = shift;
     }
     config.validate()?;
     // A greedy walk is the same every time: one episode tells it all.

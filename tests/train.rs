@@ -464,10 +464,15 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
         "distance_m",
         "speed_m_per_min",
         "max_board_tilt_deg",
+        "finished",
     ] {
         assert!(eval.get(key).is_some(), "eval lacks {key}: {eval}");
     }
     assert!(eval["steps"].as_u64().unwrap() <= 10);
+    fails_naming(
+        &["eval", "--q", q.to_str().unwrap(), "--shift-m", "0.2"],
+        "gait.shift_m",
+    );
 
     // The seesaw from the plain's table, and from zeros: different tables.
     let table = |run: &Path| -> Value {
