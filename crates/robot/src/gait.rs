@@ -72,7 +72,10 @@ pub struct Gait {
     pub transfer_settle_s: f64,
     /// How far the hips move ahead of the stance foot while the free foot
     /// is swung ahead (m), carrying the weight toward the toes before the
-    /// free foot lands.
+    /// free foot lands. 0 by default; on a 2.5-degree slope, or the
+    /// seesaw, the robot stands tilted with the ground, its ZMP about 9 mm
+    /// off the plain's, and only with 0.01 were they learned (issue 4; on
+    /// the plain 0.01 walks at 0.48 m/min against 0.80).
     pub shift_m: f64,
 }
 
