@@ -499,6 +499,33 @@ fn comparison(
         let (mean, sd, n) = spread(&runs[run], "episodes_to_stable");
         (mean, sd, n)
     };
+    // The mean episode of stability with a seed never stable counted as
+    // stable at the run's last episode: the most favourable value it could
+    // have, so a run that beats it beats the run however late those seeds
+    // would have got there.
+    let stable_at_best = |run: &str| {
+        let episodes = runs[run]["episodes"].as_f64().unwrap_or(f64::NAN);
+        let values: Vec<f64> = runs[run]["per_seed"]
+            .as_array()
+            .map(|rows| {
+                let at = |r: &Value| r["episodes_to_stable"].as_f64().unwrap_or(episodes);
+                rows.iter().map(at).collect()
+            })
+            .unwrap_or_default();
+        let (_, _, n) = stable(run);
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        (mean, format!("{mean:.0} ({n} of {} stable)", values.len()))
+    };
+    let earlier_row = |claim, paper: &str, earlier: &str, later: &str| {
+        let ((a, a_text), (b, b_text)) = (stable_at_best(earlier), stable_at_best(later));
+        Row {
+            claim,
+            paper: paper.into(),
+            ours: format!("{a_text} against {b_text} episodes"),
+            reproduced: a < b,
+            why: "reproduced when the first run's mean episode of stability is the smaller, a seed never stable counted at the run's last episode".into(),
+        }
+    };
     let stable_row = |claim, run: &str, paper: f64| {
         let (mean, sd, n) = stable(run);
         let (greedy, greedy_sd, greedy_n) = spread(&runs[run], "greedy_stable_from");
@@ -539,7 +566,6 @@ fn comparison(
     let tilt = runs["seesaw-continuous"]["mean"]["max_board_tilt_deg"]
         .as_f64()
         .unwrap_or(0.0);
-    let (plain_c, plain_d) = (stable("plain-continuous").0, stable("plain-discrete").0);
     let qp_on_seesaw_row = |claim, qp_plain: &str, qp_seesaw: &str| {
         let fell = walk(qp_seesaw, "fell").as_bool().unwrap_or(false);
         let steps = walk(qp_seesaw, "steps").as_u64().unwrap_or(u64::MAX);
@@ -554,20 +580,6 @@ fn comparison(
             ),
             reproduced: fell && steps <= 100,
             why: "reproduced when the plain's table falls on the seesaw within 100 steps".into(),
-        }
-    };
-    let from_qp_row = |claim, scratch: &str, from_qp: &str| {
-        let (scratch, from_qp) = (stable(scratch).0, stable(from_qp).0);
-        Row {
-            claim,
-            paper: "faster from Qp".into(),
-            ours: format!(
-                "{} against {} episodes",
-                episodes_or_never(from_qp),
-                episodes_or_never(scratch)
-            ),
-            reproduced: from_qp < scratch,
-            why: "reproduced when the mean episodes to stability from Qp is the smaller".into(),
         }
     };
     let qp_prime_row = |claim, qp_prime_plain: &str| {
@@ -596,13 +608,12 @@ fn comparison(
             "plain-continuous-fast",
             2200.0,
         ),
-        Row {
-            claim: "Continuous reward learns faster than discrete",
-            paper: "2200 against 2600 episodes".into(),
-            ours: format!("{} against {}", episodes_or_never(plain_c), episodes_or_never(plain_d)),
-            reproduced: plain_c < plain_d,
-            why: "reproduced when the continuous runs' mean is the earlier (over the seeds that became stable)".into(),
-        },
+        earlier_row(
+            "Continuous reward learns faster than discrete",
+            "2200 against 2600 episodes",
+            "plain-continuous",
+            "plain-discrete",
+        ),
         Row {
             claim: "Walking speed after learning on the plain",
             paper: "approaching 0.9 m/min".into(),
@@ -639,15 +650,17 @@ fn comparison(
             "qp-fast-plain",
             "qp-fast-seesaw",
         ),
-        from_qp_row(
+        earlier_row(
             "The seesaw learned from Qp is stable earlier than from scratch (Figs. 25, 26)",
-            "seesaw-continuous",
+            "faster from Qp",
             "seesaw-from-qp",
+            "seesaw-continuous",
         ),
-        from_qp_row(
+        earlier_row(
             "The same with the fast exploration",
-            "seesaw-continuous-fast",
+            "faster from Qp",
             "seesaw-from-qp-fast",
+            "seesaw-continuous-fast",
         ),
         qp_prime_row("Qp' still walks the plain (Fig. 27)", "qp-prime-plain"),
         qp_prime_row("Qp' of the fast exploration still walks the plain", "qp-prime-fast-plain"),
