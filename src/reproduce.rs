@@ -63,6 +63,15 @@ const FAST_INITIAL_Q: &str = "-2";
 /// plain's gait (no lead) no seed learned the board (see the README).
 const SEESAW_SHIFT_M: &str = "0.01";
 
+/// The gait's hip lead each terrain is walked with, whichever table walks it.
+fn shift_for(terrain: &str) -> &'static str {
+    if terrain == "seesaw" {
+        SEESAW_SHIFT_M
+    } else {
+        "0"
+    }
+}
+
 /// One training of the reproduction: its directory name and flags.
 struct Training {
     name: &'static str,
@@ -248,12 +257,6 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     ];
     let mut evals = serde_json::Map::new();
     for (name, table, terrain) in walks {
-        // Each terrain is walked with its own gait, whichever table walks it.
-        let shift = if terrain == "seesaw" {
-            SEESAW_SHIFT_M
-        } else {
-            "0"
-        };
         let argv = [
             "eval",
             "--q",
@@ -261,7 +264,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
             "--terrain",
             terrain,
             "--shift-m",
-            shift,
+            shift_for(terrain),
             "--steps",
             "300",
             "--json",
@@ -305,14 +308,17 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
 }
 
 /// Clips of Qp walking greedily on the plain and the seesaw (Figure 24 as
-/// video); a clip already in the directory is kept.
+/// video), each terrain with its own gait; a clip already in the directory
+/// is kept.
 fn clips(args: &ReproduceArgs) -> Result<Vec<String>> {
     if args.clip_actions == 0 {
         return Ok(Vec::new());
     }
-    let file = learner::qfile::QFile::load_any(&args.qp())?;
+    let qp = learner::qfile::QFile::load_any(&args.qp())?;
     let mut names = Vec::new();
     for terrain in ["plain", "seesaw"] {
+        let mut file = qp.clone();
+        file.config.gait.shift_m = shift_for(terrain).parse()?;
         let name = format!("qp-{terrain}.mp4");
         let out = args.out.join(&name);
         if !out.exists() {
