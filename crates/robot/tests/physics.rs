@@ -71,9 +71,9 @@ fn the_seesaw_tilts_toward_the_side_the_robot_stands_on() {
         .unwrap()
         .replace("pos=\"-0.25 0 0.02\"", "pos=\"0.25 0 0.02\"");
     std::fs::write(dir.join("past-pivot.xml"), text).unwrap();
-    let mut robot = robot(Terrain::File(dir.join("past-pivot.xml")));
-    robot.wait(1.5).unwrap();
-    let after = robot.seesaw_tilt_deg().unwrap();
+    let mut past_pivot = robot(Terrain::File(dir.join("past-pivot.xml")));
+    past_pivot.wait(1.5).unwrap();
+    let after = past_pivot.seesaw_tilt_deg().unwrap();
     assert!(
         before.abs() > 2.0 && after.abs() > 2.0,
         "tilts {before} and {after} degrees"
@@ -82,7 +82,15 @@ fn the_seesaw_tilts_toward_the_side_the_robot_stands_on() {
         before * after < 0.0,
         "the board tilted the same way ({before}, {after}) with the robot on either side"
     );
-    assert!(!robot.fallen());
+    assert!(!past_pivot.fallen());
+    // The finish line lies between the pivot and the board's far end.
+    assert!(!past_pivot.past_finish());
+    let text = files()
+        .get("seesaw.xml")
+        .unwrap()
+        .replace("pos=\"-0.25 0 0.02\"", "pos=\"0.8 0 0.02\"");
+    std::fs::write(dir.join("at-the-end.xml"), text).unwrap();
+    assert!(robot(Terrain::File(dir.join("at-the-end.xml"))).past_finish());
 }
 
 #[test]
