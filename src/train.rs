@@ -540,6 +540,13 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
 /// `biped train`.
 pub fn train(args: &TrainArgs) -> Result<()> {
     let config = args.resolve()?;
+    if config.scenario == Scenario::Walk && config.terrain != "plain" && config.gait.shift_m == 0.0
+    {
+        eprintln!(
+            "note: walking on `{}` with no hip lead (--shift-m 0): on tilted ground the robot stands tilted with it, and the seesaw and 2.5-degree slopes were learned only with --shift-m 0.01 (README, walking section)",
+            config.terrain
+        );
+    }
     let dir = RunDir(args.out.clone());
     dir.prepare(&config, args.resume)?;
     if args.backend == BackendArg::Hardware {
