@@ -365,3 +365,69 @@ where
         .draw()?;
     Ok(())
 }
+
+/// One point of [`exploration_floor`]: an exploration rate, the share of a
+/// learned table's episodes that fell under it, and what the rate is.
+pub struct FloorPoint {
+    /// Probability of a random action.
+    pub epsilon: f64,
+    /// Episodes that fell (%).
+    pub falls_percent: f64,
+    /// Where the rate comes from (e.g. "eq. 5 at episode 2200").
+    pub label: String,
+}
+
+/// A learned table walked with random actions mixed in: its fall rate
+/// against the exploration rate (log scale), with the stability window's
+/// 2% line.
+pub fn exploration_floor(path: &Path, title: &str, points: &[FloorPoint]) -> Result<()> {
+    register_font()?;
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (low, high) = points.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
+        (lo.min(p.epsilon), hi.max(p.epsilon))
+    });
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d((low / 2.0..high * 2.0).log_scale(), 0.0..100.0)?;
+    chart
+        .configure_mesh()
+        .x_desc("epsilon: probability of a random action")
+        .y_desc("episodes that fell (%)")
+        .y_label_formatter(&|v| format!("{v:.0}"))
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(
+            points.iter().map(|p| (p.epsilon, p.falls_percent)),
+            BLUE.stroke_width(2),
+        ))?
+        .label("the learned table, epsilon-greedy")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
+    for p in points {
+        chart.draw_series([Circle::new((p.epsilon, p.falls_percent), 4, BLUE.filled())])?;
+        chart.draw_series([Text::new(
+            format!("{} ({:.0}%)", p.label, p.falls_percent),
+            (p.epsilon, p.falls_percent + 3.0),
+            ("sans-serif", 12),
+        )])?;
+    }
+    chart
+        .draw_series(LineSeries::new(
+            [(low / 2.0, 2.0), (high * 2.0, 2.0)],
+            RED.stroke_width(1),
+        ))?
+        .label("2%: the most a stable run may fall")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], RED));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

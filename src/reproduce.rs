@@ -273,7 +273,10 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         let (value, _) = train::evaluate(&cli.args)?;
         evals.insert(name.into(), value);
     }
+    let (floor, floor_figure) = exploration_floor(args)?;
+    evals.insert("exploration-floor".into(), floor);
     figures.extend(training_figures(&summaries));
+    figures.push(floor_figure);
     let clips = clips(args)?;
     let elapsed = started.elapsed().as_secs_f64();
     let rows = comparison(&summaries, &evals, args);
@@ -305,6 +308,126 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         args.out.join("report.md").display()
     );
     Ok(())
+}
+
+/// The exploration rates the paper's walking runs learn under: the
+/// discrete reward's constant epsilon, and eq. (5)'s late in a continuous
+/// run, when the paper's runs are stable; then one below them all.
+fn paper_exploration_rates() -> Vec<(f64, String)> {
+    use learner::config::{RewardKind, Scenario, TrainConfig};
+    let schedule = |reward| TrainConfig::defaults_for(Scenario::Walk, reward).schedule();
+    let (discrete, continuous) = (
+        schedule(RewardKind::Discrete),
+        schedule(RewardKind::Continuous),
+    );
+    let mut rates = vec![(discrete.epsilon(0), "discrete reward".to_string())];
+    for episode in [2200, 2600, 3000] {
+        rates.push((
+            continuous.epsilon(episode),
+            format!("eq. 5, episode {episode}"),
+        ));
+    }
+    rates.push((0.001, "0.001".into()));
+    rates
+}
+
+/// The exploration floor: Qp of the fast trainings (a table that walks the
+/// plain stably) walked with the paper's exploration rates mixed in. A
+/// training cannot fall less often than its own greedy walk does under the
+/// random actions it takes, so this is the lowest fall rate the paper's
+/// schedules allow. Kept in `exploration-floor.json` and reused.
+fn exploration_floor(args: &ReproduceArgs) -> Result<(Value, Figure)> {
+    let file = args.out.join("exploration-floor.json");
+    let episodes = args.episodes(100);
+    let table = args.qp_fast();
+    let kept = file
+        .exists()
+        .then(|| read_json(&file))
+        .transpose()?
+        .filter(|v| v["episodes"] == json!(episodes));
+    let value = match kept {
+        Some(value) => value,
+        None => {
+            eprintln!("reproduce: the exploration floor ({episodes} walks per rate)");
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(args.threads.unwrap_or(0))
+                .build()?;
+            let rates = paper_exploration_rates();
+            let walks: Vec<Value> = pool.install(|| {
+                use rayon::prelude::*;
+                rates
+                    .par_iter()
+                    .map(|(epsilon, label)| -> Result<Value> {
+                        let argv = [
+                            "eval",
+                            "--q",
+                            table.to_str().context("a UTF-8 path")?,
+                            "--terrain",
+                            "plain",
+                            "--shift-m",
+                            shift_for("plain"),
+                            "--episodes",
+                            &episodes.to_string(),
+                            "--epsilon",
+                            &epsilon.to_string(),
+                            "--json",
+                        ];
+                        let cli =
+                            EvalCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
+                        let (walk, _) = train::evaluate(&cli.args)?;
+                        let falls = walk["falls"].as_u64().unwrap_or(0);
+                        Ok(json!({
+                            "epsilon": epsilon,
+                            "label": label,
+                            "falls": falls,
+                            "falls_percent": 100.0 * falls as f64 / episodes as f64,
+                            "distance_m": walk["distance_m"],
+                        }))
+                    })
+                    .collect::<Result<_>>()
+            })?;
+            let value = json!({"table": table, "episodes": episodes, "walks": walks});
+            write_atomic(&file, serde_json::to_string_pretty(&value)?.as_bytes())?;
+            value
+        }
+    };
+    let points: Vec<plots::FloorPoint> = value["walks"]
+        .as_array()
+        .context("exploration-floor.json: expected a list \"walks\"")?
+        .iter()
+        .map(|w| plots::FloorPoint {
+            epsilon: w["epsilon"].as_f64().unwrap_or(f64::NAN),
+            falls_percent: w["falls_percent"].as_f64().unwrap_or(f64::NAN),
+            label: w["label"].as_str().unwrap_or("").into(),
+        })
+        .collect();
+    plots::exploration_floor(
+        &args.out.join("exploration-floor.png"),
+        &format!("Qp (fast exploration) on the plain, epsilon-greedy: {episodes} walks per rate"),
+        &points,
+    )?;
+    let at = |label: &str| {
+        points
+            .iter()
+            .find(|p| p.label == label)
+            .map_or(f64::NAN, |p| p.falls_percent)
+    };
+    let figure = Figure {
+        number: "- (exploration floor)",
+        file: "exploration-floor.png".into(),
+        reading: {
+            let (discrete, late) = (at("discrete reward"), at("eq. 5, episode 2200"));
+            let verdict = if discrete.max(late) > 2.0 {
+                "above the 2% a stable run may fall, so exploration alone keeps those runs unstable"
+            } else {
+                "within the 2% a stable run may fall"
+            };
+            format!(
+                "a table that walks the plain stably falls in {discrete:.0}% of its episodes with the discrete reward's epsilon and {late:.0}% with eq. 5's at episode 2200: {verdict}"
+            )
+        },
+    };
+    Ok((value, figure))
 }
 
 /// Clips of Qp walking greedily on the plain and the seesaw (Figure 24 as
@@ -604,6 +727,30 @@ fn comparison(
             why: "reproduced when it walks 300 steps without a fall".into(),
         }
     };
+    let floor_at = |label: &str| {
+        walks["exploration-floor"]["walks"]
+            .as_array()
+            .and_then(|w| w.iter().find(|w| w["label"] == label))
+            .map_or((f64::NAN, f64::NAN), |w| {
+                (
+                    w["falls_percent"].as_f64().unwrap_or(f64::NAN),
+                    w["epsilon"].as_f64().unwrap_or(f64::NAN),
+                )
+            })
+    };
+    let ((discrete_falls, discrete_epsilon), (late_falls, late_epsilon)) =
+        (floor_at("discrete reward"), floor_at("eq. 5, episode 2200"));
+    let floor_row = Row {
+        claim: "A stable table under the paper's exploration (this project's check of the stable rows)",
+        paper: "at most 2% falls while exploring, from episode 2200 (continuous) and 2600 (discrete)".into(),
+        ours: format!(
+            "Qp of the fast exploration, walking the plain (greedily {} steps, fell {}): {late_falls:.0}% of its episodes fall at epsilon {late_epsilon:.4} (eq. 5 at episode 2200), {discrete_falls:.0}% at {discrete_epsilon} (discrete)",
+            walk("qp-fast-plain", "steps"),
+            walk("qp-fast-plain", "fell"),
+        ),
+        reproduced: late_falls <= 2.0 && discrete_falls <= 2.0,
+        why: "Q-learning learns the greedy walk, not one that tolerates random actions: a run cannot fall less often than a stable table does under the same exploration, so where this exceeds 2% the paper's stability rows cannot be met".into(),
+    };
     vec![
         balance_row("One-leg balance (Figs. 15, 16)", "balance"),
         balance_row("One-leg balance carrying 200 g (Figs. 17, 18)", "balance-payload"),
@@ -614,6 +761,7 @@ fn comparison(
             "plain-continuous-fast",
             2200.0,
         ),
+        floor_row,
         earlier_row(
             "Continuous reward learns faster than discrete",
             "2200 against 2600 episodes",

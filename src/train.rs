@@ -920,6 +920,12 @@ pub struct EvalArgs {
     /// Walking: the gait's hip lead `shift_m` (m; default: the table's).
     #[arg(long, allow_negative_numbers = true)]
     shift_m: Option<f64>,
+    /// Probability of a random action at each decision, as a training run
+    /// takes them (0: the table's best action always). Shows how far the
+    /// learned behaviour tolerates exploration: the fall rate a training
+    /// run with this epsilon cannot go below.
+    #[arg(long, default_value_t = 0.0)]
+    epsilon: f64,
     /// Machine-readable output (JSON on stdout).
     #[arg(long)]
     json: bool,
@@ -995,6 +1001,15 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
     if args.episodes == 0 {
         bail!("--episodes 0: expected at least one episode");
     }
+    if !(0.0..=1.0).contains(&args.epsilon) {
+        bail!(
+            "--epsilon {}: expected a probability in [0, 1]",
+            args.epsilon
+        );
+    }
+    if args.epsilon > 0.0 && args.backend == BackendArg::Hardware {
+        bail!("--epsilon with --backend hardware: the real robot runs the table greedily only");
+    }
     let file = QFile::load_any(&args.q)?;
     let mut config = file.config.clone();
     if let Some(t) = &args.terrain {
@@ -1012,8 +1027,15 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
     config.validate()?;
     // A greedy walk is the same every time: one episode tells it all.
     let episodes = match config.scenario {
-        Scenario::Balance => args.episodes,
-        Scenario::Walk => 1,
+        Scenario::Walk if args.epsilon == 0.0 => 1,
+        _ => args.episodes,
+    };
+    let policy = if args.epsilon > 0.0 {
+        Policy::Explore {
+            epsilon: args.epsilon,
+        }
+    } else {
+        Policy::Greedy
     };
     let scenario = scenario_for(&config)?;
     let table = file.table();
@@ -1021,7 +1043,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
         BackendArg::Sim => run_policy(
             &scenario,
             &table,
-            Policy::Greedy,
+            policy,
             &config,
             args.seed,
             0..episodes,
@@ -1050,6 +1072,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
         "payload_kg": config.robot.payload_kg,
         "episodes": greedy.len(),
         "backend": format!("{:?}", args.backend).to_lowercase(),
+        "epsilon": args.epsilon,
         "greedy": window_json(&g, "all"),
         "greedy_episodes": greedy,
         "random_policy": window_json(&r, "all"),
@@ -1063,6 +1086,22 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
         value["speed_m_per_min"] = json!(w.speed_m_per_min);
         value["max_board_tilt_deg"] = json!(w.max_board_tilt_deg);
         value["random_policy"] = merge(value["random_policy"].take(), walk_json(&random));
+        if greedy.len() > 1 {
+            value["falls"] = json!(g.falls);
+            let text = format!(
+                "{} walks on {} with epsilon {}: {} fell; {:.1} actions, {:.3} m at {:.2} m/min per walk\nrandom policy: {} fell, {:.3} m",
+                greedy.len(),
+                config.terrain,
+                args.epsilon,
+                g.falls,
+                greedy.iter().map(|e| e.steps as f64).sum::<f64>() / greedy.len() as f64,
+                w.distance_m,
+                w.speed_m_per_min,
+                r.falls,
+                WalkMetrics::of(&random).map_or(0.0, |m| m.distance_m)
+            );
+            return Ok((value, text));
+        }
         let text = format!(
                 "walked greedily on {} for {} actions{}: {:.3} m at {:.2} m/min, seesaw tilt up to {:.1} deg\nrandom policy: {:.3} m",
                 config.terrain,

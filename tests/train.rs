@@ -348,6 +348,29 @@ fn a_learned_walk_beats_the_random_policy() {
             && of(learned, "distance_last_100_m") > 10.0 * of(random, "distance_last_100_m"),
         "learned {learned} vs random {random}"
     );
+
+    // The learned table with every action random instead: it walks as
+    // many episodes as asked (a greedy walk is one) and falls like the
+    // random policy.
+    let q = out.join("qtables").join("seed-0000.json");
+    let q = q.to_str().unwrap();
+    let exploring: Value = serde_json::from_slice(
+        &succeeds(&[
+            "eval",
+            "--q",
+            q,
+            "--epsilon",
+            "1",
+            "--episodes",
+            "5",
+            "--json",
+        ])
+        .stdout,
+    )
+    .unwrap();
+    assert_eq!(exploring["episodes"], 5, "{exploring}");
+    assert!(exploring["falls"].as_u64().unwrap() >= 4, "{exploring}");
+    fails_naming(&["eval", "--q", q, "--epsilon", "1.5"], "--epsilon");
 }
 
 #[test]
@@ -573,7 +596,8 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         assert!(bytes > 1000, "{clip}: {bytes} bytes");
     }
     let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
-    assert_eq!(summary["comparison"].as_array().map(Vec::len), Some(17));
+    assert_eq!(summary["comparison"].as_array().map(Vec::len), Some(18));
+    assert!(out.join("exploration-floor.png").exists());
     let episodes = read(&out.join("plain-continuous").join("episodes.csv"));
     let again = succeeds(&args);
     let stderr = String::from_utf8_lossy(&again.stderr);
@@ -582,10 +606,9 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         10,
         "{stderr}"
     );
-    assert!(
-        !stderr.contains("filming"),
-        "the clips were filmed again: {stderr}"
-    );
+    for again in ["filming", "exploration floor"] {
+        assert!(!stderr.contains(again), "`{again}` ran again: {stderr}");
+    }
     assert_eq!(
         read(&out.join("plain-continuous").join("episodes.csv")),
         episodes

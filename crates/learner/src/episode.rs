@@ -82,6 +82,12 @@ pub enum Policy {
     },
     /// The table's best action, no learning.
     Greedy,
+    /// Epsilon-greedy without learning: how a learned table fares under
+    /// the random actions a training run takes.
+    Explore {
+        /// Probability of a random action.
+        epsilon: f64,
+    },
     /// A uniformly random action: the baseline.
     Random,
 }
@@ -152,7 +158,9 @@ pub fn run_episode(
     }
     for step in 1..=max_steps {
         let action = match policy {
-            Policy::Learn { epsilon, .. } => epsilon_greedy(table, rng, now.state, epsilon),
+            Policy::Learn { epsilon, .. } | Policy::Explore { epsilon } => {
+                epsilon_greedy(table, rng, now.state, epsilon)
+            }
             Policy::Greedy => table.greedy(now.state),
             Policy::Random => rng.random_range(0..table.values.ncols()),
         };
