@@ -764,12 +764,12 @@ fn named_posture(name: &str) -> Result<Option<posture::Posture>> {
 
 /// `biped robot hold`.
 fn hold(args: &HoldArgs) -> Result<()> {
-    let calibration = args.ports.calibration()?;
     let target = named_posture(&args.posture)?;
     if !(args.seconds >= 0.0 && args.seconds.is_finite()) {
         bail!("--seconds {}: expected a duration >= 0 s", args.seconds);
     }
     if args.ports.dry_run {
+        let calibration = args.ports.calibration()?;
         let mut bus = dry_bus();
         let port = args.ports.servo_port(&calibration);
         let present = servos::prepare(&mut bus, &calibration, &port, false)?;

@@ -117,6 +117,7 @@ impl ReproduceArgs {
             .concat();
             common(balance, &flags)
         };
+        // Each terrain with its own gait.
         let walking_for = |episodes: usize, reward: &str, terrain: &str, extra: &[&str]| {
             let flags = [
                 &[
@@ -126,6 +127,8 @@ impl ReproduceArgs {
                     reward,
                     "--terrain",
                     terrain,
+                    "--shift-m",
+                    shift_for(terrain),
                 ][..],
                 extra,
             ]
@@ -134,13 +137,6 @@ impl ReproduceArgs {
         };
         let walking =
             |reward: &str, terrain: &str, extra: &[&str]| walking_for(walk, reward, terrain, extra);
-        let seesaw = |reward: &str, extra: &[&str]| {
-            walking(
-                reward,
-                "seesaw",
-                &[&["--shift-m", SEESAW_SHIFT_M][..], extra].concat(),
-            )
-        };
         // Not the paper's: exploration all but gone by episode 300, a
         // gentler learning rate, and untried actions valued below the ones
         // seen to walk, which make the plain stable.
@@ -163,20 +159,17 @@ impl ReproduceArgs {
             training("balance-payload", balancing(&["--payload-kg", "0.2"])),
             training("plain-discrete", walking("discrete", "plain", &[])),
             training("plain-continuous", walking("continuous", "plain", &[])),
-            training("seesaw-discrete", seesaw("discrete", &[])),
-            training("seesaw-continuous", seesaw("continuous", &[])),
-            training("seesaw-from-qp", seesaw("continuous", &["--init-q", &qp])),
-            training("plain-continuous-fast", fast("plain", &[])),
+            training("seesaw-discrete", walking("discrete", "seesaw", &[])),
+            training("seesaw-continuous", walking("continuous", "seesaw", &[])),
             training(
-                "seesaw-continuous-fast",
-                fast("seesaw", &["--shift-m", SEESAW_SHIFT_M]),
+                "seesaw-from-qp",
+                walking("continuous", "seesaw", &["--init-q", &qp]),
             ),
+            training("plain-continuous-fast", fast("plain", &[])),
+            training("seesaw-continuous-fast", fast("seesaw", &[])),
             training(
                 "seesaw-from-qp-fast",
-                fast(
-                    "seesaw",
-                    &["--shift-m", SEESAW_SHIFT_M, "--init-q", &qp_fast],
-                ),
+                fast("seesaw", &["--init-q", &qp_fast]),
             ),
         ]
     }
@@ -624,10 +617,7 @@ fn comparison(
             why: "reproduced when the mean stay is at least 0.95 and no seed falls more than once in its last 100 episodes".into(),
         }
     };
-    let stable = |run: &str| {
-        let (mean, sd, n) = spread(&runs[run], "episodes_to_stable");
-        (mean, sd, n)
-    };
+    let stable = |run: &str| spread(&runs[run], "episodes_to_stable");
     // The mean episode of stability with a seed never stable counted as
     // stable at the run's last episode: the most favourable value it could
     // have, so a run that beats it beats the run however late those seeds

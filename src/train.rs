@@ -465,26 +465,22 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
     let schedule = config.schedule();
     while run.records.len() < config.episodes {
         let episode = run.records.len();
-        let start = learner::train::start_of(seed, episode, scenario.start_count());
-        scenario.move_to_start(&mut robot, start)?;
-        let mut env = scenario.episode_on(&mut robot);
-        let mut rng = learner::episode_rng(seed, episode, learner::Stream::Actions);
         let policy = Policy::Learn {
             epsilon: schedule.epsilon(episode),
             alpha: config.alpha,
             gamma: config.gamma,
             chain_stages: config.chain_phases,
         };
-        let mut record = learner::episode::run_episode(
-            &mut env,
+        let place = (seed, episode);
+        let record = episode_on_hardware(
+            scenario,
+            &mut robot,
             &mut run.table,
             policy,
-            &config.reward_fn(),
-            config.max_steps,
-            &mut rng,
+            config,
+            place,
             true,
         )?;
-        record.start = start;
         let fell = record.fell;
         run.records.push(record);
         let qtable = QFile::new(&run.table, &encoder, config, seed, run.records.len());
@@ -946,7 +942,36 @@ enum BackendArg {
     Hardware,
 }
 
-/// Runs the table greedily on the real robot (or the emulator), from the
+/// One balance episode on the real robot (or the emulator): the robot
+/// moves to the start posture of `(seed, episode)`, as in simulation, then
+/// `policy` acts (and learns, if it does) until a fall or the step limit.
+fn episode_on_hardware(
+    scenario: &learner::balance::Balance,
+    robot: &mut hardware::HardwareRobot,
+    table: &mut learner::QTable,
+    policy: Policy,
+    config: &TrainConfig,
+    (seed, episode): (u64, usize),
+    record_zmp: bool,
+) -> Result<EpisodeRecord> {
+    let start = learner::train::start_of(seed, episode, scenario.start_count());
+    scenario.move_to_start(robot, start)?;
+    let mut env = scenario.episode_on(robot);
+    let mut rng = learner::episode_rng(seed, episode, learner::Stream::Actions);
+    let mut record = learner::episode::run_episode(
+        &mut env,
+        table,
+        policy,
+        &config.reward_fn(),
+        config.max_steps,
+        &mut rng,
+        record_zmp,
+    )?;
+    record.start = start;
+    Ok(record)
+}
+
+/// Runs the table with `policy` on the real robot (or the emulator), from the
 /// same start postures as in simulation, until the episodes are done or
 /// the robot falls (a fallen robot must be stood up by hand).
 fn eval_on_hardware(
@@ -954,6 +979,7 @@ fn eval_on_hardware(
     config: &TrainConfig,
     task: &Task,
     table: &learner::QTable,
+    policy: Policy,
 ) -> Result<Vec<EpisodeRecord>> {
     let Some(scenario) = task.balance() else {
         bail!("--backend hardware: the robot runs the balance scenario only (walking runs in simulation)");
@@ -961,20 +987,16 @@ fn eval_on_hardware(
     let mut robot = args.link.connect(config.robot.control_interval_s)?;
     let mut records = Vec::new();
     for episode in 0..args.episodes {
-        let start = learner::train::start_of(args.seed, episode, scenario.start_count());
-        scenario.move_to_start(&mut robot, start)?;
-        let mut env = scenario.episode_on(&mut robot);
-        let mut rng = learner::episode_rng(args.seed, episode, learner::Stream::Actions);
-        let mut record = learner::episode::run_episode(
-            &mut env,
+        let place = (args.seed, episode);
+        let record = episode_on_hardware(
+            scenario,
+            &mut robot,
             &mut table.clone(),
-            Policy::Greedy,
-            &config.reward_fn(),
-            config.max_steps,
-            &mut rng,
+            policy,
+            config,
+            place,
             false,
         )?;
-        record.start = start;
         let fell = record.fell;
         records.push(record);
         if fell {
@@ -1006,9 +1028,6 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
             "--epsilon {}: expected a probability in [0, 1]",
             args.epsilon
         );
-    }
-    if args.epsilon > 0.0 && args.backend == BackendArg::Hardware {
-        bail!("--epsilon with --backend hardware: the real robot runs the table greedily only");
     }
     let file = QFile::load_any(&args.q)?;
     let mut config = file.config.clone();
@@ -1049,7 +1068,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
             0..episodes,
             false,
         )?,
-        BackendArg::Hardware => eval_on_hardware(args, &config, &scenario, &table)?,
+        BackendArg::Hardware => eval_on_hardware(args, &config, &scenario, &table, policy)?,
     };
     // The baseline runs in simulation, on the same start postures.
     let random = run_policy(
