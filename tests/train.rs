@@ -266,6 +266,9 @@ fn bad_q_table_files_are_refused_by_name() {
     let version = write("version.json", &version.to_string());
     fails_naming(&eval(&version), "version");
     fails_naming(&eval("/nonexistent/q.json"), "/nonexistent/q.json");
+    // The reason once, after the file's name.
+    let missing = String::from_utf8_lossy(&run(&eval("/nonexistent/q.json")).stderr).into_owned();
+    assert_eq!(missing.matches("No such file").count(), 1, "{missing}");
 }
 
 #[test]

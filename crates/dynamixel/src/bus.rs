@@ -224,7 +224,7 @@ pub enum ServoError {
     #[error(transparent)]
     Encode(#[from] EncodeError),
     /// The serial port could not be opened.
-    #[error("cannot open serial port {path}: {source}")]
+    #[error("cannot open serial port {path}")]
     Open {
         /// The port's path.
         path: String,

@@ -40,7 +40,7 @@ pub const JOINT_NAMES: [&str; JOINT_COUNT] = [
 #[derive(Debug, Error)]
 pub enum CalibrationError {
     /// The file could not be read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
         /// The file.
         path: String,

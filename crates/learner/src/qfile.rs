@@ -98,7 +98,7 @@ pub struct QFile {
 #[derive(Debug, thiserror::Error)]
 pub enum QFileError {
     /// It could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: String,
