@@ -656,7 +656,8 @@ fn comparison(
         let exploring = if n == 0 {
             format!("no seed stable in {episodes} episodes (last 100: {falls:.0} falls)")
         } else {
-            format!("{mean:.0} ± {sd:.0} episodes ({n} of {seeds} seeds stable)")
+            let walking = &runs[run]["mean"]["seeds_stable_walking"];
+            format!("{mean:.0} ± {sd:.0} episodes ({n} of {seeds} seeds stable, {walking} of them walking)")
         };
         let greedy = if greedy_n == 0 {
             "no seed's greedy policy walks every later check".to_string()

@@ -683,10 +683,16 @@ fn write_outputs(
                 window_json(&Metrics::of(&records[first.clone()], steps), "first_100"),
             );
             if walking {
-                row = merge(row, walk_json(&records[last.clone()]));
+                let window = &records[last.clone()];
+                row = merge(row, walk_json(window));
+                // As `walked` asks of a greedy check: a gait cycle per 8
+                // actions, so that a seed standing still does not count.
+                let cycles: usize = window.iter().filter_map(|r| r.walk).map(|w| w.cycles).sum();
+                let actions: usize = window.iter().map(|r| r.steps).sum();
                 row = merge(
                     row,
                     json!({
+                        "walks_last_100": cycles * 8 >= actions,
                         "episodes_to_stable": episodes_to_stable(records, WINDOW, STABLE_FALLS),
                         "greedy_stable_from": greedy_stable_from(&run.greedy, steps),
                         "greedy_last_steps": run.greedy.last().map(|c| c.record.steps),
@@ -742,6 +748,10 @@ fn write_outputs(
             .filter(|s| s["episodes_to_stable"].is_u64())
             .count();
         summary["mean"]["seeds_stable"] = json!(stable);
+        summary["mean"]["seeds_stable_walking"] = json!(per_seed
+            .iter()
+            .filter(|s| s["episodes_to_stable"].is_u64() && s["walks_last_100"] == true)
+            .count());
         summary["mean"]["seeds_greedy_stable"] = json!(per_seed
             .iter()
             .filter(|s| s["greedy_stable_from"].is_u64())

@@ -352,6 +352,14 @@ fn a_learned_walk_beats_the_random_policy() {
         "learned {learned} vs random {random}"
     );
 
+    // Its episodes go through the gait, not stand in one phase.
+    let walking = summary["per_seed"].as_array().unwrap().iter();
+    assert!(
+        walking.filter(|s| s["walks_last_100"] == true).count() >= 1,
+        "{}",
+        summary["per_seed"]
+    );
+
     // The learned table with every action random instead: it walks as
     // many episodes as asked (a greedy walk is one) and falls like the
     // random policy.
