@@ -303,6 +303,25 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     Ok(())
 }
 
+/// The labels of the exploration floor's two rates the verdicts read (as
+/// [`paper_exploration_rates`] names them).
+const DISCRETE_RATE: &str = "discrete reward";
+const LATE_RATE: &str = "eq. 5, episode 2200";
+
+/// The percentage of falls and the epsilon of the exploration floor's walk
+/// at the rate labelled `label` (NaN when missing).
+fn floor_walk(floor: &Value, label: &str) -> (f64, f64) {
+    floor["walks"]
+        .as_array()
+        .and_then(|walks| walks.iter().find(|w| w["label"] == label))
+        .map_or((f64::NAN, f64::NAN), |w| {
+            (
+                w["falls_percent"].as_f64().unwrap_or(f64::NAN),
+                w["epsilon"].as_f64().unwrap_or(f64::NAN),
+            )
+        })
+}
+
 /// The exploration rates the paper's walking runs learn under: the
 /// discrete reward's constant epsilon, and eq. (5)'s late in a continuous
 /// run, when the paper's runs are stable; then one below them all.
@@ -313,7 +332,7 @@ fn paper_exploration_rates() -> Vec<(f64, String)> {
         schedule(RewardKind::Discrete),
         schedule(RewardKind::Continuous),
     );
-    let mut rates = vec![(discrete.epsilon(0), "discrete reward".to_string())];
+    let mut rates = vec![(discrete.epsilon(0), DISCRETE_RATE.to_string())];
     for episode in [2200, 2600, 3000] {
         rates.push((
             continuous.epsilon(episode),
@@ -399,17 +418,14 @@ fn exploration_floor(args: &ReproduceArgs) -> Result<(Value, Figure)> {
         &format!("Qp (fast exploration) on the plain, epsilon-greedy: {episodes} walks per rate"),
         &points,
     )?;
-    let at = |label: &str| {
-        points
-            .iter()
-            .find(|p| p.label == label)
-            .map_or(f64::NAN, |p| p.falls_percent)
-    };
     let figure = Figure {
         number: "- (exploration floor)",
         file: "exploration-floor.png".into(),
         reading: {
-            let (discrete, late) = (at("discrete reward"), at("eq. 5, episode 2200"));
+            let ((discrete, _), (late, _)) = (
+                floor_walk(&value, DISCRETE_RATE),
+                floor_walk(&value, LATE_RATE),
+            );
             let verdict = if discrete.max(late) > 2.0 {
                 "above the 2% a stable run may fall, so exploration alone keeps those runs unstable"
             } else {
@@ -718,19 +734,11 @@ fn comparison(
             why: "reproduced when it walks 300 steps without a fall".into(),
         }
     };
-    let floor_at = |label: &str| {
-        walks["exploration-floor"]["walks"]
-            .as_array()
-            .and_then(|w| w.iter().find(|w| w["label"] == label))
-            .map_or((f64::NAN, f64::NAN), |w| {
-                (
-                    w["falls_percent"].as_f64().unwrap_or(f64::NAN),
-                    w["epsilon"].as_f64().unwrap_or(f64::NAN),
-                )
-            })
-    };
-    let ((discrete_falls, discrete_epsilon), (late_falls, late_epsilon)) =
-        (floor_at("discrete reward"), floor_at("eq. 5, episode 2200"));
+    let floor = &walks["exploration-floor"];
+    let ((discrete_falls, discrete_epsilon), (late_falls, late_epsilon)) = (
+        floor_walk(floor, DISCRETE_RATE),
+        floor_walk(floor, LATE_RATE),
+    );
     let floor_row = Row {
         claim: "A stable table under the paper's exploration (this project's check of the stable rows)",
         paper: "at most 2% falls while exploring, from episode 2200 (continuous) and 2600 (discrete)".into(),

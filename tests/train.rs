@@ -609,6 +609,18 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
     let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
     assert_eq!(summary["comparison"].as_array().map(Vec::len), Some(18));
     assert!(out.join("exploration-floor.png").exists());
+    let floor = summary["comparison"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|row| {
+            row["claim"]
+                .as_str()
+                .unwrap()
+                .contains("paper's exploration")
+        })
+        .expect("a row for the exploration floor");
+    assert!(!floor["ours"].as_str().unwrap().contains("NaN"), "{floor}");
     let episodes = read(&out.join("plain-continuous").join("episodes.csv"));
     let again = succeeds(&args);
     let stderr = String::from_utf8_lossy(&again.stderr);
