@@ -406,11 +406,14 @@ pub fn exploration_floor(path: &Path, title: &str, points: &[FloorPoint]) -> Res
         ))?
         .label("the learned table, epsilon-greedy")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
-    for p in points {
+    for (k, p) in points.iter().enumerate() {
         chart.draw_series([Circle::new((p.epsilon, p.falls_percent), 4, BLUE.filled())])?;
+        // Neighbouring points can lie close: their labels alternate above
+        // and below the curve.
+        let offset = if k % 2 == 0 { 3.0 } else { -5.0 };
         chart.draw_series([Text::new(
             format!("{} ({:.0}%)", p.label, p.falls_percent),
-            (p.epsilon, p.falls_percent + 3.0),
+            (p.epsilon, p.falls_percent + offset),
             ("sans-serif", 12),
         )])?;
     }
