@@ -11,7 +11,7 @@ use learner::episode::{EpisodeRecord, Metrics, Policy};
 use learner::qfile::{write_atomic, QFile};
 use learner::task::Task;
 use learner::train::{greedy_stable_from, run_policy, train_seed, walked, GreedyCheck, SeedRun};
-use learner::walk::{episodes_to_stable, WalkMetrics};
+use learner::walk::{episodes_to_stable, WalkMetrics, WalkRecord};
 use rayon::prelude::*;
 use robot::{Robot, Terrain};
 use serde::{Deserialize, Serialize};
@@ -685,16 +685,20 @@ fn write_outputs(
             if walking {
                 let window = &records[last.clone()];
                 row = merge(row, walk_json(window));
-                // As `walked` asks of a greedy check: a gait cycle per 8
-                // actions, so that a seed standing still does not count.
-                let cycles: usize = window.iter().filter_map(|r| r.walk).map(|w| w.cycles).sum();
+                // The window as one walk, judged as a greedy check is: a
+                // seed standing still or walking in place does not count.
+                let together = WalkRecord {
+                    cycles: window.iter().filter_map(|r| r.walk).map(|w| w.cycles).sum(),
+                    distance_m: window.iter().filter_map(|r| r.walk).map(|w| w.distance_m).sum(),
+                    ..WalkRecord::default()
+                };
                 let actions: usize = window.iter().map(|r| r.steps).sum();
                 row = merge(
                     row,
                     json!({
-                        "walks_last_100": cycles * 8 >= actions,
+                        "walks_last_100": together.walks(actions, config.gait.step_m),
                         "episodes_to_stable": episodes_to_stable(records, WINDOW, STABLE_FALLS),
-                        "greedy_stable_from": greedy_stable_from(&run.greedy, steps),
+                        "greedy_stable_from": greedy_stable_from(&run.greedy, steps, config.gait.step_m),
                         "greedy_last_steps": run.greedy.last().map(|c| c.record.steps),
                         "greedy_last_distance_m": run.greedy.last().and_then(|c| c.record.walk).map(|w| w.distance_m),
                     }),
@@ -804,7 +808,7 @@ fn write_outputs(
                     walk.cycles,
                     walk.distance_m,
                     walk.seconds,
-                    walked(check, steps)
+                    walked(check, steps, config.gait.step_m)
                 );
             }
         }

@@ -36,19 +36,18 @@ pub struct GreedyCheck {
 }
 
 /// Whether a check walked: `max_steps` actions, or to the finish line,
-/// without a fall, through at least one gait cycle per 8 actions (at most
-/// 2 actions per learned phase on average), so that standing still does
-/// not count.
-pub fn walked(check: &GreedyCheck, max_steps: usize) -> bool {
+/// without a fall, and its record [`crate::walk::WalkRecord::walks`] with the gait's
+/// `step_m`.
+pub fn walked(check: &GreedyCheck, max_steps: usize, step_m: f64) -> bool {
     let walk = check.record.walk.unwrap_or_default();
     let steps = check.record.steps;
-    !check.record.fell && (walk.finished || steps >= max_steps) && walk.cycles * 8 >= steps
+    !check.record.fell && (walk.finished || steps >= max_steps) && walk.walks(steps, step_m)
 }
 
 /// The episodes learned at the first check from which every later check
 /// [`walked`]; `None` when the last did not.
-pub fn greedy_stable_from(checks: &[GreedyCheck], max_steps: usize) -> Option<usize> {
-    let walks = |c: &GreedyCheck| walked(c, max_steps);
+pub fn greedy_stable_from(checks: &[GreedyCheck], max_steps: usize, step_m: f64) -> Option<usize> {
+    let walks = |c: &GreedyCheck| walked(c, max_steps, step_m);
     let failing = checks.iter().rposition(|c| !walks(c));
     match failing {
         None => checks.first().map(|c| c.episodes),

@@ -48,6 +48,18 @@ pub struct WalkRecord {
     pub finished: bool,
 }
 
+impl WalkRecord {
+    /// Whether the `steps` actions this record took walked: a gait cycle
+    /// per 8 actions at least (at most 2 actions per learned phase on
+    /// average, so standing in a phase does not count), each cycle
+    /// advancing half a step of `step_m` at least (a cycle is two steps, so
+    /// walking in place, the feet stepping without moving on, does not
+    /// count either).
+    pub fn walks(&self, steps: usize, step_m: f64) -> bool {
+        self.cycles * 8 >= steps && self.distance_m >= self.cycles as f64 * step_m / 2.0
+    }
+}
+
 /// The scenario: the robot at rest in phase 2 of the first cycle, built
 /// once and cloned per episode.
 pub struct Walk {

@@ -2,7 +2,7 @@
 //! and without balance actions.
 
 use learner::episode::{run_episode, Environment, Policy};
-use learner::train::{greedy_stable_from, GreedyCheck};
+use learner::train::{greedy_stable_from, walked, GreedyCheck};
 use learner::walk::{episodes_to_stable, Walk, WalkRecord};
 use learner::{episode_rng, QTable, Reward, Stream};
 use robot::actions::{self, Direction};
@@ -143,9 +143,9 @@ fn stability_is_the_first_episode_after_the_last_bad_window() {
 }
 
 #[test]
-fn greedy_stability_needs_every_later_check_to_walk_its_cycles() {
+fn greedy_stability_needs_every_later_check_to_walk_on_through_its_cycles() {
     use learner::episode::EpisodeRecord;
-    let check = |episodes, steps, fell, cycles| GreedyCheck {
+    let check = |episodes, steps, fell, cycles, distance_m| GreedyCheck {
         episodes,
         record: EpisodeRecord {
             start: 0,
@@ -157,13 +157,20 @@ fn greedy_stability_needs_every_later_check_to_walk_its_cycles() {
             zmp: vec![],
             walk: Some(WalkRecord {
                 cycles,
+                distance_m,
                 ..WalkRecord::default()
             }),
         },
     };
-    let walking = check(0, 100, false, 25);
-    let standing_still = check(0, 100, false, 3);
-    let falling = check(0, 40, true, 10);
+    let step_m = 0.035;
+    let walking = check(0, 100, false, 25, 1.8);
+    let standing_still = check(0, 100, false, 3, 0.2);
+    // Every cycle gone through, the feet stepping in place: 0.18 m in 20
+    // cycles is what two seeds learned.
+    let in_place = check(0, 100, false, 20, 0.18);
+    let falling = check(0, 40, true, 10, 0.7);
+    assert!(walked(&walking, 100, step_m));
+    assert!(!walked(&in_place, 100, step_m));
     let at = |c: &GreedyCheck, episodes| GreedyCheck {
         episodes,
         ..c.clone()
@@ -175,10 +182,10 @@ fn greedy_stability_needs_every_later_check_to_walk_its_cycles() {
         at(&walking, 200),
         at(&walking, 250),
     ];
-    assert_eq!(greedy_stable_from(&checks, 100), Some(200));
-    assert_eq!(greedy_stable_from(&checks[..3], 100), None);
-    assert_eq!(greedy_stable_from(&checks[1..2], 100), Some(100));
-    assert_eq!(greedy_stable_from(&[], 100), None);
+    assert_eq!(greedy_stable_from(&checks, 100, step_m), Some(200));
+    assert_eq!(greedy_stable_from(&checks[..3], 100, step_m), None);
+    assert_eq!(greedy_stable_from(&checks[1..2], 100, step_m), Some(100));
+    assert_eq!(greedy_stable_from(&[], 100, step_m), None);
 }
 
 #[test]
