@@ -270,6 +270,7 @@ pub fn learning_curve(
             .x_desc("episode")
             .x_label_formatter(&|e| format!("{e:.0}"))
             .y_desc(format!("{label}, {SMOOTHING}-episode mean"))
+            .y_label_formatter(&|v| axis_label(*v, y_max - y_min))
             .draw()?;
         let band: Vec<(f64, f64)> = (0..episodes)
             .map(|e| (e as f64, at(e, f64::max, f64::MIN)))
@@ -329,6 +330,7 @@ pub fn greedy_curve(
             .x_desc("episodes learned")
             .x_label_formatter(&|e| format!("{e:.0}"))
             .y_desc(format!("greedy episode: {label}"))
+            .y_label_formatter(&|v| axis_label(*v, top))
             .draw()?;
         for run in runs {
             chart.draw_series(LineSeries::new(
@@ -348,6 +350,17 @@ pub fn greedy_curve(
     }
     root.present()?;
     Ok(())
+}
+
+/// A tick label with no more decimals than an axis spanning `span` needs
+/// (actions: "100", not "100.0").
+fn axis_label(value: f64, span: f64) -> String {
+    let decimals = if span > 0.0 {
+        (1.0 - span.log10().floor()).clamp(0.0, 4.0) as usize
+    } else {
+        1
+    };
+    format!("{value:.decimals$}")
 }
 
 /// The legend of a curve panel: the series' labels in a framed box.
