@@ -971,18 +971,10 @@ fn episode_on_hardware(
     let start = learner::train::start_of(seed, episode, scenario.start_count());
     scenario.move_to_start(robot, start)?;
     let mut env = scenario.episode_on(robot);
-    let mut rng = learner::episode_rng(seed, episode, learner::Stream::Actions);
-    let mut record = learner::episode::run_episode(
-        &mut env,
-        table,
-        policy,
-        &config.reward_fn(),
-        config.max_steps,
-        &mut rng,
-        record_zmp,
-    )?;
-    record.start = start;
-    Ok(record)
+    let place = (seed, episode);
+    Ok(learner::task::run_placed(
+        &mut env, start, table, policy, config, place, record_zmp,
+    )?)
 }
 
 /// Runs the table with `policy` on the real robot (or the emulator), from the

@@ -72,23 +72,49 @@ impl Task {
         open_loop: bool,
     ) -> Result<EpisodeRecord, RobotError> {
         let start = start_of(seed, episode, self.start_count());
-        let mut rng = episode_rng(seed, episode, Stream::Actions);
         let mut env: Box<dyn Environment + '_> = match self {
             Task::Balance(balance) => Box::new(balance.episode(start)),
             Task::Walk(walk) => Box::new(walk.episode(open_loop)),
         };
-        let mut record = run_episode(
+        run_placed(
             env.as_mut(),
+            start,
             table,
             policy,
-            &config.reward_fn(),
-            config.max_steps,
-            &mut rng,
+            config,
+            (seed, episode),
             record_zmp,
-        )?;
-        record.start = start;
-        Ok(record)
+        )
     }
+}
+
+/// Runs `policy` in `env`, set up at start posture `start` for episode
+/// `episode` of `seed`, with that episode's own random actions and
+/// `config`'s reward and step limit.
+///
+/// # Errors
+/// As [`run_episode`].
+pub fn run_placed(
+    env: &mut (impl Environment + ?Sized),
+    start: usize,
+    table: &mut QTable,
+    policy: Policy,
+    config: &TrainConfig,
+    (seed, episode): (u64, usize),
+    record_zmp: bool,
+) -> Result<EpisodeRecord, RobotError> {
+    let mut rng = episode_rng(seed, episode, Stream::Actions);
+    let mut record = run_episode(
+        env,
+        table,
+        policy,
+        &config.reward_fn(),
+        config.max_steps,
+        &mut rng,
+        record_zmp,
+    )?;
+    record.start = start;
+    Ok(record)
 }
 
 /// The start of a seed's episode, the same for every policy.
