@@ -471,14 +471,13 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
             gamma: config.gamma,
             chain_stages: config.chain_phases,
         };
-        let place = (seed, episode);
         let record = episode_on_hardware(
             scenario,
             &mut robot,
             &mut run.table,
             policy,
             config,
-            place,
+            (seed, episode),
             true,
         )?;
         let fell = record.fell;
@@ -971,9 +970,14 @@ fn episode_on_hardware(
     let start = learner::train::start_of(seed, episode, scenario.start_count());
     scenario.move_to_start(robot, start)?;
     let mut env = scenario.episode_on(robot);
-    let place = (seed, episode);
     Ok(learner::task::run_placed(
-        &mut env, start, table, policy, config, place, record_zmp,
+        &mut env,
+        start,
+        table,
+        policy,
+        config,
+        (seed, episode),
+        record_zmp,
     )?)
 }
 
@@ -993,14 +997,13 @@ fn eval_on_hardware(
     let mut robot = args.link.connect(config.robot.control_interval_s)?;
     let mut records = Vec::new();
     for episode in 0..args.episodes {
-        let place = (args.seed, episode);
         let record = episode_on_hardware(
             scenario,
             &mut robot,
             &mut table.clone(),
             policy,
             config,
-            place,
+            (args.seed, episode),
             false,
         )?;
         let fell = record.fell;
