@@ -6,7 +6,9 @@ mod hardware_cli;
 mod plots;
 mod render;
 mod reproduce;
+mod summary;
 mod train;
+mod verdicts;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};

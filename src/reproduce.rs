@@ -7,12 +7,16 @@
 //! stopped and started again at any point.
 
 use crate::commands::model_files;
+use crate::summary::{self, RunSummary};
+use crate::verdicts::{self, FloorWalk, Outcome, Verdict, Walked};
 use crate::{plots, render, train};
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use learner::qfile::write_atomic;
 use robot::{Robot, RobotConfig, Terrain};
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -184,6 +188,17 @@ impl ReproduceArgs {
         self.out.join("seesaw-from-qp/qtables/seed-0000.json")
     }
 
+    /// Qs: the first seed's table learned on the seesaw from scratch.
+    fn qs(&self) -> PathBuf {
+        self.out.join("seesaw-continuous/qtables/seed-0000.json")
+    }
+
+    /// Qs of the fast trainings.
+    fn qs_fast(&self) -> PathBuf {
+        self.out
+            .join("seesaw-continuous-fast/qtables/seed-0000.json")
+    }
+
     /// Qp of the fast trainings.
     fn qp_fast(&self) -> PathBuf {
         self.out
@@ -211,7 +226,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     let started = Instant::now();
     let mut figures = vec![calibration(&args.out)?];
-    let mut summaries = serde_json::Map::new();
+    let mut runs = Runs::new();
     for training in args.trainings() {
         let dir = args.out.join(training.name);
         let state = if dir.join("summary.json").exists() {
@@ -237,18 +252,19 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         .chain(training.flags);
         let cli = TrainCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
         train::train(&cli.args)?;
-        let summary: Value = read_json(&dir.join("summary.json"))?;
-        summaries.insert(training.name.into(), summary);
+        runs.insert(training.name, RunSummary::read(&dir.join("summary.json"))?);
     }
     let walks = [
         ("qp-plain", args.qp(), "plain"),
         ("qp-seesaw", args.qp(), "seesaw"),
         ("qp-prime-plain", args.qp_prime(), "plain"),
+        ("qs-seesaw", args.qs(), "seesaw"),
         ("qp-fast-plain", args.qp_fast(), "plain"),
         ("qp-fast-seesaw", args.qp_fast(), "seesaw"),
         ("qp-prime-fast-plain", args.qp_prime_fast(), "plain"),
+        ("qs-fast-seesaw", args.qs_fast(), "seesaw"),
     ];
-    let mut evals = serde_json::Map::new();
+    let mut evals = Walks::new();
     for (name, table, terrain) in walks {
         let argv = [
             "eval",
@@ -263,64 +279,58 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
             "--json",
         ];
         let cli = EvalCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let (value, _) = train::evaluate(&cli.args)?;
-        evals.insert(name.into(), value);
+        evals.insert(name, train::evaluate(&cli.args)?);
     }
     let (floor, floor_figure) = exploration_floor(args)?;
-    evals.insert("exploration-floor".into(), floor);
-    figures.extend(training_figures(&summaries));
+    figures.extend(training_figures(&runs));
     figures.push(floor_figure);
     let clips = clips(args)?;
     let elapsed = started.elapsed().as_secs_f64();
-    let rows = comparison(&summaries, &evals, args);
+    let rows = comparison(&runs, &evals, &floor, args)?;
     // Each training's own time, summed over its seeds and over every
     // invocation that worked on it (a reused run takes none now).
-    let training_s: f64 = summaries
-        .values()
-        .filter_map(|s| s["seed_seconds_total"].as_f64())
-        .sum();
+    let training_s: f64 = runs.values().map(|s| s.seed_seconds_total).sum();
     let report = report_text(args, &figures, &clips, &rows, elapsed, training_s);
     write_atomic(&args.out.join("report.md"), report.as_bytes())?;
+    let mut walks_json: serde_json::Map<String, Value> = evals
+        .iter()
+        .map(|(name, e)| (name.to_string(), e.json.clone()))
+        .collect();
+    walks_json.insert("exploration-floor".into(), serde_json::to_value(&floor)?);
     let summary = json!({
         "seeds": args.seeds,
         "episodes_scale": args.episodes_scale,
         "elapsed_s": elapsed,
         "training_seed_seconds": training_s,
         "machine": machine(),
+        "headline": headline(&rows),
         "comparison": rows.iter().map(Row::to_json).collect::<Vec<_>>(),
-        "runs": summaries,
-        "walks": evals,
+        "runs": runs,
+        "walks": walks_json,
     });
     write_atomic(
         &args.out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     println!(
-        "reproduced in {:.0} s: {}",
+        "reproduced in {:.0} s: {}\n  {}",
         elapsed,
-        args.out.join("report.md").display()
+        args.out.join("report.md").display(),
+        headline(&rows)
     );
     Ok(())
 }
+
+/// The trainings' summaries, by run name.
+type Runs = BTreeMap<&'static str, RunSummary>;
+
+/// The tables' walks, by name.
+type Walks = BTreeMap<&'static str, train::Evaluation>;
 
 /// The labels of the exploration floor's two rates the verdicts read (as
 /// [`paper_exploration_rates`] names them).
 const DISCRETE_RATE: &str = "discrete reward";
 const LATE_RATE: &str = "eq. 5, episode 2200";
-
-/// The percentage of falls and the epsilon of the exploration floor's walk
-/// at the rate labelled `label` (NaN when missing).
-fn floor_walk(floor: &Value, label: &str) -> (f64, f64) {
-    floor["walks"]
-        .as_array()
-        .and_then(|walks| walks.iter().find(|w| w["label"] == label))
-        .map_or((f64::NAN, f64::NAN), |w| {
-            (
-                w["falls_percent"].as_f64().unwrap_or(f64::NAN),
-                w["epsilon"].as_f64().unwrap_or(f64::NAN),
-            )
-        })
-}
 
 /// The exploration rates the paper's walking runs learn under: the
 /// discrete reward's constant epsilon, and eq. (5)'s late in a continuous
@@ -343,33 +353,48 @@ fn paper_exploration_rates() -> Vec<(f64, String)> {
     rates
 }
 
+/// `exploration-floor.json`: a table's walks under each exploration rate.
+#[derive(Serialize, Deserialize)]
+struct ExplorationFloor {
+    /// The table walked.
+    table: PathBuf,
+    /// Walks per rate.
+    episodes: usize,
+    /// One entry per rate.
+    walks: Vec<FloorWalk>,
+}
+
 /// The exploration floor: Qp of the fast trainings (a table that walks the
 /// plain stably) walked with the paper's exploration rates mixed in. A
 /// training cannot fall less often than its own greedy walk does under the
 /// random actions it takes, so this is the lowest fall rate the paper's
 /// schedules allow. Kept in `exploration-floor.json` and reused.
-fn exploration_floor(args: &ReproduceArgs) -> Result<(Value, Figure)> {
+fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloor, Figure)> {
     let file = args.out.join("exploration-floor.json");
     let episodes = args.episodes(100);
     let table = args.qp_fast();
-    let kept = file
-        .exists()
-        .then(|| read_json(&file))
-        .transpose()?
-        .filter(|v| v["episodes"] == json!(episodes));
-    let value = match kept {
-        Some(value) => value,
+    let kept = if file.exists() {
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("reading {}", file.display()))?;
+        let floor: ExplorationFloor = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not an exploration floor", file.display()))?;
+        Some(floor).filter(|f| f.episodes == episodes)
+    } else {
+        None
+    };
+    let floor = match kept {
+        Some(floor) => floor,
         None => {
             eprintln!("reproduce: the exploration floor ({episodes} walks per rate)");
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(args.threads.unwrap_or(0))
                 .build()?;
             let rates = paper_exploration_rates();
-            let walks: Vec<Value> = pool.install(|| {
+            let walks: Vec<FloorWalk> = pool.install(|| {
                 use rayon::prelude::*;
                 rates
                     .par_iter()
-                    .map(|(epsilon, label)| -> Result<Value> {
+                    .map(|(epsilon, label)| -> Result<FloorWalk> {
                         let argv = [
                             "eval",
                             "--q",
@@ -386,31 +411,37 @@ fn exploration_floor(args: &ReproduceArgs) -> Result<(Value, Figure)> {
                         ];
                         let cli =
                             EvalCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
-                        let (walk, _) = train::evaluate(&cli.args)?;
-                        let falls = walk["falls"].as_u64().unwrap_or(0);
-                        Ok(json!({
-                            "epsilon": epsilon,
-                            "label": label,
-                            "falls": falls,
-                            "falls_percent": 100.0 * falls as f64 / episodes as f64,
-                            "distance_m": walk["distance_m"],
-                        }))
+                        let walks = train::evaluate(&cli.args)?.episodes;
+                        let falls = walks.iter().filter(|w| w.fell).count();
+                        Ok(FloorWalk {
+                            epsilon: *epsilon,
+                            label: label.clone(),
+                            falls,
+                            falls_percent: 100.0 * falls as f64 / episodes as f64,
+                            distance_m: summary::mean(
+                                walks.iter().filter_map(|w| w.walk).map(|w| w.distance_m),
+                            )
+                            .unwrap_or(0.0),
+                        })
                     })
                     .collect::<Result<_>>()
             })?;
-            let value = json!({"table": table, "episodes": episodes, "walks": walks});
-            write_atomic(&file, serde_json::to_string_pretty(&value)?.as_bytes())?;
-            value
+            let floor = ExplorationFloor {
+                table,
+                episodes,
+                walks,
+            };
+            write_atomic(&file, serde_json::to_string_pretty(&floor)?.as_bytes())?;
+            floor
         }
     };
-    let points: Vec<plots::FloorPoint> = value["walks"]
-        .as_array()
-        .context("exploration-floor.json: expected a list \"walks\"")?
+    let points: Vec<plots::FloorPoint> = floor
+        .walks
         .iter()
         .map(|w| plots::FloorPoint {
-            epsilon: w["epsilon"].as_f64().unwrap_or(f64::NAN),
-            falls_percent: w["falls_percent"].as_f64().unwrap_or(f64::NAN),
-            label: w["label"].as_str().unwrap_or("").into(),
+            epsilon: w.epsilon,
+            falls_percent: w.falls_percent,
+            label: w.label.clone(),
         })
         .collect();
     plots::exploration_floor(
@@ -418,25 +449,20 @@ fn exploration_floor(args: &ReproduceArgs) -> Result<(Value, Figure)> {
         &format!("Qp (fast exploration) on the plain, epsilon-greedy: {episodes} walks per rate"),
         &points,
     )?;
+    let reading = floor
+        .walks
+        .iter()
+        .map(|w| format!("{:.0}% at {}", w.falls_percent, w.label))
+        .collect::<Vec<_>>()
+        .join(", ");
     let figure = Figure {
         number: "- (exploration floor)",
         file: "exploration-floor.png".into(),
-        reading: {
-            let ((discrete, _), (late, _)) = (
-                floor_walk(&value, DISCRETE_RATE),
-                floor_walk(&value, LATE_RATE),
-            );
-            let verdict = if discrete.max(late) > 2.0 {
-                "above the 2% a stable run may fall, so exploration alone keeps those runs unstable"
-            } else {
-                "within the 2% a stable run may fall"
-            };
-            format!(
-                "a table that walks the plain stably falls in {discrete:.0}% of its episodes with the discrete reward's epsilon and {late:.0}% with eq. 5's at episode 2200: {verdict}"
-            )
-        },
+        reading: format!(
+            "the fast Qp walked on the plain with random actions mixed in falls in {reading}; the comparison's row says whether that table walks greedily at all"
+        ),
     };
-    Ok((value, figure))
+    Ok((floor, figure))
 }
 
 /// Clips of Qp walking greedily on the plain and the seesaw (Figure 24 as
@@ -468,12 +494,6 @@ fn clips(args: &ReproduceArgs) -> Result<Vec<String>> {
     Ok(names)
 }
 
-fn read_json(path: &Path) -> Result<Value> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))
-}
-
 /// Figure 6: the 24 actions' ZMP shifts.
 fn calibration(out: &Path) -> Result<Figure> {
     let file = "fig06_actions.png";
@@ -498,7 +518,7 @@ fn calibration(out: &Path) -> Result<Figure> {
 }
 
 /// The figures of the training runs, named by the paper's numbers.
-fn training_figures(summaries: &serde_json::Map<String, Value>) -> Vec<Figure> {
+fn training_figures(runs: &Runs) -> Vec<Figure> {
     let entries: [(&str, &str, &str); 21] = [
         ("15", "balance", "zmp_all_episodes.png"),
         ("16", "balance", "zmp_last_5_episodes.png"),
@@ -546,31 +566,32 @@ fn training_figures(summaries: &serde_json::Map<String, Value>) -> Vec<Figure> {
         ),
         ("15-18 (curve)", "balance", "learning_curve.png"),
     ];
+    let or_dash = |v: Option<f64>, digits: usize| v.map_or("-".into(), |v| format!("{v:.digits$}"));
     entries
         .iter()
         .map(|&(number, run, file)| {
-            let mean = &summaries[run]["mean"];
+            let summary = &runs[run];
+            let mean = &summary.mean;
             let reading = if run.starts_with("balance") {
                 format!(
-                    "last 100 episodes: {:.1} falls, {:.2} of the steps in the centre",
-                    mean["falls_last_100"].as_f64().unwrap_or(f64::NAN),
-                    mean["stay_fraction_last_100"].as_f64().unwrap_or(f64::NAN)
+                    "last 100 episodes: {:.1} falls, {:.2} of the steps after reaching the centre spent in it (an episode never reaching it counting 0)",
+                    mean.last.falls_last_100, mean.last.stay_fraction_last_100
                 )
             } else if file.starts_with("greedy") {
                 format!(
-                    "the greedy policy of each seed every {} episodes: {} of the seeds walk every later check (from episode {} on average); last check {:.0} actions, {:.2} m",
-                    summaries[run]["greedy_check_every"],
-                    mean["seeds_greedy_stable"],
-                    episodes_or_never(mean["greedy_stable_from"].as_f64().unwrap_or(f64::NAN)),
-                    mean["greedy_last_steps"].as_f64().unwrap_or(f64::NAN),
-                    mean["greedy_last_distance_m"].as_f64().unwrap_or(f64::NAN)
+                    "the greedy policy of each seed every {} episodes: {} of the seeds walk every later check (from episode {} on average); last check {} actions, {} m",
+                    summary.greedy_check_every.unwrap_or(0),
+                    mean.seeds_greedy_stable.unwrap_or(0),
+                    or_dash(mean.greedy_stable_from, 0),
+                    or_dash(mean.greedy_last_steps, 0),
+                    or_dash(mean.greedy_last_distance_m, 2)
                 )
             } else {
                 format!(
-                    "last 100 episodes (exploring): {:.1} falls, {:.2} m per episode; {} of the seeds stable",
-                    mean["falls_last_100"].as_f64().unwrap_or(f64::NAN),
-                    mean["distance_last_100_m"].as_f64().unwrap_or(f64::NAN),
-                    mean["seeds_stable"]
+                    "last 100 episodes (exploring): {:.1} falls, {} m per episode; {} of the seeds stable and walking",
+                    mean.last.falls_last_100,
+                    or_dash(mean.walk.distance_last_100_m, 2),
+                    mean.seeds_stable_walking.unwrap_or(0)
                 )
             };
             Figure {
@@ -582,251 +603,202 @@ fn training_figures(summaries: &serde_json::Map<String, Value>) -> Vec<Figure> {
         .collect()
 }
 
-/// A line of the comparison table.
+/// A line of the comparison: a claim of the paper (or this project's
+/// check of one) or a control, and its verdict.
 struct Row {
     claim: &'static str,
     paper: String,
-    ours: String,
-    reproduced: bool,
-    why: String,
+    verdict: Verdict,
+    /// Whether only learning can make it hold (a claim); a control holds
+    /// without it, and shows the claims are not free.
+    needs_learning: bool,
+    /// Whether the runs behind it use the paper's own parameters.
+    paper_parameters: bool,
 }
 
 impl Row {
     fn to_json(&self) -> Value {
-        json!({"claim": self.claim, "paper": self.paper, "ours": self.ours, "reproduced": self.reproduced, "why": self.why})
+        json!({
+            "claim": self.claim,
+            "paper": self.paper,
+            "ours": self.verdict.ours,
+            "reproduced": self.verdict.holds(),
+            "outcome": self.verdict.outcome,
+            "why": self.verdict.criterion,
+            "p_value": self.verdict.p_value,
+            "needs_learning": self.needs_learning,
+            "paper_parameters": self.paper_parameters,
+        })
     }
 }
 
-/// Mean and standard deviation over seeds of a per-seed field (nulls skipped),
-/// with how many seeds had a value.
-fn spread(summary: &Value, key: &str) -> (f64, f64, usize) {
-    let values: Vec<f64> = summary["per_seed"]
-        .as_array()
-        .map(|rows| rows.iter().filter_map(|r| r[key].as_f64()).collect())
-        .unwrap_or_default();
-    let n = values.len();
-    if n == 0 {
-        return (f64::NAN, f64::NAN, 0);
-    }
-    let mean = values.iter().sum::<f64>() / n as f64;
-    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
-    (mean, var.sqrt(), n)
+/// The report's first line: how many claims and controls hold.
+fn headline(rows: &[Row]) -> String {
+    let count = |keep: &dyn Fn(&Row) -> bool| {
+        let of: Vec<&Row> = rows.iter().filter(|r| keep(r)).collect();
+        (of.iter().filter(|r| r.verdict.holds()).count(), of.len())
+    };
+    let (k, n) = count(&|r| r.needs_learning && r.paper_parameters);
+    let (m, j) = count(&|r| !r.needs_learning);
+    let (f, g) = count(&|r| r.needs_learning && !r.paper_parameters);
+    format!(
+        "{k} of {n} claims reproduced with the paper's parameters; {m} of {j} controls hold; {f} of {g} claims reproduced with the fast schedule (not the paper's parameters)"
+    )
 }
 
 fn comparison(
-    runs: &serde_json::Map<String, Value>,
-    walks: &serde_json::Map<String, Value>,
+    runs: &Runs,
+    evals: &Walks,
+    floor: &ExplorationFloor,
     args: &ReproduceArgs,
-) -> Vec<Row> {
+) -> Result<Vec<Row>> {
     let scale = args.episodes_scale;
-    let seeds = args.seeds;
-    let balance_row = |claim, run: &str| {
-        let (stay, stay_sd, _) = spread(&runs[run], "stay_fraction_last_100");
-        let max_falls = runs[run]["mean"]["falls_last_100_max"]
-            .as_f64()
-            .unwrap_or(f64::NAN);
-        Row {
-            claim,
-            paper: "the ZMP kept in the central area after 1000 episodes".into(),
-            ours: format!("stay {stay:.3} ± {stay_sd:.3}; at most {max_falls} falls in a seed's last 100"),
-            reproduced: stay >= 0.95 && max_falls <= 1.0,
-            why: "reproduced when the mean stay is at least 0.95 and no seed falls more than once in its last 100 episodes".into(),
-        }
+    let walk = |name: &str| -> Result<Walked> {
+        let evaluation = &evals[name];
+        evaluation
+            .episodes
+            .first()
+            .and_then(|record| Walked::of(record, evaluation.config.gait.step_m))
+            .with_context(|| format!("the walk `{name}` has no walking episode"))
     };
-    let stable = |run: &str| spread(&runs[run], "episodes_to_stable");
-    // The mean episode of stability with a seed never stable counted as
-    // stable at the run's last episode: the most favourable value it could
-    // have, so a run that beats it beats the run however late those seeds
-    // would have got there.
-    let stable_at_best = |run: &str| {
-        let episodes = runs[run]["episodes"].as_f64().unwrap_or(f64::NAN);
-        let values: Vec<f64> = runs[run]["per_seed"]
-            .as_array()
-            .map(|rows| {
-                let at = |r: &Value| r["episodes_to_stable"].as_f64().unwrap_or(episodes);
-                rows.iter().map(at).collect()
-            })
-            .unwrap_or_default();
-        let (_, _, n) = stable(run);
-        let mean = values.iter().sum::<f64>() / values.len() as f64;
-        (mean, format!("{mean:.0} ({n} of {} stable)", values.len()))
+    let claim = |claim, paper: &str, verdict, paper_parameters| Row {
+        claim,
+        paper: paper.into(),
+        verdict,
+        needs_learning: true,
+        paper_parameters,
     };
-    let earlier_row = |claim, paper: &str, earlier: &str, later: &str| {
-        let ((a, a_text), (b, b_text)) = (stable_at_best(earlier), stable_at_best(later));
-        Row {
-            claim,
-            paper: paper.into(),
-            ours: format!("{a_text} against {b_text} episodes"),
-            reproduced: a < b,
-            why: "reproduced when the first run's mean episode of stability is the smaller, a seed never stable counted at the run's last episode".into(),
-        }
+    let control = |claim, verdict| Row {
+        claim,
+        paper: "-".into(),
+        verdict,
+        needs_learning: false,
+        paper_parameters: true,
     };
-    let stable_row = |claim, run: &str, paper: f64| {
-        let (mean, sd, n) = stable(run);
-        let (greedy, greedy_sd, greedy_n) = spread(&runs[run], "greedy_stable_from");
-        let falls = runs[run]["mean"]["falls_last_100"]
-            .as_f64()
-            .unwrap_or(f64::NAN);
-        let limit = paper * scale;
-        let episodes = runs[run]["episodes"].as_u64().unwrap_or(0);
-        let exploring = if n == 0 {
-            format!("no seed stable in {episodes} episodes (last 100: {falls:.0} falls)")
-        } else {
-            let walking = &runs[run]["mean"]["seeds_stable_walking"];
-            format!("{mean:.0} ± {sd:.0} episodes ({n} of {seeds} seeds stable, {walking} of them walking)")
-        };
-        let greedy = if greedy_n == 0 {
-            "no seed's greedy policy walks every later check".to_string()
-        } else {
-            format!("greedy policy walks from {greedy:.0} ± {greedy_sd:.0} ({greedy_n} of {seeds} seeds)")
-        };
-        Row {
-            claim,
-            paper: format!("about {paper:.0} episodes"),
-            ours: format!("{exploring}; {greedy}"),
-            reproduced: n == seeds && mean <= limit,
-            why: format!(
-                "reproduced when every seed becomes stable (at most 2 falls in every later 100 episodes, exploration included), on average by episode {limit:.0}"
-            ),
-        }
-    };
-    let walk = |name: &str, key: &str| walks[name][key].clone();
-    let (speed, speed_sd, _) = spread(&runs["plain-continuous"], "speed_m_per_min");
-    let (fast_speed, fast_speed_sd, _) = spread(&runs["plain-continuous-fast"], "speed_m_per_min");
-    let open_falls = runs["plain-continuous"]["open_loop"]["falls_last_100"]
-        .as_f64()
-        .unwrap_or(f64::NAN);
-    let window = runs["plain-continuous"]["window_episodes"]
-        .as_f64()
-        .unwrap_or(100.0);
-    let tilt = runs["seesaw-continuous"]["mean"]["max_board_tilt_deg"]
-        .as_f64()
-        .unwrap_or(0.0);
-    let qp_on_seesaw_row = |claim, qp_plain: &str, qp_seesaw: &str| {
-        let fell = walk(qp_seesaw, "fell").as_bool().unwrap_or(false);
-        let steps = walk(qp_seesaw, "steps").as_u64().unwrap_or(u64::MAX);
-        Row {
-            claim,
-            paper: "falls after about 30 steps; walks 1 m in about 300 steps on the plain".into(),
-            ours: format!(
-                "seesaw: {steps} steps, fell {fell}; plain: {} steps, {:.2} m, fell {}",
-                walk(qp_plain, "steps"),
-                walk(qp_plain, "distance_m").as_f64().unwrap_or(f64::NAN),
-                walk(qp_plain, "fell")
-            ),
-            reproduced: fell && steps <= 100,
-            why: "reproduced when the plain's table falls on the seesaw within 100 steps".into(),
-        }
-    };
-    let qp_prime_row = |claim, qp_prime_plain: &str| {
-        let fell = walk(qp_prime_plain, "fell").as_bool().unwrap_or(true);
-        Row {
-            claim,
-            paper: "nothing forgotten".into(),
-            ours: format!(
-                "{} steps, {:.2} m, fell {fell}",
-                walk(qp_prime_plain, "steps"),
-                walk(qp_prime_plain, "distance_m")
-                    .as_f64()
-                    .unwrap_or(f64::NAN),
-            ),
-            reproduced: !fell,
-            why: "reproduced when it walks 300 steps without a fall".into(),
-        }
-    };
-    let floor = &walks["exploration-floor"];
-    let ((discrete_falls, discrete_epsilon), (late_falls, late_epsilon)) = (
-        floor_walk(floor, DISCRETE_RATE),
-        floor_walk(floor, LATE_RATE),
-    );
-    let floor_row = Row {
-        claim: "A stable table under the paper's exploration (this project's check of the stable rows)",
-        paper: "at most 2% falls while exploring, from episode 2200 (continuous) and 2600 (discrete)".into(),
-        ours: format!(
-            "Qp of the fast exploration, walking the plain (greedily {} steps, fell {}): {late_falls:.0}% of its episodes fall at epsilon {late_epsilon:.4} (eq. 5 at episode 2200), {discrete_falls:.0}% at {discrete_epsilon} (discrete)",
-            walk("qp-fast-plain", "steps"),
-            walk("qp-fast-plain", "fell"),
+    Ok(vec![
+        claim(
+            "One-leg balance (Figs. 15, 16)",
+            "the ZMP kept in the central area after 1000 episodes",
+            verdicts::balance(&runs["balance"]),
+            true,
         ),
-        reproduced: late_falls <= 2.0 && discrete_falls <= 2.0,
-        why: "Q-learning learns the greedy walk, not one that tolerates random actions: a run cannot fall less often than a stable table does under the same exploration, so where this exceeds 2% the paper's stability rows cannot be met".into(),
-    };
-    vec![
-        balance_row("One-leg balance (Figs. 15, 16)", "balance"),
-        balance_row("One-leg balance carrying 200 g (Figs. 17, 18)", "balance-payload"),
-        stable_row("Plain, continuous reward: stable walking (Figs. 19-21)", "plain-continuous", 2200.0),
-        stable_row("Plain, discrete reward: stable walking (Figs. 19-21)", "plain-discrete", 2600.0),
-        stable_row(
-            "Plain, continuous reward, not the paper's parameters: exploration all but gone by episode 300 (T = 40), alpha 0.3, tables starting at -2",
-            "plain-continuous-fast",
-            2200.0,
+        claim(
+            "One-leg balance carrying 200 g (Figs. 17, 18)",
+            "the ZMP kept in the central area after 1000 episodes",
+            verdicts::balance(&runs["balance-payload"]),
+            true,
         ),
-        floor_row,
-        earlier_row(
+        claim(
+            "Plain, continuous reward: stable walking (Figs. 19-21)",
+            "about 2200 episodes",
+            verdicts::stable_walking(&runs["plain-continuous"], 2200.0, scale),
+            true,
+        ),
+        claim(
+            "Plain, discrete reward: stable walking (Figs. 19-21)",
+            "about 2600 episodes",
+            verdicts::stable_walking(&runs["plain-discrete"], 2600.0, scale),
+            true,
+        ),
+        claim(
             "Continuous reward learns faster than discrete",
             "2200 against 2600 episodes",
-            "plain-continuous",
-            "plain-discrete",
+            verdicts::earlier(&runs["plain-continuous"], &runs["plain-discrete"]),
+            true,
         ),
-        Row {
-            claim: "Walking speed after learning on the plain",
-            paper: "approaching 0.9 m/min".into(),
-            ours: format!(
-                "{speed:.2} ± {speed_sd:.2} m/min over the last 100 episodes; Qp greedily {:.2} m/min; with the fast exploration {fast_speed:.2} ± {fast_speed_sd:.2} m/min",
-                walk("qp-plain", "speed_m_per_min").as_f64().unwrap_or(f64::NAN)
-            ),
-            reproduced: speed.max(fast_speed) >= 0.9,
-            why: "the gait's pace is set by its key postures and the paradigm motion's speed (see the README)".into(),
-        },
-        Row {
-            claim: "The scripted gait alone falls (this project's check)",
-            paper: "-".into(),
-            ours: format!("{open_falls:.0} falls in {window:.0} episodes"),
-            reproduced: open_falls >= 0.8 * window,
-            why: "reproduced when the open-loop gait falls in at least 80% of its episodes".into(),
-        },
-        Row {
-            claim: "The seesaw tilts under the walking robot",
-            paper: "about 2.5 degrees".into(),
-            ours: format!("{tilt:.1} degrees at most"),
-            reproduced: tilt >= 2.0,
-            why: "reproduced at 2 degrees or more".into(),
-        },
-        stable_row("Seesaw from scratch: stable walking (Figs. 22, 23)", "seesaw-continuous", 2800.0),
-        stable_row(
-            "Seesaw from scratch, the fast exploration: stable walking",
-            "seesaw-continuous-fast",
-            2800.0,
+        claim(
+            "Walking speed after learning on the plain",
+            "approaching 0.9 m/min",
+            verdicts::walking_speed(&runs["plain-continuous"]),
+            true,
         ),
-        qp_on_seesaw_row("Qp on the seesaw falls within 100 steps (Fig. 24)", "qp-plain", "qp-seesaw"),
-        qp_on_seesaw_row(
-            "Qp of the fast exploration on the seesaw falls within 100 steps",
-            "qp-fast-plain",
-            "qp-fast-seesaw",
+        claim(
+            "The seesaw tilts under the walking robot (its own table, seed 0)",
+            "about 2.5 degrees",
+            verdicts::seesaw_tilt(&walk("qs-seesaw")?),
+            true,
         ),
-        earlier_row(
+        claim(
+            "Seesaw from scratch: stable walking (Figs. 22, 23)",
+            "about 2800 episodes",
+            verdicts::stable_walking(&runs["seesaw-continuous"], 2800.0, scale),
+            true,
+        ),
+        claim(
+            "Qp walks the plain and falls on the seesaw (Fig. 24)",
+            "1 m in about 300 steps on the plain; falls after about 30 on the seesaw",
+            verdicts::qp_transfer(&walk("qp-plain")?, &walk("qp-seesaw")?),
+            true,
+        ),
+        claim(
             "The seesaw learned from Qp is stable earlier than from scratch (Figs. 25, 26)",
             "faster from Qp",
-            "seesaw-from-qp",
-            "seesaw-continuous",
+            verdicts::earlier(&runs["seesaw-from-qp"], &runs["seesaw-continuous"]),
+            true,
         ),
-        earlier_row(
-            "The same with the fast exploration",
+        claim(
+            "Qp' still walks the plain (Fig. 27)",
+            "nothing forgotten",
+            verdicts::qp_prime_walks(&walk("qp-prime-plain")?),
+            true,
+        ),
+        claim(
+            "Plain, fast schedule: stable walking",
+            "about 2200 episodes",
+            verdicts::stable_walking(&runs["plain-continuous-fast"], 2200.0, scale),
+            false,
+        ),
+        claim(
+            "A stable table under the paper's exploration (this project's check of the stable rows; the fast Qp)",
+            "at most 2% falls while exploring, from episode 2200 (continuous) and 2600 (discrete)",
+            verdicts::exploration_floor(&walk("qp-fast-plain")?, &floor.walks, &[LATE_RATE, DISCRETE_RATE]),
+            false,
+        ),
+        claim(
+            "Walking speed, fast schedule",
+            "approaching 0.9 m/min",
+            verdicts::walking_speed(&runs["plain-continuous-fast"]),
+            false,
+        ),
+        claim(
+            "The seesaw tilts under the walking robot, fast schedule",
+            "about 2.5 degrees",
+            verdicts::seesaw_tilt(&walk("qs-fast-seesaw")?),
+            false,
+        ),
+        claim(
+            "Seesaw from scratch, fast schedule: stable walking",
+            "about 2800 episodes",
+            verdicts::stable_walking(&runs["seesaw-continuous-fast"], 2800.0, scale),
+            false,
+        ),
+        claim(
+            "Qp walks the plain and falls on the seesaw, fast schedule",
+            "1 m in about 300 steps on the plain; falls after about 30 on the seesaw",
+            verdicts::qp_transfer(&walk("qp-fast-plain")?, &walk("qp-fast-seesaw")?),
+            false,
+        ),
+        claim(
+            "The seesaw from Qp is stable earlier than from scratch, fast schedule",
             "faster from Qp",
-            "seesaw-from-qp-fast",
-            "seesaw-continuous-fast",
+            verdicts::earlier(&runs["seesaw-from-qp-fast"], &runs["seesaw-continuous-fast"]),
+            false,
         ),
-        qp_prime_row("Qp' still walks the plain (Fig. 27)", "qp-prime-plain"),
-        qp_prime_row("Qp' of the fast exploration still walks the plain", "qp-prime-fast-plain"),
-    ]
-}
-
-/// A mean episode count, or "never" when no seed got there.
-fn episodes_or_never(mean: f64) -> String {
-    if mean.is_nan() {
-        "never".into()
-    } else {
-        format!("{mean:.0}")
-    }
+        claim(
+            "Qp' still walks the plain, fast schedule",
+            "nothing forgotten",
+            verdicts::qp_prime_walks(&walk("qp-prime-fast-plain")?),
+            false,
+        ),
+        control(
+            "The scripted gait alone falls",
+            verdicts::open_loop_falls(&runs["plain-continuous"]),
+        ),
+        control(
+            "A random policy does not balance on one leg",
+            verdicts::random_balance_falls(&runs["balance"]),
+        ),
+    ])
 }
 
 /// The CPU and core count of this machine.
@@ -857,12 +829,15 @@ fn report_text(
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let mut text = format!(
         "# Reproduction of Hwang, Lin, Li (2015), simulation section\n\n\
-         {} seeds per training, episodes scaled by {} (1: the paper's 1000 and 3000), on {}. \
+         **{}.**\n\n\
+         {} per training, episodes scaled by {} (1: the paper's 1000 and 3000), on {}. \
          The trainings took {:.0} s of one core per seed, summed over seeds and over every \
          invocation that worked on them (about {:.1} h of wall time on {} threads); this \
-         invocation ran {:.0} s.\n\n## The paper's numbers beside ours\n\n\
-         | claim | paper | ours (mean ± spread over seeds) | verdict |\n|---|---|---|---|\n",
-        args.seeds,
+         invocation ran {:.0} s.\n\n\
+         A claim needs learning: an untrained table fails it. A control holds without \
+         learning and shows what the claims are measured against.\n",
+        headline(rows),
+        verdicts::seeds_text(args.seeds),
         args.episodes_scale,
         machine(),
         training_s,
@@ -870,18 +845,37 @@ fn report_text(
         threads,
         elapsed
     );
-    for row in rows {
+    let sections = [
+        ("Claims, with the paper's parameters", true, true),
+        (
+            "Claims, with the fast schedule (not the paper's: exploration all but gone by episode 300 with T = 40, alpha 0.3, tables starting at -2)",
+            true,
+            false,
+        ),
+        ("Controls", false, true),
+    ];
+    for (title, needs_learning, paper_parameters) in sections {
+        let keep =
+            |r: &&Row| r.needs_learning == needs_learning && r.paper_parameters == paper_parameters;
         text += &format!(
-            "| {} | {} | {} | {} |\n",
-            row.claim,
-            row.paper,
-            row.ours,
-            if row.reproduced {
-                "reproduced".to_string()
-            } else {
-                format!("not reproduced: {}", row.why)
-            }
+            "\n## {title}\n\n| claim | paper | ours (mean ± spread over seeds) | verdict |\n|---|---|---|---|\n"
         );
+        for row in rows.iter().filter(keep) {
+            let (yes, no) = if row.needs_learning {
+                ("reproduced", "not reproduced")
+            } else {
+                ("holds", "does not hold")
+            };
+            let verdict = match row.verdict.outcome {
+                Outcome::Holds => yes.to_string(),
+                Outcome::Fails => format!("{no}: {}", row.verdict.criterion),
+                Outcome::TooFewSeeds => format!("too few seeds: {}", row.verdict.criterion),
+            };
+            text += &format!(
+                "| {} | {} | {} | {verdict} |\n",
+                row.claim, row.paper, row.verdict.ours
+            );
+        }
     }
     if !clips.is_empty() {
         text += &format!(

@@ -4,6 +4,10 @@
 
 use crate::commands::{model_files, print};
 use crate::plots;
+use crate::summary::{
+    self, BaselineSeed, BaselineSummary, FirstWindow, LastWindow, MeanSummary, RunSummary,
+    SeedSummary, StableWindow, WalkWindow,
+};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use learner::config::{RewardKind, Scenario, TrainConfig};
@@ -610,53 +614,123 @@ fn figures(scenario: Scenario) -> &'static [&'static str] {
     }
 }
 
-/// The walking measures of one seed's window, keyed as in summary.json.
-fn walk_json(records: &[EpisodeRecord]) -> Value {
-    match WalkMetrics::of(records) {
-        Some(w) => json!({
-            "distance_last_100_m": w.distance_m,
-            "speed_m_per_min": w.speed_m_per_min,
-            "cycles_last_100": w.cycles,
-            "max_board_tilt_deg": w.max_board_tilt_deg,
-        }),
-        None => json!({}),
-    }
-}
-
-/// The summary metrics of one window of records.
-fn window_json(metrics: &Metrics, suffix: &str) -> Value {
-    json!({
-        format!("falls_{suffix}"): metrics.falls,
-        format!("steps_to_center_{suffix}"): metrics.steps_to_center,
-        format!("stay_fraction_{suffix}"): metrics.stay_fraction,
-        format!("mean_return_{suffix}"): metrics.mean_return,
-    })
-}
-
-fn merge(mut a: Value, b: Value) -> Value {
-    if let (Value::Object(x), Value::Object(y)) = (&mut a, b) {
-        x.extend(y);
-    }
-    a
-}
-
-/// Means over seeds of each numeric field (nulls skipped).
-fn mean_of(rows: &[Value]) -> Value {
-    let mut out = serde_json::Map::new();
-    let Some(Value::Object(first)) = rows.first() else {
-        return Value::Object(out);
-    };
-    for key in first.keys() {
-        let values: Vec<f64> = rows.iter().filter_map(|r| r[key].as_f64()).collect();
-        if key == "seed" || values.is_empty() {
-            continue;
+/// The run's summary from its seeds' checkpoints.
+fn run_summary(
+    config: &TrainConfig,
+    runs: &[Checkpoint],
+    elapsed_s: f64,
+    actions_per_s: f64,
+) -> RunSummary {
+    let steps = config.max_steps;
+    let step_m = config.gait.step_m;
+    let first = 0..WINDOW.min(config.episodes);
+    let last = last_window(config.episodes);
+    let walking = config.scenario == Scenario::Walk;
+    let walk_of = |records: &[EpisodeRecord]| WalkWindow::of(records, step_m);
+    let per_seed: Vec<SeedSummary> = runs
+        .iter()
+        .map(|run| {
+            let records = &run.records;
+            let window = &records[last.clone()];
+            let mut seed = SeedSummary {
+                seed: run.qtable.seed,
+                last: LastWindow::of(&Metrics::of(window, steps)),
+                first: FirstWindow::of(&Metrics::of(&records[first.clone()], steps)),
+                walk: walk_of(window),
+                walks_last_100: None,
+                episodes_to_stable: None,
+                greedy_stable_from: None,
+                greedy_last_steps: None,
+                greedy_last_distance_m: None,
+            };
+            if walking {
+                // The window as one walk, judged as a greedy check is: a
+                // seed standing still or walking in place does not count.
+                let together = WalkRecord {
+                    cycles: window.iter().filter_map(|r| r.walk).map(|w| w.cycles).sum(),
+                    distance_m: window
+                        .iter()
+                        .filter_map(|r| r.walk)
+                        .map(|w| w.distance_m)
+                        .sum(),
+                    ..WalkRecord::default()
+                };
+                let actions: usize = window.iter().map(|r| r.steps).sum();
+                let last_check = run.greedy.last().map(|c| &c.record);
+                seed.walks_last_100 = Some(together.walks(actions, step_m));
+                seed.episodes_to_stable = episodes_to_stable(records, WINDOW, STABLE_FALLS);
+                seed.greedy_stable_from = greedy_stable_from(&run.greedy, steps, step_m);
+                seed.greedy_last_steps = last_check.map(|r| r.steps);
+                seed.greedy_last_distance_m = last_check.and_then(|r| r.walk).map(|w| w.distance_m);
+            }
+            seed
+        })
+        .collect();
+    let baseline = |records: Option<&[EpisodeRecord]>, seed: u64| {
+        let records = records.unwrap_or_default();
+        BaselineSeed {
+            seed,
+            last: LastWindow::of(&Metrics::of(records, steps)),
+            walk: walk_of(records),
         }
-        out.insert(
-            key.clone(),
-            json!(values.iter().sum::<f64>() / values.len() as f64),
-        );
+    };
+    let random = BaselineSummary::of(
+        runs.iter()
+            .map(|run| baseline(run.random.as_deref(), run.qtable.seed))
+            .collect(),
+    );
+    let open_loop = walking.then(|| {
+        BaselineSummary::of(
+            runs.iter()
+                .map(|run| baseline(run.open_loop.as_deref(), run.qtable.seed))
+                .collect(),
+        )
+    });
+    let count = |keep: fn(&SeedSummary) -> bool| {
+        walking.then(|| per_seed.iter().filter(|s| keep(s)).count())
+    };
+    let mean_of =
+        |field: fn(&SeedSummary) -> Option<f64>| summary::mean(per_seed.iter().filter_map(field));
+    let mean = MeanSummary {
+        last: LastWindow::mean(per_seed.iter().map(|s| &s.last)),
+        first: FirstWindow::mean(per_seed.iter().map(|s| &s.first)),
+        walk: WalkWindow::mean(per_seed.iter().map(|s| &s.walk)),
+        falls_last_100_max: per_seed
+            .iter()
+            .map(|s| s.last.falls_last_100)
+            .max()
+            .unwrap_or(0),
+        episodes_to_stable: mean_of(|s| s.episodes_to_stable.map(|e| e as f64)),
+        greedy_stable_from: mean_of(|s| s.greedy_stable_from.map(|e| e as f64)),
+        greedy_last_steps: mean_of(|s| s.greedy_last_steps.map(|e| e as f64)),
+        greedy_last_distance_m: mean_of(|s| s.greedy_last_distance_m),
+        seeds_stable: count(|s| s.episodes_to_stable.is_some()),
+        seeds_stable_walking: count(|s| s.stable_walking_from().is_some()),
+        seeds_greedy_stable: count(|s| s.greedy_stable_from.is_some()),
+    };
+    RunSummary {
+        scenario: config.scenario,
+        reward: config.reward,
+        terrain: config.terrain.clone(),
+        payload_kg: config.robot.payload_kg,
+        episodes: config.episodes,
+        max_steps: config.max_steps,
+        seeds: config.seeds,
+        window_episodes: last.len(),
+        elapsed_s,
+        actions_per_s,
+        seed_seconds_total: runs.iter().map(|r| r.seconds).sum(),
+        threads: rayon::current_num_threads(),
+        mean,
+        random_policy: random,
+        per_seed,
+        greedy_check_every: walking.then_some(config.checkpoint_every),
+        stable_window: walking.then_some(StableWindow {
+            episodes: WINDOW,
+            falls_at_most: STABLE_FALLS,
+        }),
+        open_loop,
     }
-    Value::Object(out)
 }
 
 fn write_outputs(
@@ -667,105 +741,10 @@ fn write_outputs(
     actions_per_s: f64,
 ) -> Result<()> {
     let steps = config.max_steps;
-    let first = 0..WINDOW.min(config.episodes);
-    let last = last_window(config.episodes);
-    let walking = config.scenario == Scenario::Walk;
-    let per_seed: Vec<Value> = runs
-        .iter()
-        .map(|run| {
-            let records = &run.records;
-            let mut row = merge(
-                merge(
-                    json!({"seed": run.qtable.seed}),
-                    window_json(&Metrics::of(&records[last.clone()], steps), "last_100"),
-                ),
-                window_json(&Metrics::of(&records[first.clone()], steps), "first_100"),
-            );
-            if walking {
-                let window = &records[last.clone()];
-                row = merge(row, walk_json(window));
-                // The window as one walk, judged as a greedy check is: a
-                // seed standing still or walking in place does not count.
-                let together = WalkRecord {
-                    cycles: window.iter().filter_map(|r| r.walk).map(|w| w.cycles).sum(),
-                    distance_m: window.iter().filter_map(|r| r.walk).map(|w| w.distance_m).sum(),
-                    ..WalkRecord::default()
-                };
-                let actions: usize = window.iter().map(|r| r.steps).sum();
-                row = merge(
-                    row,
-                    json!({
-                        "walks_last_100": together.walks(actions, config.gait.step_m),
-                        "episodes_to_stable": episodes_to_stable(records, WINDOW, STABLE_FALLS),
-                        "greedy_stable_from": greedy_stable_from(&run.greedy, steps, config.gait.step_m),
-                        "greedy_last_steps": run.greedy.last().map(|c| c.record.steps),
-                        "greedy_last_distance_m": run.greedy.last().and_then(|c| c.record.walk).map(|w| w.distance_m),
-                    }),
-                );
-            }
-            row
-        })
-        .collect();
-    let baseline = |records: Option<&[EpisodeRecord]>, seed: u64| {
-        let records = records.unwrap_or_default();
-        merge(
-            merge(
-                json!({"seed": seed}),
-                window_json(&Metrics::of(records, steps), "last_100"),
-            ),
-            walk_json(records),
-        )
-    };
-    let random: Vec<Value> = runs
-        .iter()
-        .map(|run| baseline(run.random.as_deref(), run.qtable.seed))
-        .collect();
-    let open_loop: Vec<Value> = runs
-        .iter()
-        .map(|run| baseline(run.open_loop.as_deref(), run.qtable.seed))
-        .collect();
-    let max_falls = per_seed
-        .iter()
-        .filter_map(|s| s["falls_last_100"].as_u64())
-        .max();
-    let mut summary = json!({
-        "scenario": config.scenario.to_string(),
-        "reward": config.reward.to_string(),
-        "terrain": config.terrain,
-        "payload_kg": config.robot.payload_kg,
-        "episodes": config.episodes,
-        "max_steps": config.max_steps,
-        "seeds": config.seeds,
-        "window_episodes": last.len(),
-        "elapsed_s": elapsed_s,
-        "actions_per_s": actions_per_s,
-        "seed_seconds_total": runs.iter().map(|r| r.seconds).sum::<f64>(),
-        "threads": rayon::current_num_threads(),
-        "mean": merge(mean_of(&per_seed), json!({"falls_last_100_max": max_falls})),
-        "random_policy": merge(mean_of(&random), json!({"per_seed": random})),
-        "per_seed": per_seed,
-    });
-    if walking {
-        let stable = per_seed
-            .iter()
-            .filter(|s| s["episodes_to_stable"].is_u64())
-            .count();
-        summary["mean"]["seeds_stable"] = json!(stable);
-        summary["mean"]["seeds_stable_walking"] = json!(per_seed
-            .iter()
-            .filter(|s| s["episodes_to_stable"].is_u64() && s["walks_last_100"] == true)
-            .count());
-        summary["mean"]["seeds_greedy_stable"] = json!(per_seed
-            .iter()
-            .filter(|s| s["greedy_stable_from"].is_u64())
-            .count());
-        summary["greedy_check_every"] = json!(config.checkpoint_every);
-        summary["stable_window"] = json!({"episodes": WINDOW, "falls_at_most": STABLE_FALLS});
-        summary["open_loop"] = merge(mean_of(&open_loop), json!({"per_seed": open_loop}));
-    }
     write_atomic(
         &dir.file("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
+        serde_json::to_string_pretty(&run_summary(config, runs, elapsed_s, actions_per_s))?
+            .as_bytes(),
     )?;
     let mut csv = String::from(
         "seed,episode,start,steps,fell,return,steps_to_center,stay_fraction,distance_m,cycles,seconds,max_board_tilt_deg,finished\n",
@@ -792,7 +771,7 @@ fn write_outputs(
         }
     }
     write_atomic(&dir.file("episodes.csv"), csv.as_bytes())?;
-    if walking {
+    if config.scenario == Scenario::Walk {
         let mut csv =
             String::from("seed,episodes_learned,steps,fell,cycles,distance_m,seconds,walked\n");
         for run in runs {
@@ -836,7 +815,7 @@ fn write_outputs(
     };
     let curves: Vec<&[EpisodeRecord]> = runs.iter().map(|r| r.records.as_slice()).collect();
     let seed_count = |n: usize| format!("{n} seed{}", if n == 1 { "" } else { "s" });
-    if walking {
+    if config.scenario == Scenario::Walk {
         // The paper's Figures 19 and 20 (plain) or 22 and 23 (seesaw).
         plots::learning_curve(
             &dir.file("learning_curve.png"),
@@ -1022,13 +1001,36 @@ fn eval_on_hardware(
 /// `biped eval`: a saved table, greedily, against the random policy on the
 /// same start postures.
 pub fn eval(args: &EvalArgs) -> Result<()> {
-    let (value, text) = evaluate(args)?;
-    print(args.json, &value, || text);
+    let evaluation = evaluate(args)?;
+    print(args.json, &evaluation.json, || evaluation.text);
     Ok(())
 }
 
-/// What `biped eval` reports, as JSON and as text.
-pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
+/// What `biped eval` found.
+pub struct Evaluation {
+    /// The report, as `--json` prints it.
+    pub json: Value,
+    /// The report as text.
+    pub text: String,
+    /// The table's episodes (one for a greedy walk).
+    pub episodes: Vec<EpisodeRecord>,
+    /// The configuration they ran with (the table's, with the flags applied).
+    pub config: TrainConfig,
+}
+
+/// The measures of a window of `biped eval`'s episodes, keyed `*_all`.
+fn window_json(metrics: &Metrics) -> Value {
+    json!({
+        "falls_all": metrics.falls,
+        "steps_to_center_all": metrics.steps_to_center,
+        "stay_fraction_all": metrics.stay_fraction,
+        "stay_fraction_reached_all": metrics.stay_fraction_reached,
+        "mean_return_all": metrics.mean_return,
+    })
+}
+
+/// What `biped eval` reports, as JSON and as text, and the episodes.
+pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
     if args.episodes == 0 {
         bail!("--episodes 0: expected at least one episode");
     }
@@ -1101,10 +1103,16 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
         "episodes": greedy.len(),
         "backend": format!("{:?}", args.backend).to_lowercase(),
         "epsilon": args.epsilon,
-        "greedy": window_json(&g, "all"),
+        "greedy": window_json(&g),
         "greedy_episodes": greedy,
-        "random_policy": window_json(&r, "all"),
+        "random_policy": window_json(&r),
     });
+    let done = |json, text| Evaluation {
+        json,
+        text,
+        episodes: greedy.clone(),
+        config: config.clone(),
+    };
     if let (Some(walked), Some(w)) = (greedy.first(), WalkMetrics::of(&greedy)) {
         value["steps"] = json!(walked.steps);
         value["fell"] = json!(walked.fell);
@@ -1113,7 +1121,14 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
         value["distance_m"] = json!(w.distance_m);
         value["speed_m_per_min"] = json!(w.speed_m_per_min);
         value["max_board_tilt_deg"] = json!(w.max_board_tilt_deg);
-        value["random_policy"] = merge(value["random_policy"].take(), walk_json(&random));
+        let record = walked.walk.unwrap_or_default();
+        value["board_swing_deg"] = json!(record.board_swing_deg);
+        value["crossed_pivot"] = json!(record.crossed_pivot);
+        let random_walk = serde_json::to_value(WalkWindow::of(&random, config.gait.step_m))?;
+        if let (Value::Object(to), Value::Object(from)) = (&mut value["random_policy"], random_walk)
+        {
+            to.extend(from);
+        }
         if greedy.len() > 1 {
             value["falls"] = json!(g.falls);
             let text = format!(
@@ -1128,10 +1143,10 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
                 r.falls,
                 WalkMetrics::of(&random).map_or(0.0, |m| m.distance_m)
             );
-            return Ok((value, text));
+            return Ok(done(value, text));
         }
         let text = format!(
-                "walked greedily on {} for {} actions{}: {:.3} m at {:.2} m/min, seesaw tilt up to {:.1} deg\nrandom policy: {:.3} m",
+                "walked greedily on {} for {} actions{}: {:.3} m at {:.2} m/min, seesaw tilt up to {:.1} deg (swung {:.1} deg, {} the pivot)\nrandom policy: {:.3} m",
                 config.terrain,
                 walked.steps,
                 match (walked.fell, finished) {
@@ -1142,12 +1157,14 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
                 w.distance_m,
                 w.speed_m_per_min,
                 w.max_board_tilt_deg,
+                record.board_swing_deg,
+                if record.crossed_pivot { "past" } else { "not past" },
                 WalkMetrics::of(&random).map_or(0.0, |m| m.distance_m)
             );
-        return Ok((value, text));
+        return Ok(done(value, text));
     }
     let text = {
-        let stay = |m: &Metrics| m.stay_fraction.map_or("-".into(), |s| format!("{s:.3}"));
+        let stay = |m: &Metrics| format!("{:.3}", m.stay_fraction);
         format!(
             "{} episodes from {}\n          falls  steps_to_center  stay_fraction\ngreedy   {:>5}  {:>15.1}  {:>13}\nrandom   {:>5}  {:>15.1}  {:>13}",
             greedy.len(),
@@ -1160,5 +1177,5 @@ pub fn evaluate(args: &EvalArgs) -> Result<(Value, String)> {
             stay(&r)
         )
     };
-    Ok((value, text))
+    Ok(done(value, text))
 }

@@ -606,12 +606,40 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         let bytes = std::fs::metadata(out.join(clip)).map_or(0, |m| m.len());
         assert!(bytes > 1000, "{clip}: {bytes} bytes");
     }
+    // Nothing is learned in 2 balance and 6 walking episodes: no claim may
+    // read reproduced, while the controls (which need no learning) hold.
     let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
-    assert_eq!(summary["comparison"].as_array().map(Vec::len), Some(18));
+    let rows = summary["comparison"].as_array().unwrap();
+    let claims: Vec<&Value> = rows
+        .iter()
+        .filter(|r| r["needs_learning"] == true)
+        .collect();
+    assert!(claims.len() >= 12, "{} claims", claims.len());
+    for row in &claims {
+        assert_eq!(
+            row["reproduced"], false,
+            "reproduced without learning: {row}"
+        );
+        assert!(!row["ours"].as_str().unwrap().contains("NaN"), "{row}");
+    }
+    let controls = rows.iter().filter(|r| r["needs_learning"] == false);
+    assert!(controls.clone().count() >= 2);
+    for row in controls {
+        assert_eq!(row["reproduced"], true, "{row}");
+    }
+    let headline = format!(
+        "0 of {} claims reproduced with the paper's parameters",
+        claims
+            .iter()
+            .filter(|r| r["paper_parameters"] == true)
+            .count()
+    );
+    assert!(
+        report.lines().take(3).any(|l| l.contains(&headline)),
+        "{report}"
+    );
     assert!(out.join("exploration-floor.png").exists());
-    let floor = summary["comparison"]
-        .as_array()
-        .unwrap()
+    let floor = rows
         .iter()
         .find(|row| {
             row["claim"]
@@ -620,7 +648,10 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
                 .contains("paper's exploration")
         })
         .expect("a row for the exploration floor");
-    assert!(!floor["ours"].as_str().unwrap().contains("NaN"), "{floor}");
+    assert!(
+        floor["ours"].as_str().unwrap().contains("does not walk"),
+        "{floor}"
+    );
     let episodes = read(&out.join("plain-continuous").join("episodes.csv"));
     let again = succeeds(&args);
     let stderr = String::from_utf8_lossy(&again.stderr);

@@ -219,9 +219,14 @@ pub struct Metrics {
     /// Mean actions until the ZMP first entered the ideal region, counting
     /// `max_steps` for an episode that never did.
     pub steps_to_center: f64,
-    /// Mean [`EpisodeRecord::stay_fraction`] over the episodes that reached
-    /// the region (`None` if none did).
-    pub stay_fraction: Option<f64>,
+    /// Mean over every episode of the window of the share of the steps
+    /// left after first reaching the ideal region that were spent in it
+    /// ([`EpisodeRecord::stay_fraction`]): an episode that never reached
+    /// it counts 0, one that reached it with its last action 1.
+    pub stay_fraction: f64,
+    /// Mean [`EpisodeRecord::stay_fraction`] over only the episodes that
+    /// reached the region with actions to spare (`None` if none did).
+    pub stay_fraction_reached: Option<f64>,
     /// Mean return.
     pub mean_return: f64,
 }
@@ -234,6 +239,12 @@ impl Metrics {
             .iter()
             .filter_map(|r| r.stay_fraction(max_steps))
             .collect();
+        let stay_or_zero = |r: &EpisodeRecord| match (r.steps_to_center, r.stay_fraction(max_steps))
+        {
+            (None, _) => 0.0,
+            (Some(_), Some(stay)) => stay,
+            (Some(_), None) => 1.0,
+        };
         Metrics {
             episodes: records.len(),
             falls: records.iter().filter(|r| r.fell).count(),
@@ -242,7 +253,8 @@ impl Metrics {
                 .map(|r| r.steps_to_center.unwrap_or(max_steps) as f64)
                 .sum::<f64>()
                 / n,
-            stay_fraction: (!stays.is_empty())
+            stay_fraction: records.iter().map(stay_or_zero).sum::<f64>() / n,
+            stay_fraction_reached: (!stays.is_empty())
                 .then(|| stays.iter().sum::<f64>() / stays.len() as f64),
             mean_return: records.iter().map(|r| r.total_reward).sum::<f64>() / n,
         }

@@ -46,6 +46,16 @@ pub struct WalkRecord {
     /// board's far end), which ends an episode without a fall.
     #[serde(default)]
     pub finished: bool,
+    /// How far the seesaw board swung from where it rested at the
+    /// episode's start (degrees, the largest change; 0 without one). The
+    /// board starts on its stop under a robot standing before the pivot,
+    /// so only a walk that carries the robot past the pivot swings it.
+    #[serde(default)]
+    pub board_swing_deg: f64,
+    /// Whether the torso passed over the seesaw's pivot along x (never
+    /// without a seesaw).
+    #[serde(default)]
+    pub crossed_pivot: bool,
 }
 
 impl WalkRecord {
@@ -178,9 +188,19 @@ impl WalkEpisode<'_> {
     }
 
     fn note_tilt(&mut self) {
-        if let Some(tilt) = self.robot.seesaw_tilt_deg() {
-            self.record.max_board_tilt_deg = self.record.max_board_tilt_deg.max(tilt.abs());
-        }
+        let (Some(tilt), Some(rest)) = (
+            self.robot.seesaw_tilt_deg(),
+            self.scenario.start.seesaw_tilt_deg(),
+        ) else {
+            return;
+        };
+        let record = &mut self.record;
+        record.max_board_tilt_deg = record.max_board_tilt_deg.max(tilt.abs());
+        record.board_swing_deg = record.board_swing_deg.max((tilt - rest).abs());
+        record.crossed_pivot |= self
+            .robot
+            .seesaw_pivot_x()
+            .is_some_and(|pivot| self.robot.torso_position()[0] > pivot);
     }
 
     /// Whether the free foot of a single-support phase carries weight.

@@ -269,6 +269,11 @@ impl<M: Deref<Target = Model>> Data<M> {
         self.vec3(self.raw().subtree_com, self.model.nbody(), id)
     }
 
+    /// World position of joint `id`'s anchor.
+    pub fn xanchor(&self, id: usize) -> [f64; 3] {
+        self.vec3(self.raw().xanchor, self.model.njnt(), id)
+    }
+
     /// World position of site `id`.
     pub fn site_xpos(&self, id: usize) -> [f64; 3] {
         self.vec3(self.raw().site_xpos, self.model.raw().nsite as usize, id)

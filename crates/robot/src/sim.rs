@@ -145,6 +145,7 @@ struct Layout {
     root_qpos: usize,
     start_site: Option<usize>,
     finish_site: Option<usize>,
+    seesaw_joint: Option<usize>,
     seesaw_qpos: Option<usize>,
     mass: f64,
 }
@@ -165,6 +166,7 @@ impl Layout {
             root_qpos: 0,
             start_site: model.id(ObjKind::Site, "start").ok(),
             finish_site: model.id(ObjKind::Site, "finish").ok(),
+            seesaw_joint: model.id(ObjKind::Joint, "seesaw").ok(),
             seesaw_qpos: None,
             mass: 0.0,
         };
@@ -198,10 +200,7 @@ impl Layout {
         }
         let root = model.id(ObjKind::Joint, "root")?;
         layout.root_qpos = model.jnt_qposadr()[root] as usize;
-        layout.seesaw_qpos = model
-            .id(ObjKind::Joint, "seesaw")
-            .ok()
-            .map(|j| model.jnt_qposadr()[j] as usize);
+        layout.seesaw_qpos = layout.seesaw_joint.map(|j| model.jnt_qposadr()[j] as usize);
         // The robot is the torso's subtree.
         let parents = model.body_parent();
         let in_robot = |mut body: usize| loop {
@@ -712,6 +711,12 @@ impl Robot {
         self.layout
             .seesaw_qpos
             .map(|adr| self.data.qpos()[adr].to_degrees())
+    }
+
+    /// Where the seesaw board's hinge lies along x, the walking direction
+    /// (m, world frame), or `None` without a `seesaw` joint.
+    pub fn seesaw_pivot_x(&self) -> Option<f64> {
+        self.layout.seesaw_joint.map(|j| self.data.xanchor(j)[0])
     }
 
     /// Whether the torso has passed the scene's `finish` site along x, the
