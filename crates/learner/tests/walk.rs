@@ -235,34 +235,36 @@ fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
     assert_eq!(learned_after(true), 0.9 * -50.0);
 }
 
+/// The fixed policy "E2 on the right foot, W2 on the left" as a table:
+/// it walks the plain, and the seesaw with the hips leading by 1 cm.
+fn east_west(walk: &Walk) -> QTable {
+    let mut table = QTable::zeros(walk.encoder().state_count(), actions::ACTION_COUNT);
+    let level_2 = |d: Direction| {
+        actions::table()
+            .iter()
+            .position(|a| a.direction == d && a.level == 2)
+            .unwrap()
+    };
+    for phase in Phase::LEARNED {
+        let toward_stance = match phase.stance() {
+            Some(Foot::Right) => level_2(Direction::E),
+            _ => level_2(Direction::W),
+        };
+        let first_state = phase.learned_index().unwrap() * 100;
+        for state in first_state..first_state + 100 {
+            table.values[[state, toward_stance]] = 1.0;
+        }
+    }
+    table
+}
+
 #[test]
 fn a_walk_ends_without_a_fall_at_the_scenes_finish_line() {
     // "East on the right foot, west on the left" walks the plain; returns
     // the record of 16 actions at most and where the torso ended (x).
     let walk_on = |terrain: Terrain| {
         let walk = walk(terrain);
-        let mut table = QTable::zeros(walk.encoder().state_count(), actions::ACTION_COUNT);
-        let level_2 = |d: Direction| {
-            actions::table()
-                .iter()
-                .position(|a| a.direction == d && a.level == 2)
-                .unwrap()
-        };
-        for phase in [
-            Phase::RightLift,
-            Phase::RightSwing,
-            Phase::LeftLift,
-            Phase::LeftSwing,
-        ] {
-            let toward_stance = match phase.stance() {
-                Some(Foot::Right) => level_2(Direction::E),
-                _ => level_2(Direction::W),
-            };
-            let first_state = phase.learned_index().unwrap() * 100;
-            for state in first_state..first_state + 100 {
-                table.values[[state, toward_stance]] = 1.0;
-            }
-        }
+        let mut table = east_west(&walk);
         let mut episode = walk.episode(false);
         let mut rng = episode_rng(0, 0, Stream::Actions);
         let reward = Reward::Continuous { psi: 0.35 };
@@ -300,5 +302,49 @@ fn a_walk_ends_without_a_fall_at_the_scenes_finish_line() {
     assert!(
         !line.fell && line.walk.unwrap().finished && line.steps < 16 && line_x > finish_x,
         "ended at x = {line_x}: {line:?}"
+    );
+}
+
+#[test]
+fn the_seesaw_swings_only_once_a_walk_carries_the_robot_past_its_pivot() {
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let robot = Robot::load(&files, &Terrain::Seesaw, RobotConfig::default()).unwrap();
+    let gait = Gait {
+        shift_m: 0.01,
+        ..Gait::default()
+    };
+    let walk = Walk::new(&robot, gait).expect("the gait reaches phase 2");
+    let table = east_west(&walk);
+    let mut episode = walk.episode(false);
+    let mut now = episode.observe();
+    let mut records: Vec<WalkRecord> = Vec::new();
+    while !episode.finished() && records.len() < 100 {
+        let reached = episode.act(table.greedy(now.state)).unwrap();
+        now = episode.advance(&reached).unwrap();
+        assert!(now.zmp.is_some(), "fell: {:?}", episode.record());
+        records.push(episode.record());
+    }
+    // Standing before the pivot, the robot holds the board on its stop:
+    // tilted 2.5 degrees, not swinging.
+    let first = records[0];
+    assert!(
+        first.max_board_tilt_deg > 2.0 && first.board_swing_deg < 0.5 && !first.crossed_pivot,
+        "{first:?}"
+    );
+    let crossing = records
+        .iter()
+        .position(|r| r.crossed_pivot)
+        .expect("the walk crosses the pivot");
+    assert!(
+        records[crossing - 1].board_swing_deg < 1.0,
+        "the board swung before the robot reached the pivot: {:?}",
+        records[crossing - 1]
+    );
+    // Past it, the board tips onto its other stop.
+    let last = records.last().unwrap();
+    assert!(
+        last.finished && last.board_swing_deg > 4.5,
+        "after {} actions: {last:?}",
+        records.len()
     );
 }
