@@ -9,15 +9,16 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
+use bioloid::Backend;
 use dynamixel::protocol::to_hex;
 use dynamixel::{
     ax12, Bus, BusConfig, ChannelCalibration, DryRunPort, Fault, FootCalibration, Port,
     RobotCalibration, StatusErrors, CHANNEL_COUNT, CHANNEL_NAMES, JOINT_NAMES,
 };
-use hardware::emulator::{EmulatorConfig, EmulatorHandle, SensorMode};
+use emulator::{EmulatorConfig, EmulatorHandle, SensorMode};
 use hardware::serialport;
 use hardware::servos;
-use hardware::{Backend, HardwareConfig, HardwareRobot, DEFAULT_SENSOR_BAUD};
+use hardware::{HardwareConfig, HardwareRobot, DEFAULT_SENSOR_BAUD};
 use robot::{posture, Foot, Robot, RobotConfig, Terrain};
 use serde_json::{json, Value};
 
@@ -404,7 +405,7 @@ fn read_each<P: Port>(
 
 fn zmp_json(forces: &[f64; 8]) -> Value {
     let zmp = |foot| {
-        hardware::foot_zmp(forces, foot)
+        bioloid::foot_zmp(forces, foot)
             .map(|z| json!({ "forward_m": z.forward, "right_m": z.right }))
     };
     json!({ "right": zmp(Foot::Right), "left": zmp(Foot::Left) })
@@ -876,7 +877,7 @@ pub fn emulate(args: &EmulateArgs) -> Result<()> {
         None => FootCalibration::default(),
     };
     let ids: Vec<u8> = calibration.joints.iter().map(|j| j.id).collect();
-    let emulator = hardware::emulator::serve(
+    let emulator = emulator::serve(
         robot,
         EmulatorConfig {
             calibration,

@@ -7,9 +7,10 @@ use std::io::{BufRead, BufReader, Write};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+use bioloid::Backend;
+use emulator::{serve, EmulatorConfig, EmulatorHandle, SensorMode};
 use hardware::dynamixel::{ChannelCalibration, FootCalibration, CHANNEL_NAMES};
-use hardware::emulator::{serve, EmulatorConfig, EmulatorHandle, SensorMode};
-use hardware::{Backend, HardwareConfig, HardwareRobot};
+use hardware::{HardwareConfig, HardwareRobot};
 use robot::{posture, Foot, ModelFiles, Robot, RobotConfig, Terrain};
 use serde_json::Value;
 

@@ -12,29 +12,11 @@ use crate::bus::DEFAULT_BAUD;
 use crate::protocol::MAX_SERVO_ID;
 
 /// Number of joints (and servos) of the Bioloid type-A humanoid.
-pub const JOINT_COUNT: usize = 18;
+pub const JOINT_COUNT: usize = bioloid::posture::JOINTS.len();
 
-/// Joint names in servo-ID order: joint `i` is driven by servo `i + 1` by default.
-pub const JOINT_NAMES: [&str; JOINT_COUNT] = [
-    "r_shoulder_pitch",
-    "l_shoulder_pitch",
-    "r_shoulder_roll",
-    "l_shoulder_roll",
-    "r_elbow",
-    "l_elbow",
-    "r_hip_yaw",
-    "l_hip_yaw",
-    "r_hip_roll",
-    "l_hip_roll",
-    "r_hip_pitch",
-    "l_hip_pitch",
-    "r_knee",
-    "l_knee",
-    "r_ankle_pitch",
-    "l_ankle_pitch",
-    "r_ankle_roll",
-    "l_ankle_roll",
-];
+/// Joint names in servo-ID order: joint `i` is driven by servo `i + 1` by
+/// default (the list the simulation names its joints by).
+pub const JOINT_NAMES: [&str; JOINT_COUNT] = bioloid::posture::JOINTS;
 
 /// A malformed or invalid calibration file (robot or foot sensors).
 #[derive(Debug, Error)]

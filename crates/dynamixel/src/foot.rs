@@ -17,19 +17,10 @@ use crate::calibration::{by_name, read_file, CalibrationError};
 use crate::protocol::checksum;
 
 /// Number of force channels (4 per foot).
-pub const CHANNEL_COUNT: usize = 8;
+pub const CHANNEL_COUNT: usize = bioloid::FORCE_SENSORS.len();
 
-/// Channel names in frame order.
-pub const CHANNEL_NAMES: [&str; CHANNEL_COUNT] = [
-    "r_front_right",
-    "r_front_left",
-    "r_rear_right",
-    "r_rear_left",
-    "l_front_right",
-    "l_front_left",
-    "l_rear_right",
-    "l_rear_left",
-];
+/// Channel names in frame order (the simulation's force sensors' order).
+pub const CHANNEL_NAMES: [&str; CHANNEL_COUNT] = bioloid::FORCE_SENSORS;
 
 /// The two bytes every frame starts with.
 pub const FRAME_SYNC: [u8; 2] = [0xAA, 0x55];
@@ -264,6 +255,22 @@ impl FootCalibration {
     /// Forces in newtons of a frame's counts.
     pub fn newtons(&self, counts: &[u16; CHANNEL_COUNT]) -> [f64; CHANNEL_COUNT] {
         std::array::from_fn(|i| self.channels[i].newtons(counts[i]))
+    }
+
+    /// ADC counts that sensors with this calibration read under `newtons`
+    /// (the inverse of [`FootCalibration::newtons`]), rounded and clamped
+    /// to `0..=adc_max`. A zero gain reads 0.
+    pub fn counts_for(&self, newtons: &[f64; CHANNEL_COUNT], adc_max: u16) -> [u16; CHANNEL_COUNT] {
+        std::array::from_fn(|i| {
+            let c = self.channels[i];
+            let counts = (newtons[i] - c.offset) / c.gain;
+            if counts.is_finite() {
+                // why: the clamp makes the cast exact.
+                counts.round().clamp(0.0, f64::from(adc_max)) as u16
+            } else {
+                0
+            }
+        })
     }
 }
 

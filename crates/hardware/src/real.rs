@@ -7,13 +7,13 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError, Weak};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use bioloid::posture::Posture;
 use dynamixel::{Bus, BusConfig, FootCalibration, Port, RobotCalibration, SensorFrame};
-use robot::posture::Posture;
-use robot::RobotConfig;
 
 use crate::sensor::{read_some, LinkStats, SensorReader};
 use crate::servos::{self, BoxedPort};
-use crate::{signals, Backend, BackendError};
+use crate::{signals, HardwareError};
+use bioloid::Backend;
 
 /// The foot sensors' default baud rate.
 pub const DEFAULT_SENSOR_BAUD: u32 = 115_200;
@@ -123,7 +123,7 @@ impl Default for HardwareConfig {
             foot: FootCalibration::default(),
             servo_baud: None,
             sensor_baud: DEFAULT_SENSOR_BAUD,
-            control_interval_s: RobotConfig::default().control_interval_s,
+            control_interval_s: bioloid::DEFAULT_CONTROL_INTERVAL_S,
             bus: BusConfig::default(),
             safety: SafetyConfig::default(),
             enable_torque: true,
@@ -135,30 +135,30 @@ impl HardwareConfig {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`BackendError::Config`] naming the first bad one.
-    pub fn validate(&self) -> Result<(), BackendError> {
+    /// [`HardwareError::Config`] naming the first bad one.
+    pub fn validate(&self) -> Result<(), HardwareError> {
         self.calibration
             .validate()
-            .map_err(|e| BackendError::Config(format!("robot calibration: {e}")))?;
+            .map_err(|e| HardwareError::Config(format!("robot calibration: {e}")))?;
         if !(self.control_interval_s > 0.0 && self.control_interval_s <= 10.0) {
-            return Err(BackendError::Config(format!(
+            return Err(HardwareError::Config(format!(
                 "control_interval_s = {}: expected a time in (0, 10] s",
                 self.control_interval_s
             )));
         }
         if self.sensor_baud == 0 || self.servo_baud == Some(0) {
-            return Err(BackendError::Config(
+            return Err(HardwareError::Config(
                 "baud rate 0: expected a positive baud rate".into(),
             ));
         }
         if self.safety.sensor_timeout.is_zero() {
-            return Err(BackendError::Config(
+            return Err(HardwareError::Config(
                 "sensor_timeout = 0: expected a positive duration".into(),
             ));
         }
         if let FallCheck::Unloaded { min_total_n, .. } = self.safety.fall {
             if !min_total_n.is_finite() || min_total_n < 0.0 {
-                return Err(BackendError::Config(format!(
+                return Err(HardwareError::Config(format!(
                     "fall check min_total_n = {min_total_n}: expected a force >= 0 N"
                 )));
             }
@@ -183,25 +183,25 @@ enum Stop {
 }
 
 impl Stop {
-    fn error(&self, sensor_port: &str) -> BackendError {
+    fn error(&self, sensor_port: &str) -> HardwareError {
         match self {
-            Self::Servo(m) => BackendError::Halted(m.clone()),
+            Self::Servo(m) => HardwareError::Halted(m.clone()),
             Self::TorqueOff => {
-                BackendError::Halted("the controller turned the torque off; rearm to go on".into())
+                HardwareError::Halted("the controller turned the torque off; rearm to go on".into())
             }
-            Self::Link(m) => BackendError::Port {
+            Self::Link(m) => HardwareError::Port {
                 port: sensor_port.to_owned(),
                 message: m.clone(),
             },
-            Self::Silent { silent, limit } => BackendError::SensorSilent {
+            Self::Silent { silent, limit } => HardwareError::SensorSilent {
                 port: sensor_port.to_owned(),
                 silent: *silent,
                 limit: *limit,
             },
-            Self::Fallen(m) => BackendError::Fallen(format!(
+            Self::Fallen(m) => HardwareError::Fallen(format!(
                 "{m}; torque is off: stand the robot up and rearm it"
             )),
-            Self::Interrupted(m) => BackendError::Interrupted(m.clone()),
+            Self::Interrupted(m) => HardwareError::Interrupted(m.clone()),
         }
     }
 
@@ -269,7 +269,7 @@ impl signals::Stop for Shared {
 }
 
 /// Stops a [`HardwareRobot`] from another thread: torque off, and its next
-/// [`Backend::step_control`] returns [`BackendError::Interrupted`].
+/// [`Backend::step_control`] returns [`HardwareError::Interrupted`].
 #[derive(Clone)]
 pub struct StopHandle(Weak<Shared>);
 
@@ -395,18 +395,18 @@ impl std::fmt::Debug for HardwareRobot {
 /// lock every later user out.
 ///
 /// # Errors
-/// [`BackendError::Port`] naming the port.
+/// [`HardwareError::Port`] naming the port.
 pub fn open_port(
     path: &str,
     baud: u32,
     timeout: Duration,
     what: &str,
-) -> Result<Box<dyn serialport::SerialPort>, BackendError> {
+) -> Result<Box<dyn serialport::SerialPort>, HardwareError> {
     serialport::new(path, baud)
         .timeout(timeout)
         .exclusive(!path.starts_with("/dev/pts/"))
         .open()
-        .map_err(|e| BackendError::Port {
+        .map_err(|e| HardwareError::Port {
             port: path.to_owned(),
             message: format!("cannot open the {what} at {baud} baud: {e}"),
         })
@@ -416,12 +416,13 @@ impl HardwareRobot {
     /// Connects to the robot on two serial ports (see the type's documentation).
     ///
     /// ```no_run
-    /// use hardware::{Backend, HardwareConfig, HardwareRobot};
+    /// use bioloid::Backend;
+    /// use hardware::{HardwareConfig, HardwareRobot};
     /// let mut robot = HardwareRobot::connect("/dev/ttyUSB0", "/dev/rfcomm0", HardwareConfig::default())?;
-    /// robot.set_goal(&robot::posture::HOME);
+    /// robot.set_goal(&bioloid::posture::HOME);
     /// robot.step_control()?;
-    /// println!("{:?}", robot.zmp(robot::Foot::Right));
-    /// # Ok::<(), hardware::BackendError>(())
+    /// println!("{:?}", robot.zmp(bioloid::Foot::Right));
+    /// # Ok::<(), hardware::HardwareError>(())
     /// ```
     ///
     /// # Errors
@@ -433,7 +434,7 @@ impl HardwareRobot {
         servo_port: &str,
         sensor_port: &str,
         config: HardwareConfig,
-    ) -> Result<Self, BackendError> {
+    ) -> Result<Self, HardwareError> {
         config.validate()?;
         let baud = config.servo_baud.unwrap_or(config.calibration.baud);
         let servo = open_port(servo_port, baud, config.bus.timeout, "servo bus")?;
@@ -445,7 +446,7 @@ impl HardwareRobot {
         )?;
         sensor
             .clear(serialport::ClearBuffer::Input)
-            .map_err(|e| BackendError::Port {
+            .map_err(|e| HardwareError::Port {
                 port: sensor_port.to_owned(),
                 message: format!("cannot flush the sensor link: {e}"),
             })?;
@@ -471,10 +472,10 @@ impl HardwareRobot {
         sensor: Box<dyn Read + Send>,
         sensor_name: &str,
         config: HardwareConfig,
-    ) -> Result<Self, BackendError> {
+    ) -> Result<Self, HardwareError> {
         config.validate()?;
         if config.safety.handle_signals {
-            signals::install().map_err(BackendError::Config)?;
+            signals::install().map_err(HardwareError::Config)?;
         }
         let mut bus = Bus::new(BoxedPort(servo), config.bus.clone());
         let goal = match servos::prepare(&mut bus, &config.calibration, servo_name, true) {
@@ -505,7 +506,9 @@ impl HardwareRobot {
             std::thread::Builder::new()
                 .name("biped-sensors".into())
                 .spawn(move || monitor_loop(shared, sensor, safety))
-                .map_err(|e| BackendError::Config(format!("cannot start the sensor thread: {e}")))?
+                .map_err(|e| {
+                    HardwareError::Config(format!("cannot start the sensor thread: {e}"))
+                })?
         };
         let weak: Weak<Shared> = Arc::downgrade(&shared);
         signals::register(weak);
@@ -531,7 +534,7 @@ impl HardwareRobot {
 
     /// Waits until the median window holds [`dynamixel::foot::MEDIAN_WINDOW`]
     /// frames (so the first forces are a full median), at most the sensor timeout.
-    fn wait_first_frame(&mut self) -> Result<(), BackendError> {
+    fn wait_first_frame(&mut self) -> Result<(), HardwareError> {
         let started = Instant::now();
         loop {
             {
@@ -545,7 +548,7 @@ impl HardwareRobot {
                 }
             }
             if started.elapsed() > self.safety.sensor_timeout {
-                return Err(BackendError::SensorSilent {
+                return Err(HardwareError::SensorSilent {
                     port: self.shared.sensor_port.clone(),
                     silent: started.elapsed(),
                     limit: self.safety.sensor_timeout,
@@ -555,7 +558,7 @@ impl HardwareRobot {
         }
     }
 
-    fn torque_on(&mut self) -> Result<(), BackendError> {
+    fn torque_on(&mut self) -> Result<(), HardwareError> {
         let result = servos::enable_torque(
             &mut lock(&self.shared.bus),
             &self.calibration,
@@ -578,7 +581,7 @@ impl HardwareRobot {
     /// # Errors
     /// The robot was interrupted by a signal or [`StopHandle`], or as
     /// [`HardwareRobot::connect`].
-    pub fn rearm(&mut self) -> Result<(), BackendError> {
+    pub fn rearm(&mut self) -> Result<(), HardwareError> {
         if let Some(stop @ Stop::Interrupted(_)) = self.shared.stopped() {
             return Err(stop.error(&self.shared.sensor_port));
         }
@@ -639,7 +642,7 @@ impl HardwareRobot {
         f(&mut lock(&self.shared.bus))
     }
 
-    fn latched(&self) -> Result<(), BackendError> {
+    fn latched(&self) -> Result<(), HardwareError> {
         match self.shared.stopped() {
             None => Ok(()),
             Some(stop) => Err(stop.error(&self.shared.sensor_port)),
@@ -648,7 +651,7 @@ impl HardwareRobot {
 
     /// A stop that arrived during this interval: a fall is reported through
     /// [`Backend::fallen`], anything else as the error.
-    fn interval_stop(&self) -> Result<bool, BackendError> {
+    fn interval_stop(&self) -> Result<bool, HardwareError> {
         match self.shared.stopped() {
             None => Ok(false),
             Some(Stop::Fallen(_)) => Ok(true),
@@ -658,6 +661,8 @@ impl HardwareRobot {
 }
 
 impl Backend for HardwareRobot {
+    type Error = HardwareError;
+
     fn name(&self) -> &'static str {
         "hardware"
     }
@@ -682,10 +687,10 @@ impl Backend for HardwareRobot {
         self.angles
     }
 
-    fn step_control(&mut self) -> Result<(), BackendError> {
+    fn step_control(&mut self) -> Result<(), HardwareError> {
         self.latched()?;
         if let Some(message) = self.goal_error.take() {
-            return Err(BackendError::Config(message));
+            return Err(HardwareError::Config(message));
         }
         let sent = {
             let mut bus = lock(&self.shared.bus);
@@ -752,7 +757,7 @@ impl Backend for HardwareRobot {
 
     /// Turns the torque off and stops the robot: later
     /// [`Backend::step_control`] calls fail until [`HardwareRobot::rearm`].
-    fn torque_off(&mut self) -> Result<(), BackendError> {
+    fn torque_off(&mut self) -> Result<(), HardwareError> {
         {
             let mut m = lock(&self.shared.monitor);
             m.fall_armed = false;

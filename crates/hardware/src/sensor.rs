@@ -152,26 +152,6 @@ pub fn collect_frames(
     Ok((frames, reader))
 }
 
-/// ADC counts that a sensor with `calibration` reads under `newtons` (the
-/// inverse of [`FootCalibration::newtons`]), rounded and clamped to
-/// `0..=adc_max`. A zero gain reads 0.
-pub fn counts_for(
-    calibration: &FootCalibration,
-    newtons: &[f64; CHANNEL_COUNT],
-    adc_max: u16,
-) -> [u16; CHANNEL_COUNT] {
-    std::array::from_fn(|i| {
-        let c = calibration.channels[i];
-        let counts = (newtons[i] - c.offset) / c.gain;
-        if counts.is_finite() {
-            // why: the clamp makes the cast exact.
-            counts.round().clamp(0.0, f64::from(adc_max)) as u16
-        } else {
-            0
-        }
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,7 +168,7 @@ mod tests {
         let now = Instant::now();
         assert_eq!(reader.silent_for(now), None);
         let newtons = [1.0, 2.0, 3.0, 4.0, 0.0, 0.0, 0.0, 8.0];
-        let counts = counts_for(&calibration, &newtons, 1023);
+        let counts = calibration.counts_for(&newtons, 1023);
         assert_eq!(counts[0], 50);
         assert_eq!(counts[2], 80);
         let mut bytes = Vec::new();
@@ -203,8 +183,8 @@ mod tests {
         for (got, want) in reader.forces().iter().zip(newtons) {
             assert!((got - want).abs() < 1e-9, "{got} vs {want}");
         }
-        assert_eq!(counts_for(&calibration, &[1e9; 8], 1023), [1023; 8]);
-        assert_eq!(counts_for(&calibration, &[-5.0; 8], 1023), [0; 8]);
+        assert_eq!(calibration.counts_for(&[1e9; 8], 1023), [1023; 8]);
+        assert_eq!(calibration.counts_for(&[-5.0; 8], 1023), [0; 8]);
     }
 
     #[test]

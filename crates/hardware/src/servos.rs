@@ -12,12 +12,12 @@
 use std::io::{Read, Write};
 use std::time::Duration;
 
+use bioloid::posture::Posture;
 use dynamixel::{
     ax12, Bus, Port, RobotCalibration, ServoError, BROADCAST_ID, JOINT_COUNT, JOINT_NAMES,
 };
-use robot::posture::Posture;
 
-use crate::BackendError;
+use crate::HardwareError;
 
 /// A boxed [`Port`], so that one robot type serves every kind of link.
 pub struct BoxedPort(pub Box<dyn Port + Send>);
@@ -64,7 +64,11 @@ pub fn joint_of(calibration: &RobotCalibration, id: u8) -> Option<&'static str> 
 }
 
 /// A servo error on bus `port`, naming the servo's joint.
-pub fn servo_error(port: &str, calibration: &RobotCalibration, source: ServoError) -> BackendError {
+pub fn servo_error(
+    port: &str,
+    calibration: &RobotCalibration,
+    source: ServoError,
+) -> HardwareError {
     let id = match &source {
         ServoError::NoAnswer { id, .. }
         | ServoError::BadChecksum { id, .. }
@@ -73,7 +77,7 @@ pub fn servo_error(port: &str, calibration: &RobotCalibration, source: ServoErro
         ServoError::WrongId { expected, .. } => Some(*expected),
         _ => None,
     };
-    BackendError::Servo {
+    HardwareError::Servo {
         port: port.to_owned(),
         joint: id.and_then(|id| joint_of(calibration, id)),
         error: source,
@@ -88,7 +92,7 @@ pub fn ping_all<P: Port>(
     bus: &mut Bus<P>,
     calibration: &RobotCalibration,
     port: &str,
-) -> Result<(), BackendError> {
+) -> Result<(), HardwareError> {
     for joint in &calibration.joints {
         bus.ping(joint.id)
             .map_err(|e| servo_error(port, calibration, e))?;
@@ -112,7 +116,7 @@ pub fn write_limits<P: Port>(
     calibration: &RobotCalibration,
     port: &str,
     check: bool,
-) -> Result<(), BackendError> {
+) -> Result<(), HardwareError> {
     let err = |e| servo_error(port, calibration, e);
     let registers = [
         (ax12::MOVING_SPEED, "moving_speed", calibration.moving_speed),
@@ -126,7 +130,7 @@ pub fn write_limits<P: Port>(
         for (address, register, value) in registers {
             let actual = bus.read_u16(joint.id, address).map_err(err)?;
             if check && actual != value {
-                return Err(BackendError::Verify {
+                return Err(HardwareError::Verify {
                     port: port.to_owned(),
                     id: joint.id,
                     joint: JOINT_NAMES[i],
@@ -148,7 +152,7 @@ pub fn read_angles<P: Port>(
     bus: &mut Bus<P>,
     calibration: &RobotCalibration,
     port: &str,
-) -> Result<Posture, BackendError> {
+) -> Result<Posture, HardwareError> {
     let mut angles = [0.0; JOINT_COUNT];
     for (angle, joint) in angles.iter_mut().zip(&calibration.joints) {
         let ticks = bus
@@ -186,10 +190,10 @@ pub fn write_goal<P: Port>(
     calibration: &RobotCalibration,
     posture: &Posture,
     port: &str,
-) -> Result<(), BackendError> {
+) -> Result<(), HardwareError> {
     let goals = calibration
         .goal_ticks(posture)
-        .map_err(|e| BackendError::Config(format!("goal posture: {e}")))?;
+        .map_err(|e| HardwareError::Config(format!("goal posture: {e}")))?;
     let speed = calibration.moving_speed.to_le_bytes();
     let entries = goals.map(|(id, ticks)| {
         let t = ticks.to_le_bytes();
@@ -207,7 +211,7 @@ pub fn enable_torque<P: Port>(
     bus: &mut Bus<P>,
     calibration: &RobotCalibration,
     port: &str,
-) -> Result<(), BackendError> {
+) -> Result<(), HardwareError> {
     let entries = ids(calibration).map(|id| (id, [1u8]));
     bus.sync_write(ax12::TORQUE_ENABLE, &entries)
         .map_err(|e| servo_error(port, calibration, e))
@@ -235,12 +239,12 @@ pub fn prepare<P: Port>(
     calibration: &RobotCalibration,
     port: &str,
     check: bool,
-) -> Result<Posture, BackendError> {
+) -> Result<Posture, HardwareError> {
     ping_all(bus, calibration, port)?;
     write_limits(bus, calibration, port, check)?;
     let present = read_angles(bus, calibration, port)?;
     let goal = clamp_to_limits(calibration, &present)
-        .map_err(|joint| BackendError::Config(format!("joint {joint}: present angle is NaN")))?;
+        .map_err(|joint| HardwareError::Config(format!("joint {joint}: present angle is NaN")))?;
     write_goal(bus, calibration, &goal, port)?;
     Ok(goal)
 }

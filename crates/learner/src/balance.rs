@@ -10,7 +10,7 @@
 
 use crate::episode::{Environment, Observation};
 use crate::{IdealRegion, StateEncoder};
-use hardware::{Backend, BackendError};
+use bioloid::Backend;
 use robot::actions::{self, Direction, JointAction, ACTION_COUNT};
 use robot::posture::{one_leg_stance, weight_over, Posture};
 use robot::{Foot, Robot, RobotError, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
@@ -272,11 +272,7 @@ impl Balance {
     ///
     /// # Errors
     /// As [`Backend::step_control`].
-    pub fn move_to_start(
-        &self,
-        robot: &mut impl Backend,
-        index: usize,
-    ) -> Result<(), BackendError> {
+    pub fn move_to_start<B: Backend>(&self, robot: &mut B, index: usize) -> Result<(), B::Error> {
         let steps = (TRANSITION_S / robot.control_interval_s()).ceil().max(1.0) as usize;
         let waypoints = [weight_over(STANCE), self.stance, self.start_posture(index)];
         for target in waypoints {
@@ -311,16 +307,15 @@ pub struct BalanceEpisode<'a, B = Robot> {
 }
 
 impl<B: Backend> Environment for BalanceEpisode<'_, B> {
+    type Error = B::Error;
+
     fn observe(&self) -> Observation {
         self.scenario.observe(&self.robot)
     }
 
-    fn act(&mut self, action: usize) -> Result<Observation, RobotError> {
+    fn act(&mut self, action: usize) -> Result<Observation, B::Error> {
         self.scenario.command(&mut self.robot, action);
-        self.robot.step_control().map_err(|e| match e {
-            BackendError::Sim(error) => error,
-            other => RobotError::Scene(other.to_string()),
-        })?;
+        self.robot.step_control()?;
         Ok(self.observe())
     }
 }

@@ -5,7 +5,7 @@ use crate::walk::WalkRecord;
 use crate::{epsilon_greedy, IdealRegion, QTable, Reward, FALL_REWARD};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
-use robot::{RobotError, Zmp};
+use robot::Zmp;
 use serde::{Deserialize, Serialize};
 
 /// What the controller sees after each action.
@@ -30,6 +30,10 @@ impl Observation {
 
 /// A task the agent acts in: a robot in a scenario.
 pub trait Environment {
+    /// Why the robot could not go on: the simulation's failure, or the
+    /// real robot's safety stop, as its backend reports it.
+    type Error: std::error::Error + Send + Sync + 'static;
+
     /// What the controller sees now.
     fn observe(&self) -> Observation;
 
@@ -38,7 +42,7 @@ pub trait Environment {
     ///
     /// # Errors
     /// The simulation (or the hardware) failed.
-    fn act(&mut self, action: usize) -> Result<Observation, RobotError>;
+    fn act(&mut self, action: usize) -> Result<Observation, Self::Error>;
 
     /// After an action whose outcome was `reached`: moves the task on if
     /// that outcome ends its present stage (the gait's paradigm motion
@@ -47,7 +51,7 @@ pub trait Environment {
     ///
     /// # Errors
     /// As [`Environment::act`].
-    fn advance(&mut self, reached: &Observation) -> Result<Observation, RobotError> {
+    fn advance(&mut self, reached: &Observation) -> Result<Observation, Self::Error> {
         Ok(*reached)
     }
 
@@ -133,15 +137,15 @@ impl EpisodeRecord {
 ///
 /// # Errors
 /// As [`Environment::act`].
-pub fn run_episode(
-    env: &mut (impl Environment + ?Sized),
+pub fn run_episode<E: Environment + ?Sized>(
+    env: &mut E,
     table: &mut QTable,
     policy: Policy,
     reward: &Reward,
     max_steps: usize,
     rng: &mut ChaCha8Rng,
     record_zmp: bool,
-) -> Result<EpisodeRecord, RobotError> {
+) -> Result<EpisodeRecord, E::Error> {
     let mut now = env.observe();
     let mut record = EpisodeRecord {
         start: 0,

@@ -72,7 +72,7 @@ impl Task {
         open_loop: bool,
     ) -> Result<EpisodeRecord, RobotError> {
         let start = start_of(seed, episode, self.start_count());
-        let mut env: Box<dyn Environment + '_> = match self {
+        let mut env: Box<dyn Environment<Error = RobotError> + '_> = match self {
             Task::Balance(balance) => Box::new(balance.episode(start)),
             Task::Walk(walk) => Box::new(walk.episode(open_loop)),
         };
@@ -94,15 +94,15 @@ impl Task {
 ///
 /// # Errors
 /// As [`run_episode`].
-pub fn run_placed(
-    env: &mut (impl Environment + ?Sized),
+pub fn run_placed<E: Environment + ?Sized>(
+    env: &mut E,
     start: usize,
     table: &mut QTable,
     policy: Policy,
     config: &TrainConfig,
     (seed, episode): (u64, usize),
     record_zmp: bool,
-) -> Result<EpisodeRecord, RobotError> {
+) -> Result<EpisodeRecord, E::Error> {
     let mut rng = episode_rng(seed, episode, Stream::Actions);
     let mut record = run_episode(
         env,

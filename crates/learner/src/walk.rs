@@ -301,6 +301,8 @@ impl WalkEpisode<'_> {
 }
 
 impl Environment for WalkEpisode<'_> {
+    type Error = RobotError;
+
     fn observe(&self) -> Observation {
         let learned = self.phase.learned_index().unwrap_or(0);
         let region = ideal_region(self.phase);

@@ -8,21 +8,27 @@
 //!   controller does), the ZMP of each foot by the paper's eq. (2), the true
 //!   centre of pressure from the contacts, a fall test, stepping at a fixed
 //!   control interval.
-//! - [`posture`]: the 18 joints in servo-ID order, the home posture and the
-//!   one-leg stance.
+//! - [`posture`], [`Foot`], [`Zmp`], [`Backend`]: re-exported from
+//!   `bioloid`, what the simulated and the real robot share; [`Robot`]
+//!   implements [`Backend`].
 //! - [`gait`]: the seven phases of the paper's walking gait and its key
 //!   postures, from the legs' kinematics.
 //! - [`actions`]: the 7 action angles, their mapping onto the servos, and the
 //!   24 joint actions (8 directions x 3 magnitudes).
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod actions;
+mod backend;
 pub mod gait;
-pub mod posture;
 mod sim;
 mod terrain;
-mod zmp;
 
+/// The joints, postures, feet, sensors and ZMP the simulated and the real
+/// robot share.
+pub use bioloid::{
+    foot_zmp, median, posture, zmp_from_forces, Backend, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M,
+    FORCE_SENSORS, MIN_FOOT_FORCE_N,
+};
 pub use sim::{Robot, RobotConfig, RobotError, Snapshot};
 pub use terrain::{ModelFiles, Terrain};
-pub use zmp::{median, zmp_from_forces, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M, FORCE_SENSORS};

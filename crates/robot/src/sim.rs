@@ -1,7 +1,9 @@
 //! One simulated robot: servos, sensors, ZMP, fall test, stepping.
 
 use crate::posture::{Posture, HOME, JOINTS};
-use crate::{median, zmp_from_forces, Foot, ModelFiles, Terrain, Zmp, FORCE_SENSORS};
+use crate::{
+    median, zmp_from_forces, Foot, ModelFiles, Terrain, Zmp, FORCE_SENSORS, MIN_FOOT_FORCE_N,
+};
 use mujoco::{Data, LoadError, Model, ObjKind, SimError};
 use std::sync::Arc;
 
@@ -61,7 +63,7 @@ const MAX_SPEED_RAD_S: f64 = 59.0 * std::f64::consts::TAU / 60.0;
 impl Default for RobotConfig {
     fn default() -> Self {
         RobotConfig {
-            control_interval_s: 0.3,
+            control_interval_s: bioloid::DEFAULT_CONTROL_INTERVAL_S,
             servo_max_speed_rad_s: MAX_SPEED_RAD_S,
             moving_speed_rad_s: MAX_SPEED_RAD_S,
             median_window: 8,
@@ -122,9 +124,6 @@ impl RobotConfig {
         Ok(())
     }
 }
-
-/// A force below this (N) means a foot carries no load.
-pub(crate) const MIN_FOOT_FORCE_N: f64 = 0.5;
 
 /// Model indices the robot needs, resolved once per model.
 #[derive(Clone, Debug)]

@@ -213,11 +213,3 @@ fn the_payload_adds_its_mass() {
     let ratio = carrying.forces().iter().sum::<f64>() / carrying.weight();
     assert!((0.99..=1.01).contains(&ratio), "force sum / weight {ratio}");
 }
-
-#[test]
-fn the_hardware_crate_names_joints_and_sensors_in_the_same_order() {
-    // The Dynamixel crate carries its own copy so that it needs no MuJoCo;
-    // the two must agree, servo ID by servo ID and channel by channel.
-    assert_eq!(dynamixel::calibration::JOINT_NAMES, robot::posture::JOINTS);
-    assert_eq!(dynamixel::foot::CHANNEL_NAMES, robot::FORCE_SENSORS);
-}

@@ -25,6 +25,11 @@
 //! the position servo's damping resists (MuJoCo's position actuators cannot
 //! be switched off without changing the model).
 
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod pty;
+
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
@@ -39,7 +44,6 @@ use robot::{Foot, Robot, RobotError, Zmp};
 use thiserror::Error;
 
 use crate::pty::Pty;
-use crate::sensor::counts_for;
 
 /// How the emulator runs.
 #[derive(Debug, Clone)]
@@ -390,7 +394,7 @@ fn send_frame(
     };
     let frame = SensorFrame {
         seq: s.seq,
-        counts: counts_for(&config.foot, &newtons, config.adc_max),
+        counts: config.foot.counts_for(&newtons, config.adc_max),
     };
     s.seq = s.seq.wrapping_add(1);
     let bytes = frame.to_bytes();

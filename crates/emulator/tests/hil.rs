@@ -5,9 +5,10 @@
 
 use std::time::{Duration, Instant};
 
+use bioloid::Backend;
 use dynamixel::{ax12, Bus, BusConfig, Fault, RobotCalibration, ServoError, StatusErrors};
-use hardware::emulator::{serve, EmulatorConfig, EmulatorHandle, SensorMode};
-use hardware::{Backend, BackendError, FallCheck, HardwareConfig, HardwareRobot, SafetyConfig};
+use emulator::{serve, EmulatorConfig, EmulatorHandle, SensorMode};
+use hardware::{FallCheck, HardwareConfig, HardwareError, HardwareRobot, SafetyConfig};
 use robot::posture::{self, Posture};
 use robot::{Foot, ModelFiles, Robot, RobotConfig, Terrain};
 
@@ -109,7 +110,7 @@ fn protocol_over_a_pseudo_terminal() -> Result<(), ServoError> {
 }
 
 #[test]
-fn posture_written_is_read_back() -> Result<(), BackendError> {
+fn posture_written_is_read_back() -> Result<(), HardwareError> {
     let emu = emulator();
     let mut cfg = config();
     cfg.calibration.joints[4].min_deg = -20.0; // r_elbow
@@ -127,7 +128,7 @@ fn posture_written_is_read_back() -> Result<(), BackendError> {
     }
     let expected = calibration
         .goal_ticks(hw.goal())
-        .map_err(|e| BackendError::Config(e.to_string()))?;
+        .map_err(|e| HardwareError::Config(e.to_string()))?;
     let goals: Vec<(u8, u16)> = emu.with_servos(|s| {
         expected
             .iter()
@@ -181,7 +182,7 @@ fn servo_error_bit_turns_torque_off() {
     assert!(all_torque(&emu, false), "torque is off on every servo");
     assert!(hw.fault().is_some_and(|f| f.contains("servo 13")));
     // It stays stopped.
-    assert!(matches!(hw.step_control(), Err(BackendError::Halted(_))));
+    assert!(matches!(hw.step_control(), Err(HardwareError::Halted(_))));
 }
 
 #[test]
@@ -204,7 +205,7 @@ fn silent_sensor_link_turns_torque_off() {
         start.elapsed()
     );
     match result {
-        Err(BackendError::SensorSilent { port, silent, .. }) => {
+        Err(HardwareError::SensorSilent { port, silent, .. }) => {
             assert_eq!(port, emu.sensor_port());
             assert!(silent > Duration::from_millis(500));
         }
@@ -214,7 +215,7 @@ fn silent_sensor_link_turns_torque_off() {
 }
 
 #[test]
-fn unloaded_feet_are_a_fall_and_rearm_restores_torque() -> Result<(), BackendError> {
+fn unloaded_feet_are_a_fall_and_rearm_restores_torque() -> Result<(), HardwareError> {
     let emu = emulator();
     let mut hw = connect(&emu, config());
     hw.step_control()?;
@@ -228,7 +229,7 @@ fn unloaded_feet_are_a_fall_and_rearm_restores_torque() -> Result<(), BackendErr
     }
     assert!(hw.fallen(), "the fall check fired");
     assert!(all_torque(&emu, false));
-    assert!(matches!(hw.step_control(), Err(BackendError::Fallen(_))));
+    assert!(matches!(hw.step_control(), Err(HardwareError::Fallen(_))));
     // Stood up again, the robot is rearmed.
     emu.set_sensor_mode(SensorMode::Simulated);
     hw.rearm()?;
@@ -239,7 +240,7 @@ fn unloaded_feet_are_a_fall_and_rearm_restores_torque() -> Result<(), BackendErr
 }
 
 #[test]
-fn custom_fall_check_and_stop_handle() -> Result<(), BackendError> {
+fn custom_fall_check_and_stop_handle() -> Result<(), HardwareError> {
     let emu = emulator();
     let mut cfg = config();
     // Fallen when the left foot carries more than the right: never at home.
@@ -257,7 +258,7 @@ fn custom_fall_check_and_stop_handle() -> Result<(), BackendError> {
     // The controller's own torque off stops the robot until rearmed.
     hw.torque_off()?;
     assert!(all_torque(&emu, false));
-    assert!(matches!(hw.step_control(), Err(BackendError::Halted(_))));
+    assert!(matches!(hw.step_control(), Err(HardwareError::Halted(_))));
     hw.rearm()?;
     assert!(all_torque(&emu, true));
     hw.step_control()?;
@@ -265,15 +266,16 @@ fn custom_fall_check_and_stop_handle() -> Result<(), BackendError> {
     let stop = hw.stop_handle();
     std::thread::spawn(move || stop.stop("a test"));
     assert!(wait_for(Duration::from_secs(1), || all_torque(&emu, false)));
-    assert!(matches!(hw.step_control(), Err(BackendError::Interrupted(m)) if m == "a test"));
+    assert!(matches!(hw.step_control(), Err(HardwareError::Interrupted(m)) if m == "a test"));
     assert!(hw.rearm().is_err(), "an interrupted robot stays stopped");
     Ok(())
 }
 
 #[test]
 fn connection_errors_name_the_port_and_servo() {
-    let error =
-        |r: Result<HardwareRobot, BackendError>| r.err().map(|e| e.to_string()).unwrap_or_default();
+    let error = |r: Result<HardwareRobot, HardwareError>| {
+        r.err().map(|e| e.to_string()).unwrap_or_default()
+    };
     let e = error(HardwareRobot::connect(
         "/dev/does-not-exist",
         "/dev/null",
@@ -309,11 +311,7 @@ fn connection_errors_name_the_port_and_servo() {
     assert!(all_torque(&emu, false), "no torque without sensors");
 }
 
-fn hold(
-    backend: &mut dyn Backend,
-    posture: &Posture,
-    intervals: usize,
-) -> Result<(), BackendError> {
+fn hold<B: Backend>(backend: &mut B, posture: &Posture, intervals: usize) -> Result<(), B::Error> {
     backend.set_goal(posture);
     for _ in 0..intervals {
         backend.step_control()?;
@@ -322,7 +320,7 @@ fn hold(
 }
 
 #[test]
-fn held_posture_zmp_matches_the_simulation() -> Result<(), BackendError> {
+fn held_posture_zmp_matches_the_simulation() -> Result<(), Box<dyn std::error::Error>> {
     // The emulated servos move at the simulation's speed.
     let calibration = RobotCalibration {
         moving_speed: ax12::rpm_to_moving_speed(59.0),
@@ -335,7 +333,7 @@ fn held_posture_zmp_matches_the_simulation() -> Result<(), BackendError> {
             ..EmulatorConfig::default()
         },
     )
-    .map_err(|e| BackendError::Config(e.to_string()))?;
+    .map_err(|e| HardwareError::Config(e.to_string()))?;
     let mut hw = connect(
         &emu,
         HardwareConfig {
@@ -345,10 +343,10 @@ fn held_posture_zmp_matches_the_simulation() -> Result<(), BackendError> {
     );
     let mut sim = sim();
     let lean = posture::weight_over(Foot::Right);
-    for backend in [&mut hw as &mut dyn Backend, &mut sim] {
-        hold(backend, &posture::HOME, 2)?;
-        hold(backend, &lean, 8)?;
-    }
+    hold(&mut hw, &posture::HOME, 2)?;
+    hold(&mut hw, &lean, 8)?;
+    hold(&mut sim, &posture::HOME, 2)?;
+    hold(&mut sim, &lean, 8)?;
     let status = emu.status();
     let (hw_zmp, emu_zmp, sim_zmp) = (hw.zmp(Foot::Right), status.zmp_right, sim.zmp(Foot::Right));
     let (Some(h), Some(e), Some(s)) = (hw_zmp, emu_zmp, sim_zmp) else {
@@ -371,14 +369,14 @@ fn held_posture_zmp_matches_the_simulation() -> Result<(), BackendError> {
 }
 
 #[test]
-fn simulated_robot_is_a_backend() -> Result<(), BackendError> {
+fn simulated_robot_is_a_backend() -> Result<(), robot::RobotError> {
     let mut sim = sim();
     Backend::set_goal(&mut sim, &posture::weight_over(Foot::Left));
     for _ in 0..5 {
         Backend::step_control(&mut sim)?;
         for foot in Foot::BOTH {
             // The trait's eq. (2) threshold is the simulation's.
-            let by_trait = hardware::foot_zmp(&Backend::forces(&sim), foot);
+            let by_trait = bioloid::foot_zmp(&Backend::forces(&sim), foot);
             assert_eq!(by_trait, sim.zmp(foot));
         }
     }

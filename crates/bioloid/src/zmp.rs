@@ -91,6 +91,17 @@ pub fn zmp_from_forces(f: [f64; 4], min_force: f64) -> Option<Zmp> {
     })
 }
 
+/// A foot carrying less than this (N) has no ZMP, in simulation and on the
+/// real robot alike.
+pub const MIN_FOOT_FORCE_N: f64 = 0.5;
+
+/// The ZMP of one foot by the paper's eq. (2) from 8 forces in
+/// [`FORCE_SENSORS`] order; `None` below [`MIN_FOOT_FORCE_N`].
+pub fn foot_zmp(forces: &[f64; 8], foot: Foot) -> Option<Zmp> {
+    let (f, o) = (forces, foot.sensor_offset());
+    zmp_from_forces([f[o], f[o + 1], f[o + 2], f[o + 3]], MIN_FOOT_FORCE_N)
+}
+
 /// Median of a window of samples (the mean of the two middle values when
 /// the count is even). NaN-free input is assumed: sensors never produce NaN.
 pub fn median(samples: &[f64]) -> f64 {

@@ -1,0 +1,119 @@
+//! The controller's view of a robot, simulated or real.
+
+use crate::posture::Posture;
+use crate::{foot_zmp, Foot, Zmp};
+
+/// The time between two decisions of a controller (s) unless configured
+/// otherwise: long enough for the servos to reach an action's posture and
+/// for most of the sway to die before the ZMP is read.
+pub const DEFAULT_CONTROL_INTERVAL_S: f64 = 0.3;
+
+/// What a controller (the learner, `biped eval`, a gait) needs of a robot:
+/// set a goal posture, wait one control interval, read the 8 filtered foot
+/// forces and the ZMP, know whether the robot fell or failed, and cut the
+/// torque.
+pub trait Backend {
+    /// Why the robot could not go on: the simulation's failure, or on
+    /// hardware a safety stop (with the torque turned off).
+    type Error: std::error::Error + Send + Sync + 'static;
+
+    /// A short name for reports: `"sim"` or `"hardware"`.
+    fn name(&self) -> &'static str;
+
+    /// Sets the goal posture (servo-ID order, radians), clamped to the joint
+    /// limits. It takes effect at once in simulation and with the next
+    /// [`Backend::step_control`] on hardware, always as one whole posture.
+    fn set_goal(&mut self, posture: &Posture);
+
+    /// The goal posture, as clamped.
+    fn goal(&self) -> &Posture;
+
+    /// The measured joint angles (radians, servo-ID order) at the end of the
+    /// last control interval.
+    fn joint_angles(&self) -> Posture;
+
+    /// Lets one control interval pass (physics steps, or wall-clock time on
+    /// hardware), then refreshes the forces and the fall state.
+    ///
+    /// # Errors
+    /// The simulation became invalid, or on hardware a safety stop (the
+    /// torque is then off).
+    fn step_control(&mut self) -> Result<(), Self::Error>;
+
+    /// The 8 foot forces (N) as a controller reads them, each the median of
+    /// its last 8 samples, in [`crate::FORCE_SENSORS`] order.
+    fn forces(&self) -> [f64; 8];
+
+    /// The ZMP of one foot by the paper's eq. (2) from [`Backend::forces`],
+    /// `None` when the foot carries less than [`crate::MIN_FOOT_FORCE_N`].
+    fn zmp(&self, foot: Foot) -> Option<Zmp> {
+        foot_zmp(&self.forces(), foot)
+    }
+
+    /// Whether the robot has fallen (the simulation's fall test, or on
+    /// hardware the sensors' fall check).
+    fn fallen(&self) -> bool;
+
+    /// Why the robot stopped, once it has: the safety stop that turned the
+    /// torque off. `None` while it runs (and always in simulation).
+    fn fault(&self) -> Option<String>;
+
+    /// The control interval (s).
+    fn control_interval_s(&self) -> f64;
+
+    /// Turns every servo's torque off (a no-op in simulation).
+    ///
+    /// # Errors
+    /// On hardware, the bus could not be written.
+    fn torque_off(&mut self) -> Result<(), Self::Error>;
+}
+
+/// A borrowed backend is one too, so a controller can drive a robot it
+/// does not own (the real robot across many episodes).
+impl<T: Backend + ?Sized> Backend for &mut T {
+    type Error = T::Error;
+
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn set_goal(&mut self, posture: &Posture) {
+        (**self).set_goal(posture);
+    }
+
+    fn goal(&self) -> &Posture {
+        (**self).goal()
+    }
+
+    fn joint_angles(&self) -> Posture {
+        (**self).joint_angles()
+    }
+
+    fn step_control(&mut self) -> Result<(), Self::Error> {
+        (**self).step_control()
+    }
+
+    fn forces(&self) -> [f64; 8] {
+        (**self).forces()
+    }
+
+    fn zmp(&self, foot: Foot) -> Option<Zmp> {
+        (**self).zmp(foot)
+    }
+
+    fn fallen(&self) -> bool {
+        (**self).fallen()
+    }
+
+    fn fault(&self) -> Option<String> {
+        (**self).fault()
+    }
+
+    fn control_interval_s(&self) -> f64 {
+        (**self).control_interval_s()
+    }
+
+    fn torque_off(&mut self) -> Result<(), Self::Error> {
+        (**self).torque_off()
+    }
+}
