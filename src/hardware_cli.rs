@@ -3,7 +3,7 @@
 //! The procedures are described in `docs/HARDWARE.md`.
 
 use std::io::{BufRead, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -19,6 +19,7 @@ use emulator::{EmulatorConfig, EmulatorHandle, SensorMode};
 use hardware::serialport;
 use hardware::servos;
 use hardware::{HardwareConfig, HardwareRobot, DEFAULT_SENSOR_BAUD};
+use learner::qfile::write_atomic;
 use robot::{posture, Foot, Robot, RobotConfig, Terrain};
 use serde_json::{json, Value};
 
@@ -714,19 +715,6 @@ fn calibrate_sensors(args: &CalibrateSensorsArgs) -> Result<()> {
         },
     );
     Ok(())
-}
-
-/// Writes `bytes` to a temporary file beside `path`, then renames it over
-/// `path`: the file is the old one or the new one, never half of one.
-fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    let mut file = std::fs::File::create(&tmp)?;
-    file.write_all(bytes)?;
-    file.sync_all()?;
-    drop(file);
-    std::fs::rename(&tmp, path)
 }
 
 /// Options of `biped robot hold`.

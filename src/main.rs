@@ -1,5 +1,6 @@
 //! `biped`: the application. A simulated Bioloid humanoid that learns to
 //! balance by Q-learning on its ZMP, in MuJoCo.
+#![forbid(unsafe_code)]
 
 mod commands;
 mod hardware_cli;

@@ -1,44 +1,8 @@
 //! The `biped` binary, end to end: output keys and values, and errors.
 
-use serde_json::Value;
-use std::process::{Command, Output};
+mod common;
+use common::*;
 
-fn biped(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_biped"))
-        .args(args)
-        // The models are embedded: the binary must not need the source tree.
-        .current_dir(std::env::temp_dir())
-        .output()
-        .expect("the biped binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = biped(args);
-    assert!(
-        out.status.success(),
-        "biped {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
-}
-
-fn fails_naming(args: &[&str], needle: &str) {
-    let out = biped(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(1),
-        "biped {args:?} should fail: {stderr}"
-    );
-    assert!(
-        stderr.contains(needle),
-        "biped {args:?}: `{stderr}` does not name `{needle}`"
-    );
-    assert!(
-        !stderr.contains("panicked"),
-        "biped {args:?} panicked: {stderr}"
-    );
-}
 
 #[test]
 fn info_describes_the_papers_robot() {
@@ -106,17 +70,20 @@ fn bench_reports_its_scene_and_rates() {
 
 #[test]
 fn bad_input_is_named_and_exits_non_zero() {
-    fails_naming(&["stand", "--terrain", "moon"], "unknown terrain `moon`");
-    fails_naming(&["stand", "--terrain", "slope:steep"], "slope:steep");
-    fails_naming(&["info", "--payload-kg", "-1"], "--payload-kg");
     fails_naming(
-        &["stand", "--terrain", "/nonexistent/scene.xml"],
+        biped(&["stand", "--terrain", "moon"]),
+        "unknown terrain `moon`",
+    );
+    fails_naming(biped(&["stand", "--terrain", "slope:steep"]), "slope:steep");
+    fails_naming(biped(&["info", "--payload-kg", "-1"]), "--payload-kg");
+    fails_naming(
+        biped(&["stand", "--terrain", "/nonexistent/scene.xml"]),
         "/nonexistent/scene.xml",
     );
     let broken = std::env::temp_dir().join(format!("biped-broken-{}.xml", std::process::id()));
     std::fs::write(&broken, "<mujoco><worldbody><body><geom size=").unwrap();
     fails_naming(
-        &["info", "--terrain", broken.to_str().unwrap()],
+        biped(&["info", "--terrain", broken.to_str().unwrap()]),
         broken.file_name().unwrap().to_str().unwrap(),
     );
 }

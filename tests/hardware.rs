@@ -3,8 +3,11 @@
 //! `biped robot ping|read|torque-off|hold|calibrate-sensors`, their dry runs
 //! and errors, and SIGTERM turning the torque off.
 
+mod common;
+use common::*;
+
 use std::io::{BufRead, BufReader, Write};
-use std::process::{Child, ChildStdin, ChildStdout, Command, Output, Stdio};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bioloid::Backend;
@@ -17,39 +20,6 @@ use serde_json::Value;
 /// The servo bus's answer timeout in these tests (ms): the emulator shares
 /// the cores with the other tests, and the default 20 ms was missed under load.
 const BUS_TIMEOUT_MS: &str = "200";
-
-fn biped() -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_biped"));
-    command.current_dir(std::env::temp_dir());
-    command
-}
-
-fn run(args: &[&str]) -> Output {
-    biped().args(args).output().expect("the biped binary runs")
-}
-
-fn json_of(args: &[&str]) -> Value {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "biped {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
-}
-
-fn fails_naming(args: &[&str], needles: &[&str]) {
-    let out = run(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "biped {args:?}: {stderr}");
-    for needle in needles {
-        assert!(
-            stderr.contains(needle),
-            "biped {args:?}: `{stderr}` lacks `{needle}`"
-        );
-    }
-    assert!(!stderr.contains("panicked"), "{stderr}");
-}
 
 /// `biped emulate` as a child process, with its stdin for commands.
 struct Emulate {
@@ -66,7 +36,7 @@ impl Emulate {
     }
 
     fn spawn_with(extra: &[&str]) -> Self {
-        let mut child = biped()
+        let mut child = biped(&[])
             .args(["emulate", "--seconds", "120"])
             .args(extra)
             .stdin(Stdio::piped())
@@ -108,7 +78,7 @@ impl Drop for Emulate {
 fn emulate_serves_the_robot_commands() {
     let mut emu = Emulate::spawn();
     let (servo, sensor) = (emu.servo_port.clone(), emu.sensor_port.clone());
-    let ping = json_of(&[
+    let ping = json(&[
         "robot",
         "ping",
         "--servo-port",
@@ -123,7 +93,7 @@ fn emulate_serves_the_robot_commands() {
         assert_eq!(s["id"].as_u64(), Some(i as u64 + 1));
         assert_eq!(s["model"].as_u64(), Some(12), "{s}");
     }
-    let read = json_of(&[
+    let read = json(&[
         "robot",
         "read",
         "--servo-port",
@@ -182,7 +152,7 @@ fn emulate_serves_the_robot_commands() {
     );
     drop(hw);
 
-    let off = json_of(&[
+    let off = json(&[
         "robot",
         "torque-off",
         "--servo-port",
@@ -201,14 +171,14 @@ fn emulate_serves_the_robot_commands() {
     assert!(emu.command("fault 7 silent")["ok"].is_string());
     assert!(emu.command("fault 11 overheating")["ok"].is_string());
     fails_naming(
-        &[
+        biped(&[
             "robot",
             "ping",
             "--servo-port",
             &servo,
             "--bus-timeout-ms",
             BUS_TIMEOUT_MS,
-        ],
+        ]),
         &[
             "2 servos failed",
             &servo,
@@ -229,22 +199,22 @@ fn emulate_serves_the_robot_commands() {
 #[test]
 fn robot_commands_refuse_bad_ports_and_files() {
     fails_naming(
-        &["robot", "ping", "--servo-port", "/dev/no-such-port"],
+        biped(&["robot", "ping", "--servo-port", "/dev/no-such-port"]),
         &["/dev/no-such-port", "cannot open the servo bus"],
     );
     fails_naming(
-        &["robot", "read", "--sensor-port", "/dev/no-such-link"],
+        biped(&["robot", "read", "--sensor-port", "/dev/no-such-link"]),
         &["/dev/no-such-link", "sensor link"],
     );
     fails_naming(
-        &[
+        biped(&[
             "robot",
             "calibrate-sensors",
             "--sensor-port",
             "/dev/no-such-link",
             "--out",
             "x.toml",
-        ],
+        ]),
         &["/dev/no-such-link", "sensor link"],
     );
     let dir = std::env::temp_dir().join(format!("biped-hw-{}", std::process::id()));
@@ -266,22 +236,22 @@ fn robot_commands_refuse_bad_ports_and_files() {
         "the model's knee range"
     );
     fails_naming(
-        &["robot", "init-calibration", "--out", &made_arg],
+        biped(&["robot", "init-calibration", "--out", &made_arg]),
         &[&made_arg, "--force"],
     );
     let bad = dir.join("robot.toml");
     std::fs::write(&bad, "[joints.r_knee]\ndirection = 3\n").expect("writes the file");
     let bad = bad.to_string_lossy().into_owned();
     fails_naming(
-        &["robot", "ping", "--calibration", &bad, "--dry-run"],
+        biped(&["robot", "ping", "--calibration", &bad, "--dry-run"]),
         &[&bad, "direction", "expected 1 or -1"],
     );
     fails_naming(
-        &["robot", "hold", "--posture", "cartwheel", "--dry-run"],
+        biped(&["robot", "hold", "--posture", "cartwheel", "--dry-run"]),
         &["--posture cartwheel"],
     );
     fails_naming(
-        &[
+        biped(&[
             "robot",
             "calibrate-sensors",
             "--masses-g",
@@ -289,7 +259,7 @@ fn robot_commands_refuse_bad_ports_and_files() {
             "--out",
             "x.toml",
             "--dry-run",
-        ],
+        ]),
         &["--masses-g"],
     );
     let _ = std::fs::remove_dir_all(dir);
@@ -305,12 +275,12 @@ fn dry_runs_print_the_packets() {
     assert_eq!(lines.len(), 36);
     assert_eq!(lines[0], "FF FF 01 02 01 FB");
     assert_eq!(lines[1], "FF FF 01 04 02 00 03 F5");
-    let off = json_of(&["robot", "torque-off", "--dry-run", "--json"]);
+    let off = json(&["robot", "torque-off", "--dry-run", "--json"]);
     // Broadcast WRITE of torque enable 0, twice, then a READ per servo.
     assert_eq!(off["packets"][0], "FF FF FE 04 03 18 00 E2");
     assert_eq!(off["packets"][1], "FF FF FE 04 03 18 00 E2");
     assert_eq!(off["packets"].as_array().map(Vec::len), Some(20));
-    let hold = json_of(&["robot", "hold", "--dry-run", "--json"]);
+    let hold = json(&["robot", "hold", "--dry-run", "--json"]);
     let packets: Vec<&str> = hold["packets"]
         .as_array()
         .expect("packets")
@@ -355,7 +325,7 @@ fn torque(emu: &EmulatorHandle, on: bool) -> bool {
 #[test]
 fn sigterm_turns_the_torque_off() {
     let emu = serve(sim(), EmulatorConfig::default()).expect("the emulator starts");
-    let child = biped()
+    let child = biped(&[])
         .args([
             "robot",
             "hold",
@@ -425,7 +395,7 @@ fn calibrate_sensors_recovers_the_emulated_calibration() {
     let dir = std::env::temp_dir().join(format!("biped-cal-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a temporary directory");
     let out = dir.join("foot.toml");
-    let mut child = biped()
+    let mut child = biped(&[])
         .args([
             "robot",
             "calibrate-sensors",
@@ -493,7 +463,7 @@ fn calibrate_sensors_recovers_the_emulated_calibration() {
     assert_eq!(report["channels"].as_array().map(Vec::len), Some(8));
     // Stdin closing early leaves the old file alone and says why.
     let before = std::fs::read_to_string(&out).expect("the file");
-    let early = biped()
+    let early = biped(&[])
         .args([
             "robot",
             "calibrate-sensors",
@@ -539,9 +509,9 @@ fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
     );
     let q = run_dir.join("qtables").join("seed-0000.json");
     let q = q.to_str().unwrap();
-    let sim = json_of(&["eval", "--q", q, "--episodes", "2", "--json"]);
+    let sim = json(&["eval", "--q", q, "--episodes", "2", "--json"]);
     let mut emu = Emulate::spawn_with(&["--speed", "2"]);
-    let hw = json_of(&[
+    let hw = json(&[
         "eval",
         "--q",
         q,

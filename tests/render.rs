@@ -2,59 +2,15 @@
 //! MP4 (checked with ffprobe), PNG frames, and the errors of a machine
 //! without ffmpeg or without EGL.
 
+mod common;
+use common::*;
+
 use mujoco::render::{Camera, Image, Renderer};
 use robot::posture::{Side, HOME};
 use robot::{Foot, ModelFiles, Robot, RobotConfig, Terrain};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn biped(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_biped"));
-    command.args(args).current_dir(std::env::temp_dir());
-    for (key, value) in env {
-        command.env(key, value);
-    }
-    command.output().expect("the biped binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = biped(args, &[]);
-    assert!(
-        out.status.success(),
-        "biped {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
-}
-
-fn fails_naming(args: &[&str], env: &[(&str, &str)], needles: &[&str]) {
-    let out = biped(args, env);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(1),
-        "biped {args:?} should fail: {stderr}"
-    );
-    for needle in needles {
-        assert!(
-            stderr.contains(needle),
-            "biped {args:?}: `{stderr}` does not name `{needle}`"
-        );
-    }
-    assert!(
-        !stderr.contains("panicked"),
-        "biped {args:?} panicked: {stderr}"
-    );
-}
-
-/// A fresh scratch directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("biped-render-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use std::path::Path;
+use std::process::Command;
 
 fn text(path: &Path) -> &str {
     path.to_str().unwrap()
@@ -277,51 +233,48 @@ fn render_errors_name_what_to_install_or_fix() {
     let mp4 = dir.join("x.mp4");
     // No ffmpeg on the PATH.
     fails_naming(
-        &["render", "--steps", "1", "--out", text(&mp4)],
-        &[("PATH", "/nonexistent")],
+        biped_with_env(
+            &["render", "--steps", "1", "--out", text(&mp4)],
+            &[("PATH", "/nonexistent")],
+        ),
         &["ffmpeg", "apt-get install ffmpeg"],
     );
     assert!(!mp4.exists());
     // No EGL library.
     fails_naming(
-        &["render", "--steps", "1", "--out", text(&dir.join("x.gif"))],
-        &[("BIPED_EGL_LIBRARY", "/nonexistent/libEGL.so.1")],
+        biped_with_env(
+            &["render", "--steps", "1", "--out", text(&dir.join("x.gif"))],
+            &[("BIPED_EGL_LIBRARY", "/nonexistent/libEGL.so.1")],
+        ),
         &["/nonexistent/libEGL.so.1", "libegl1", "libegl-mesa0"],
     );
     assert!(!dir.join("x.gif").exists());
     fails_naming(
-        &["render", "--out", text(&dir.join("x.avi"))],
-        &[],
+        biped(&["render", "--out", text(&dir.join("x.avi"))]),
         &["x.avi", "FILE.mp4"],
     );
     fails_naming(
-        &["render", "--out", text(&mp4), "--width", "321"],
-        &[],
+        biped(&["render", "--out", text(&mp4), "--width", "321"]),
         &["--width 321", "even"],
     );
     fails_naming(
-        &["render", "--out", text(&mp4), "--fps", "0"],
-        &[],
+        biped(&["render", "--out", text(&mp4), "--fps", "0"]),
         &["--fps 0"],
     );
     fails_naming(
-        &["render", "--out", text(&mp4), "--width", "5000"],
-        &[],
+        biped(&["render", "--out", text(&mp4), "--width", "5000"]),
         &["--width 5000"],
     );
     fails_naming(
-        &["render", "--out", text(&mp4), "--steps", "0"],
-        &[],
+        biped(&["render", "--out", text(&mp4), "--steps", "0"]),
         &["--steps 0"],
     );
     fails_naming(
-        &["render", "--out", text(&mp4), "--samples", "3"],
-        &[],
+        biped(&["render", "--out", text(&mp4), "--samples", "3"]),
         &["--samples 3"],
     );
     fails_naming(
-        &["render", "--out", "/nonexistent/dir/x.gif"],
-        &[],
+        biped(&["render", "--out", "/nonexistent/dir/x.gif"]),
         &["/nonexistent/dir"],
     );
     no_leftovers(&dir);
@@ -331,25 +284,17 @@ fn render_errors_name_what_to_install_or_fix() {
 fn render_replays_a_trained_table_and_refuses_a_bad_start() {
     let dir = scratch("replay");
     let run = dir.join("run");
-    let trained = biped(
-        &[
-            "train",
-            "--out",
-            text(&run),
-            "--episodes",
-            "2",
-            "--max-steps",
-            "3",
-            "--seeds",
-            "1",
-        ],
-        &[],
-    );
-    assert!(
-        trained.status.success(),
-        "{}",
-        String::from_utf8_lossy(&trained.stderr)
-    );
+    succeeds(&[
+        "train",
+        "--out",
+        text(&run),
+        "--episodes",
+        "2",
+        "--max-steps",
+        "3",
+        "--seeds",
+        "1",
+    ]);
     let q = run.join("qtables").join("seed-0000.json");
     let gif = dir.join("replay.gif");
     let out = json(&[
@@ -374,7 +319,7 @@ fn render_replays_a_trained_table_and_refuses_a_bad_start() {
     );
     assert!(std::fs::metadata(&gif).unwrap().len() > 1000);
     fails_naming(
-        &[
+        biped(&[
             "render",
             "--q",
             text(&q),
@@ -384,8 +329,7 @@ fn render_replays_a_trained_table_and_refuses_a_bad_start() {
             "2",
             "--out",
             text(&gif),
-        ],
-        &[],
+        ]),
         &["--start 8"],
     );
 }

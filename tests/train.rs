@@ -2,60 +2,13 @@
 //! counts, kill -9 and resume, refusals of bad input, and a learned table
 //! beating the random policy.
 
+mod common;
+use common::*;
+
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn biped(args: &[&str]) -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_biped"));
-    command.args(args).current_dir(std::env::temp_dir());
-    command
-}
-
-fn run(args: &[&str]) -> Output {
-    biped(args).output().expect("the biped binary runs")
-}
-
-fn succeeds(args: &[&str]) -> Output {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "biped {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn fails_naming(args: &[&str], needle: &str) {
-    let out = run(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(1),
-        "biped {args:?} should fail: {stderr}"
-    );
-    assert!(
-        stderr.contains(needle),
-        "biped {args:?}: `{stderr}` does not name `{needle}`"
-    );
-    assert!(
-        !stderr.contains("panicked"),
-        "biped {args:?} panicked: {stderr}"
-    );
-}
-
-/// A fresh, empty directory under the system's temporary one.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("biped-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn read(path: &Path) -> String {
-    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
 
 /// A short run's flags.
 const SMALL: [&str; 6] = ["--episodes", "12", "--max-steps", "15", "--seeds", "2"];
@@ -182,7 +135,7 @@ fn a_run_killed_and_resumed_equals_an_uninterrupted_one() {
     // Resuming with other parameters is refused, naming them.
     let mut other = resumed.clone();
     other.extend(["--alpha", "0.5"]);
-    fails_naming(&other, "alpha");
+    fails_naming(biped(&other), "alpha");
 }
 
 #[test]
@@ -190,34 +143,46 @@ fn bad_parameters_are_refused_by_name() {
     let dir = scratch("bad");
     let out = dir.join("out");
     let out = out.to_str().unwrap();
-    fails_naming(&["train", "--out", out, "--alpha", "1.5"], "alpha");
-    fails_naming(&["train", "--out", out, "--alpha", "0"], "alpha");
-    fails_naming(&["train", "--out", out, "--gamma", "1"], "gamma");
-    fails_naming(&["train", "--out", out, "--episodes", "0"], "episodes");
-    fails_naming(&["train", "--out", out, "--initial-q", "inf"], "initial_q");
+    fails_naming(biped(&["train", "--out", out, "--alpha", "1.5"]), "alpha");
+    fails_naming(biped(&["train", "--out", out, "--alpha", "0"]), "alpha");
+    fails_naming(biped(&["train", "--out", out, "--gamma", "1"]), "gamma");
     fails_naming(
-        &["train", "--out", out, "--reward", "sparse"],
+        biped(&["train", "--out", out, "--episodes", "0"]),
+        "episodes",
+    );
+    fails_naming(
+        biped(&["train", "--out", out, "--initial-q", "inf"]),
+        "initial_q",
+    );
+    fails_naming(
+        biped(&["train", "--out", out, "--reward", "sparse"]),
         "reward `sparse`",
     );
     fails_naming(
-        &["train", "--out", out, "--scenario", "juggle"],
+        biped(&["train", "--out", out, "--scenario", "juggle"]),
         "scenario `juggle`",
     );
-    fails_naming(&["train", "--out", out, "--payload-kg", "-1"], "payload_kg");
-    fails_naming(&["train", "--out", out, "--shift-m", "0.2"], "gait.shift_m");
+    fails_naming(
+        biped(&["train", "--out", out, "--payload-kg", "-1"]),
+        "payload_kg",
+    );
+    fails_naming(
+        biped(&["train", "--out", out, "--shift-m", "0.2"]),
+        "gait.shift_m",
+    );
     let toml = dir.join("bad.toml");
     std::fs::write(&toml, "alpha = 0.9\nlearning_rate = 0.5\n").unwrap();
     fails_naming(
-        &["train", "--out", out, "--config", toml.to_str().unwrap()],
+        biped(&["train", "--out", out, "--config", toml.to_str().unwrap()]),
         "learning_rate",
     );
     std::fs::write(&toml, "reward = \"dense\"\n").unwrap();
     fails_naming(
-        &["train", "--out", out, "--config", toml.to_str().unwrap()],
+        biped(&["train", "--out", out, "--config", toml.to_str().unwrap()]),
         "dense",
     );
     fails_naming(
-        &["train", "--out", out, "--config", "/nonexistent/x.toml"],
+        biped(&["train", "--out", out, "--config", "/nonexistent/x.toml"]),
         "/nonexistent/x.toml",
     );
     assert!(!Path::new(out).exists(), "a refused run left files");
@@ -246,26 +211,26 @@ fn bad_q_table_files_are_refused_by_name() {
     };
     let eval = |path: &str| vec!["eval", "--q", path.to_string().leak(), "--episodes", "1"];
     let truncated = write("truncated.json", &good[..good.len() / 2]);
-    fails_naming(&eval(&truncated), "truncated.json");
-    fails_naming(&eval(&truncated), "truncated or corrupt");
+    fails_naming(biped(&eval(&truncated)), "truncated.json");
+    fails_naming(biped(&eval(&truncated)), "truncated or corrupt");
     // One value changed: the checksum no longer matches.
     let mut value: Value = serde_json::from_str(&good).unwrap();
     value["values"][3][4] = Value::from(1.25);
     let corrupt = write("corrupt.json", &value.to_string());
-    fails_naming(&eval(&corrupt), "checksum");
+    fails_naming(biped(&eval(&corrupt)), "checksum");
     let mut other: Value = serde_json::from_str(&good).unwrap();
     other["state_space"]["grid"] = Value::from(8);
     let other = write("other.json", &other.to_string());
-    fails_naming(&eval(&other), "state space");
+    fails_naming(biped(&eval(&other)), "state space");
     let mut actions: Value = serde_json::from_str(&good).unwrap();
     actions["action_space"]["actions"] = Value::from(12);
     let actions = write("actions.json", &actions.to_string());
-    fails_naming(&eval(&actions), "action space");
+    fails_naming(biped(&eval(&actions)), "action space");
     let mut version: Value = serde_json::from_str(&good).unwrap();
     version["version"] = Value::from(99);
     let version = write("version.json", &version.to_string());
-    fails_naming(&eval(&version), "version");
-    fails_naming(&eval("/nonexistent/q.json"), "/nonexistent/q.json");
+    fails_naming(biped(&eval(&version)), "version");
+    fails_naming(biped(&eval("/nonexistent/q.json")), "/nonexistent/q.json");
     // The reason once, after the file's name.
     let missing = String::from_utf8_lossy(&run(&eval("/nonexistent/q.json")).stderr).into_owned();
     assert_eq!(missing.matches("No such file").count(), 1, "{missing}");
@@ -381,7 +346,7 @@ fn a_learned_walk_beats_the_random_policy() {
     .unwrap();
     assert_eq!(exploring["episodes"], 5, "{exploring}");
     assert!(exploring["falls"].as_u64().unwrap() >= 4, "{exploring}");
-    fails_naming(&["eval", "--q", q, "--epsilon", "1.5"], "--epsilon");
+    fails_naming(biped(&["eval", "--q", q, "--epsilon", "1.5"]), "--epsilon");
 }
 
 #[test]
@@ -416,7 +381,7 @@ fn init_q_starts_learning_from_a_saved_table() {
     let broken = dir.join("broken.json");
     std::fs::write(&broken, "{\"format\": \"biped-qtable\"").unwrap();
     fails_naming(
-        &[
+        biped(&[
             "train",
             "--out",
             dir.join("x").to_str().unwrap(),
@@ -424,7 +389,7 @@ fn init_q_starts_learning_from_a_saved_table() {
             broken.to_str().unwrap(),
             "--episodes",
             "1",
-        ],
+        ]),
         "broken.json",
     );
 }
@@ -504,7 +469,7 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
     }
     assert!(eval["steps"].as_u64().unwrap() <= 10);
     fails_naming(
-        &["eval", "--q", q.to_str().unwrap(), "--shift-m", "0.2"],
+        biped(&["eval", "--q", q.to_str().unwrap(), "--shift-m", "0.2"]),
         "gait.shift_m",
     );
 
@@ -559,17 +524,19 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
     ]);
     let balance_q = balance.join("qtables").join("seed-0000.json");
     fails_naming(
-        &[
+        biped(
             &[
-                "train",
-                "--out",
-                dir.join("bad").to_str().unwrap(),
-                "--init-q",
-                balance_q.to_str().unwrap(),
-            ][..],
-            &base[..],
-        ]
-        .concat(),
+                &[
+                    "train",
+                    "--out",
+                    dir.join("bad").to_str().unwrap(),
+                    "--init-q",
+                    balance_q.to_str().unwrap(),
+                ][..],
+                &base[..],
+            ]
+            .concat(),
+        ),
         "seed-0000.json",
     );
 }
@@ -669,13 +636,13 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
     );
     // A bad scale is refused, naming the flag.
     fails_naming(
-        &[
+        biped(&[
             "reproduce",
             "--out",
             out.to_str().unwrap(),
             "--episodes-scale",
             "0",
-        ],
+        ]),
         "--episodes-scale",
     );
 }

@@ -6,6 +6,7 @@
 //! - `train`: setup, build, run the default training and say where its outputs are.
 //! - `reproduce`: setup, build, run every simulation experiment of the paper
 //!   into `runs/reproduce` and write its report.
+#![forbid(unsafe_code)]
 
 mod codegen;
 mod setup;

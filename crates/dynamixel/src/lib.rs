@@ -56,6 +56,7 @@
 //! corrupt frames. [`FootCalibration`] (TOML, one `gain`/`offset` table per
 //! channel) turns counts into newtons, and [`FootFilter`] takes each
 //! channel's median of the last 8 samples.
+#![forbid(unsafe_code)]
 
 pub mod ax12;
 pub mod bus;

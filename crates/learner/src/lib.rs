@@ -17,6 +17,7 @@
 //! - [`train`]: learning one seed, the random baseline, greedy evaluation.
 //! - [`qfile`]: the versioned, checksummed Q-table file.
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod balance;
 pub mod config;
