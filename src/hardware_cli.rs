@@ -159,13 +159,13 @@ impl LinkArgs {
     }
 
     /// Connects to the robot with these ports and files, `control_interval_s`
-    /// apart (wall clock).
+    /// apart (in the robot's time).
     pub fn connect(&self, control_interval_s: f64) -> Result<HardwareRobot> {
         self.connect_with(self.hardware_config(control_interval_s)?)
     }
 
-    /// The link's settings, `control_interval_s` apart (simulated time,
-    /// scaled by `--emulator-speed`).
+    /// The link's settings, `control_interval_s` apart (in the robot's
+    /// time: the wall clock's, scaled by `--emulator-speed`).
     fn hardware_config(&self, control_interval_s: f64) -> Result<HardwareConfig> {
         if !(self.emulator_speed > 0.0 && self.emulator_speed <= 100.0) {
             bail!(
@@ -178,7 +178,8 @@ impl LinkArgs {
             foot: self.foot()?,
             servo_baud: self.baud,
             sensor_baud: self.sensor_baud,
-            control_interval_s: control_interval_s / self.emulator_speed,
+            control_interval_s,
+            time_scale: self.emulator_speed,
             bus: self.bus_config()?,
             ..HardwareConfig::default()
         })

@@ -453,9 +453,6 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
     }
     let seed = config.first_seed;
     let task = scenario_for(config)?;
-    let Some(scenario) = task.balance() else {
-        bail!("--backend hardware: the robot learns the balance scenario only (walking runs in simulation)");
-    };
     let encoder = task.encoder();
     let mut run = fresh_run(config, seed, &task)?;
     let mut earlier_s = 0.0;
@@ -475,8 +472,7 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
             gamma: config.gamma,
             chain_stages: config.chain_phases,
         };
-        let record = episode_on_hardware(
-            scenario,
+        let record = task.run_on(
             &mut robot,
             &mut run.table,
             policy,
@@ -934,32 +930,6 @@ enum BackendArg {
     Hardware,
 }
 
-/// One balance episode on the real robot (or the emulator): the robot
-/// moves to the start posture of `(seed, episode)`, as in simulation, then
-/// `policy` acts (and learns, if it does) until a fall or the step limit.
-fn episode_on_hardware(
-    scenario: &learner::balance::Balance,
-    robot: &mut hardware::HardwareRobot,
-    table: &mut learner::QTable,
-    policy: Policy,
-    config: &TrainConfig,
-    (seed, episode): (u64, usize),
-    record_zmp: bool,
-) -> Result<EpisodeRecord> {
-    let start = learner::train::start_of(seed, episode, scenario.start_count());
-    scenario.move_to_start(robot, start)?;
-    let mut env = scenario.episode_on(robot);
-    Ok(learner::task::run_placed(
-        &mut env,
-        start,
-        table,
-        policy,
-        config,
-        (seed, episode),
-        record_zmp,
-    )?)
-}
-
 /// Runs the table with `policy` on the real robot (or the emulator), from the
 /// same start postures as in simulation, until the episodes are done or
 /// the robot falls (a fallen robot must be stood up by hand).
@@ -970,14 +940,10 @@ fn eval_on_hardware(
     table: &learner::QTable,
     policy: Policy,
 ) -> Result<Vec<EpisodeRecord>> {
-    let Some(scenario) = task.balance() else {
-        bail!("--backend hardware: the robot runs the balance scenario only (walking runs in simulation)");
-    };
     let mut robot = args.link.connect(config.robot.control_interval_s)?;
     let mut records = Vec::new();
     for episode in 0..args.episodes {
-        let record = episode_on_hardware(
-            scenario,
+        let record = task.run_on(
             &mut robot,
             &mut table.clone(),
             policy,

@@ -3,7 +3,6 @@
 mod common;
 use common::*;
 
-
 #[test]
 fn info_describes_the_papers_robot() {
     let info = json(&["info", "--json"]);

@@ -8,6 +8,19 @@ use crate::{foot_zmp, Foot, Zmp};
 /// for most of the sway to die before the ZMP is read.
 pub const DEFAULT_CONTROL_INTERVAL_S: f64 = 0.3;
 
+/// Where a simulated robot is, beyond what its sensors tell.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GroundTruth {
+    /// The torso's position along the walking direction (m, world frame).
+    pub torso_x_m: f64,
+    /// The seesaw board's tilt (degrees), on a scene with one.
+    pub seesaw_tilt_deg: Option<f64>,
+    /// Where the seesaw's hinge lies along the walking direction (m).
+    pub seesaw_pivot_x_m: Option<f64>,
+    /// Whether the torso has passed the scene's finish line.
+    pub past_finish: bool,
+}
+
 /// What a controller (the learner, `biped eval`, a gait) needs of a robot:
 /// set a goal posture, wait one control interval, read the 8 filtered foot
 /// forces and the ZMP, know whether the robot fell or failed, and cut the
@@ -58,8 +71,36 @@ pub trait Backend {
     /// torque off. `None` while it runs (and always in simulation).
     fn fault(&self) -> Option<String>;
 
-    /// The control interval (s).
+    /// The control interval (s of the robot's own time).
     fn control_interval_s(&self) -> f64;
+
+    /// The time between two goal updates of a scripted motion, such as the
+    /// gait's paradigm motion (s of the robot's own time): the physics step
+    /// in simulation, the servo update period on hardware.
+    fn motion_step_s(&self) -> f64;
+
+    /// Lets one motion step pass with the present goal, then refreshes the
+    /// forces and the fall state (on hardware without reading the joint
+    /// angles back).
+    ///
+    /// # Errors
+    /// As [`Backend::step_control`].
+    fn step_motion(&mut self) -> Result<(), Self::Error>;
+
+    /// Motion steps in one control interval (at least one).
+    fn motion_steps_per_control(&self) -> usize {
+        ((self.control_interval_s() / self.motion_step_s()).round() as usize).max(1)
+    }
+
+    /// The robot's clock (s): the simulated time, or on hardware the time
+    /// since it connected, in the robot's own time.
+    fn time_s(&self) -> f64;
+
+    /// What only a simulation knows of where the robot is: `None` on
+    /// hardware, whose distance is measured on the floor.
+    fn ground_truth(&self) -> Option<GroundTruth> {
+        None
+    }
 
     /// Turns every servo's torque off (a no-op in simulation).
     ///
@@ -111,6 +152,26 @@ impl<T: Backend + ?Sized> Backend for &mut T {
 
     fn control_interval_s(&self) -> f64 {
         (**self).control_interval_s()
+    }
+
+    fn motion_step_s(&self) -> f64 {
+        (**self).motion_step_s()
+    }
+
+    fn step_motion(&mut self) -> Result<(), Self::Error> {
+        (**self).step_motion()
+    }
+
+    fn motion_steps_per_control(&self) -> usize {
+        (**self).motion_steps_per_control()
+    }
+
+    fn time_s(&self) -> f64 {
+        (**self).time_s()
+    }
+
+    fn ground_truth(&self) -> Option<GroundTruth> {
+        (**self).ground_truth()
     }
 
     fn torque_off(&mut self) -> Result<(), Self::Error> {

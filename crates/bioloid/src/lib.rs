@@ -15,7 +15,7 @@ mod backend;
 pub mod posture;
 mod zmp;
 
-pub use backend::{Backend, DEFAULT_CONTROL_INTERVAL_S};
+pub use backend::{Backend, GroundTruth, DEFAULT_CONTROL_INTERVAL_S};
 pub use zmp::{
     foot_zmp, median, zmp_from_forces, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M, FORCE_SENSORS,
     MIN_FOOT_FORCE_N,

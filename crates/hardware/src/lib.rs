@@ -24,7 +24,7 @@ pub use dynamixel;
 pub use error::HardwareError;
 pub use real::{
     open_port, FallCheck, FallTest, HardwareConfig, HardwareRobot, SafetyConfig, StopHandle,
-    DEFAULT_SENSOR_BAUD,
+    DEFAULT_MOTION_STEP_S, DEFAULT_SENSOR_BAUD,
 };
 pub use sensor::{LinkStats, SensorReader};
 /// The serial-port crate the links are opened with ([`open_port`]).

@@ -92,6 +92,11 @@ impl Default for SafetyConfig {
     }
 }
 
+/// The servo update period of a scripted motion (s): three of the
+/// simulation's physics steps, one SYNC_WRITE of about 100 bytes each, a
+/// millisecond of the bus at 1 Mbps.
+pub const DEFAULT_MOTION_STEP_S: f64 = 0.024;
+
 /// Everything [`HardwareRobot::connect`] needs besides the two ports.
 #[derive(Debug, Clone)]
 pub struct HardwareConfig {
@@ -104,8 +109,14 @@ pub struct HardwareConfig {
     pub servo_baud: Option<u32>,
     /// Baud rate of the sensor link.
     pub sensor_baud: u32,
-    /// Wall-clock time between two decisions (s).
+    /// Time between two decisions (s of the robot's own time).
     pub control_interval_s: f64,
+    /// Time between two goal updates of a scripted motion, such as the
+    /// gait's paradigm motion (s of the robot's own time).
+    pub motion_step_s: f64,
+    /// The robot's seconds per wall-clock second: 1 on the real robot; the
+    /// emulator's speed when it runs faster than real time.
+    pub time_scale: f64,
     /// Bus timeouts, retries and status return level.
     pub bus: BusConfig,
     /// When the torque goes off by itself.
@@ -124,6 +135,8 @@ impl Default for HardwareConfig {
             servo_baud: None,
             sensor_baud: DEFAULT_SENSOR_BAUD,
             control_interval_s: bioloid::DEFAULT_CONTROL_INTERVAL_S,
+            motion_step_s: DEFAULT_MOTION_STEP_S,
+            time_scale: 1.0,
             bus: BusConfig::default(),
             safety: SafetyConfig::default(),
             enable_torque: true,
@@ -144,6 +157,18 @@ impl HardwareConfig {
             return Err(HardwareError::Config(format!(
                 "control_interval_s = {}: expected a time in (0, 10] s",
                 self.control_interval_s
+            )));
+        }
+        if !(self.motion_step_s > 0.0 && self.motion_step_s <= self.control_interval_s) {
+            return Err(HardwareError::Config(format!(
+                "motion_step_s = {}: expected a time in (0, control_interval_s = {}] s",
+                self.motion_step_s, self.control_interval_s
+            )));
+        }
+        if !(self.time_scale > 0.0 && self.time_scale <= 100.0) {
+            return Err(HardwareError::Config(format!(
+                "time_scale = {}: expected a factor in (0, 100]",
+                self.time_scale
             )));
         }
         if self.sensor_baud == 0 || self.servo_baud == Some(0) {
@@ -369,7 +394,14 @@ pub struct HardwareRobot {
     shared: Arc<Shared>,
     thread: Option<JoinHandle<()>>,
     calibration: RobotCalibration,
+    /// The control interval and the motion step, in the robot's time and
+    /// on the wall clock.
+    control_interval_s: f64,
     interval: Duration,
+    motion_step_s: f64,
+    motion_interval: Duration,
+    time_scale: f64,
+    connected: Instant,
     safety: SafetyConfig,
     goal: Posture,
     goal_error: Option<String>,
@@ -516,7 +548,12 @@ impl HardwareRobot {
             shared,
             thread: Some(thread),
             calibration: config.calibration,
-            interval: Duration::from_secs_f64(config.control_interval_s),
+            control_interval_s: config.control_interval_s,
+            interval: Duration::from_secs_f64(config.control_interval_s / config.time_scale),
+            motion_step_s: config.motion_step_s,
+            motion_interval: Duration::from_secs_f64(config.motion_step_s / config.time_scale),
+            time_scale: config.time_scale,
+            connected: Instant::now(),
             safety: config.safety,
             goal,
             goal_error: None,
@@ -642,6 +679,59 @@ impl HardwareRobot {
         f(&mut lock(&self.shared.bus))
     }
 
+    /// Sends the goal, waits `wall` on the wall clock watching for a stop,
+    /// takes the filtered forces and, with `read_angles`, reads every
+    /// servo's present position (which also checks its error bits).
+    fn wait_with_goal(&mut self, wall: Duration, read_angles: bool) -> Result<(), HardwareError> {
+        self.latched()?;
+        if let Some(message) = self.goal_error.take() {
+            return Err(HardwareError::Config(message));
+        }
+        let sent = {
+            let mut bus = lock(&self.shared.bus);
+            servos::write_goal(
+                &mut bus,
+                &self.calibration,
+                &self.goal,
+                &self.shared.servo_port,
+            )
+        };
+        if let Err(e) = sent {
+            self.shared.trip(Stop::Servo(e.to_string()));
+            return Err(e);
+        }
+        let deadline = Instant::now() + wall;
+        let mut fell = false;
+        loop {
+            fell = fell || self.interval_stop()?;
+            let now = Instant::now();
+            if now >= deadline {
+                break;
+            }
+            std::thread::sleep((deadline - now).min(Duration::from_millis(5)));
+        }
+        {
+            let m = lock(&self.shared.monitor);
+            self.forces = m.reader.forces();
+            self.fallen = m.fallen;
+        }
+        if fell || !read_angles {
+            return self.interval_stop().map(drop);
+        }
+        let angles = {
+            let mut bus = lock(&self.shared.bus);
+            servos::read_angles(&mut bus, &self.calibration, &self.shared.servo_port)
+        };
+        match angles {
+            Ok(angles) => self.angles = angles,
+            Err(e) => {
+                self.shared.trip(Stop::Servo(e.to_string()));
+                return Err(e);
+            }
+        }
+        self.interval_stop().map(drop)
+    }
+
     fn latched(&self) -> Result<(), HardwareError> {
         match self.shared.stopped() {
             None => Ok(()),
@@ -688,53 +778,7 @@ impl Backend for HardwareRobot {
     }
 
     fn step_control(&mut self) -> Result<(), HardwareError> {
-        self.latched()?;
-        if let Some(message) = self.goal_error.take() {
-            return Err(HardwareError::Config(message));
-        }
-        let sent = {
-            let mut bus = lock(&self.shared.bus);
-            servos::write_goal(
-                &mut bus,
-                &self.calibration,
-                &self.goal,
-                &self.shared.servo_port,
-            )
-        };
-        if let Err(e) = sent {
-            self.shared.trip(Stop::Servo(e.to_string()));
-            return Err(e);
-        }
-        let deadline = Instant::now() + self.interval;
-        let mut fell = false;
-        loop {
-            fell = fell || self.interval_stop()?;
-            let now = Instant::now();
-            if now >= deadline {
-                break;
-            }
-            std::thread::sleep((deadline - now).min(Duration::from_millis(5)));
-        }
-        {
-            let m = lock(&self.shared.monitor);
-            self.forces = m.reader.forces();
-            self.fallen = m.fallen;
-        }
-        if fell {
-            return Ok(());
-        }
-        let angles = {
-            let mut bus = lock(&self.shared.bus);
-            servos::read_angles(&mut bus, &self.calibration, &self.shared.servo_port)
-        };
-        match angles {
-            Ok(angles) => self.angles = angles,
-            Err(e) => {
-                self.shared.trip(Stop::Servo(e.to_string()));
-                return Err(e);
-            }
-        }
-        self.interval_stop().map(drop)
+        self.wait_with_goal(self.interval, true)
     }
 
     fn forces(&self) -> [f64; 8] {
@@ -752,7 +796,22 @@ impl Backend for HardwareRobot {
     }
 
     fn control_interval_s(&self) -> f64 {
-        self.interval.as_secs_f64()
+        self.control_interval_s
+    }
+
+    fn motion_step_s(&self) -> f64 {
+        self.motion_step_s
+    }
+
+    /// As [`Backend::step_control`] over a motion step, without reading
+    /// the joint angles back (the servos' error bits are still checked at
+    /// every control interval).
+    fn step_motion(&mut self) -> Result<(), HardwareError> {
+        self.wait_with_goal(self.motion_interval, false)
+    }
+
+    fn time_s(&self) -> f64 {
+        self.connected.elapsed().as_secs_f64() * self.time_scale
     }
 
     /// Turns the torque off and stops the robot: later

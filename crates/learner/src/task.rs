@@ -6,6 +6,7 @@ use crate::config::{Scenario, TrainConfig};
 use crate::episode::{run_episode, Environment, EpisodeRecord, Policy};
 use crate::walk::Walk;
 use crate::{episode_rng, QTable, StateEncoder, Stream};
+use bioloid::Backend;
 use rand::RngExt;
 use robot::{Robot, RobotError};
 
@@ -85,6 +86,49 @@ impl Task {
             (seed, episode),
             record_zmp,
         )
+    }
+}
+
+impl Task {
+    /// Runs episode `episode` of `seed` on `robot`, any backend (the real
+    /// robot, say), standing on both feet: it first moves to the episode's
+    /// start (the same as in simulation), then `policy` acts until a fall,
+    /// the step limit or a safety stop.
+    ///
+    /// # Errors
+    /// The backend's: on hardware a safety stop, with the torque off.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run_on<B: Backend>(
+        &self,
+        robot: &mut B,
+        table: &mut QTable,
+        policy: Policy,
+        config: &TrainConfig,
+        (seed, episode): (u64, usize),
+        record_zmp: bool,
+    ) -> Result<EpisodeRecord, B::Error> {
+        let start = start_of(seed, episode, self.start_count());
+        let mut placed = |env: &mut dyn Environment<Error = B::Error>| {
+            run_placed(
+                env,
+                start,
+                table,
+                policy,
+                config,
+                (seed, episode),
+                record_zmp,
+            )
+        };
+        match self {
+            Task::Balance(balance) => {
+                balance.move_to_start(robot, start)?;
+                placed(&mut balance.episode_on(robot))
+            }
+            Task::Walk(walk) => {
+                walk.move_to_start(robot)?;
+                placed(&mut walk.episode_on(robot, false))
+            }
+        }
     }
 }
 

@@ -25,6 +25,7 @@
 use crate::balance::FREE_FOOT_LOAD_FRACTION;
 use crate::episode::{Environment, Observation};
 use crate::{IdealRegion, StateEncoder};
+use bioloid::Backend;
 use robot::actions::{self, ActionAngles, JointAction, ACTION_COUNT};
 use robot::gait::{Gait, Phase};
 use robot::posture::Posture;
@@ -114,16 +115,8 @@ impl Walk {
             },
             actions: actions::table(),
         };
-        let mut episode = WalkEpisode {
-            robot: start,
-            scenario: &scenario,
-            phase: Phase::Start,
-            offset: [0.0; 7],
-            record: WalkRecord::default(),
-            first_cycle: true,
-            open_loop: false,
-            fell: false,
-        };
+        let mut episode = scenario.episode_on(start, false);
+        episode.phase = Phase::Start;
         episode.enter(Phase::RightLift)?;
         if episode.fell {
             return Err(RobotError::Scene(
@@ -144,24 +137,70 @@ impl Walk {
     /// the scripted gait alone.
     pub fn episode(&self, open_loop: bool) -> WalkEpisode<'_> {
         WalkEpisode {
-            robot: self.start.clone(),
+            start_x: Some(self.start_x),
+            start_time: self.start_time,
+            ..self.episode_on(self.start.clone(), open_loop)
+        }
+    }
+
+    /// An episode on any backend (the real robot, say), already at rest in
+    /// phase 2 (see [`Walk::move_to_start`]); its distance and time count
+    /// from here.
+    pub fn episode_on<B: Backend>(&self, robot: B, open_loop: bool) -> WalkEpisode<'_, B> {
+        WalkEpisode {
+            start_x: robot.ground_truth().map(|g| g.torso_x_m),
+            start_time: robot.time_s(),
+            fell: robot.fallen(),
+            robot,
             scenario: self,
             phase: Phase::RightLift,
             offset: [0.0; 7],
             record: WalkRecord::default(),
             first_cycle: true,
             open_loop,
-            fell: false,
         }
+    }
+
+    /// Brings a robot standing on both feet (the real one, or the
+    /// emulator's) to where every episode starts: into the gait's phase 1
+    /// stance by goals interpolated per control interval over
+    /// [`crate::balance::TRANSITION_S`], a second's rest as in simulation,
+    /// then the paradigm motion into phase 2. (The simulation places its
+    /// start directly instead.) Whether the robot still stands shows in
+    /// the episode's first observation.
+    ///
+    /// # Errors
+    /// As [`Backend::step_control`].
+    pub fn move_to_start<B: Backend>(&self, robot: &mut B) -> Result<(), B::Error> {
+        let steps = (crate::balance::TRANSITION_S / robot.control_interval_s())
+            .ceil()
+            .max(1.0) as usize;
+        let (from, target) = (*robot.goal(), self.gait.stance());
+        for k in 1..=steps {
+            let t = k as f64 / steps as f64;
+            let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
+            robot.set_goal(&goal);
+            robot.step_control()?;
+        }
+        for _ in 0..(1.0 / robot.control_interval_s()).ceil() as usize {
+            robot.step_control()?;
+        }
+        let mut episode = self.episode_on(robot, false);
+        episode.phase = Phase::Start;
+        episode.enter(Phase::RightLift)
     }
 }
 
-/// One walking episode.
+/// One walking episode: a robot of its own (by default the simulated one).
 #[derive(Clone)]
-pub struct WalkEpisode<'a> {
+pub struct WalkEpisode<'a, B = Robot> {
     /// The robot.
-    pub robot: Robot,
+    pub robot: B,
     scenario: &'a Walk,
+    /// Where the torso and the clock stood at the start, for the distance
+    /// and the time (no distance on hardware: it has no position sensor).
+    start_x: Option<f64>,
+    start_time: f64,
     phase: Phase,
     /// Sum of the action angles taken in the present stance, as applied
     /// to the servos (degrees).
@@ -172,35 +211,39 @@ pub struct WalkEpisode<'a> {
     fell: bool,
 }
 
-impl WalkEpisode<'_> {
+impl<B: Backend> WalkEpisode<'_, B> {
     /// The present gait phase.
     pub fn phase(&self) -> Phase {
         self.phase
     }
 
-    /// What the episode has achieved so far.
+    /// What the episode has achieved so far. Without a measured position
+    /// (on hardware) the distance is the gait's: two steps a cycle.
     pub fn record(&self) -> WalkRecord {
         let mut record = self.record;
-        record.distance_m = self.robot.torso_position()[0] - self.scenario.start_x;
-        record.seconds = self.robot.time() - self.scenario.start_time;
+        record.distance_m = match (self.start_x, self.robot.ground_truth()) {
+            (Some(start), Some(now)) => now.torso_x_m - start,
+            _ => record.cycles as f64 * 2.0 * self.scenario.gait.step_m,
+        };
+        record.seconds = self.robot.time_s() - self.start_time;
         record.finished = self.finished();
         record
     }
 
     fn note_tilt(&mut self) {
-        let (Some(tilt), Some(rest)) = (
-            self.robot.seesaw_tilt_deg(),
-            self.scenario.start.seesaw_tilt_deg(),
-        ) else {
+        let Some(now) = self.robot.ground_truth() else {
+            return;
+        };
+        let (Some(tilt), Some(rest)) = (now.seesaw_tilt_deg, self.scenario.start.seesaw_tilt_deg())
+        else {
             return;
         };
         let record = &mut self.record;
         record.max_board_tilt_deg = record.max_board_tilt_deg.max(tilt.abs());
         record.board_swing_deg = record.board_swing_deg.max((tilt - rest).abs());
-        record.crossed_pivot |= self
-            .robot
-            .seesaw_pivot_x()
-            .is_some_and(|pivot| self.robot.torso_position()[0] > pivot);
+        record.crossed_pivot |= now
+            .seesaw_pivot_x_m
+            .is_some_and(|pivot| now.torso_x_m > pivot);
     }
 
     /// Whether the free foot of a single-support phase carries weight.
@@ -215,7 +258,7 @@ impl WalkEpisode<'_> {
     }
 
     /// One control interval, watching for a fall.
-    fn interval(&mut self) -> Result<(), RobotError> {
+    fn interval(&mut self) -> Result<(), B::Error> {
         self.robot.step_control()?;
         self.note_tilt();
         self.fell |= self.robot.fallen();
@@ -225,29 +268,24 @@ impl WalkEpisode<'_> {
     /// Moves the goal to `target` at `speed_rad_s`, a little
     /// every physics step so the servos follow smoothly, then rests for
     /// `rest_s`; stops early at a fall.
-    fn move_to(
-        &mut self,
-        target: &Posture,
-        speed_rad_s: f64,
-        rest_s: f64,
-    ) -> Result<(), RobotError> {
+    fn move_to(&mut self, target: &Posture, speed_rad_s: f64, rest_s: f64) -> Result<(), B::Error> {
         let from = *self.robot.goal();
         let largest = from
             .iter()
             .zip(target)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        let dt = self.robot.timestep();
+        let dt = self.robot.motion_step_s();
         let steps = (largest / speed_rad_s / dt).ceil().max(1.0) as usize;
         let rest = (rest_s / dt).round() as usize;
-        let per_check = self.robot.steps_per_control();
+        let per_check = self.robot.motion_steps_per_control();
         for k in 1..=steps + rest {
             if k <= steps {
                 let t = k as f64 / steps as f64;
                 let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
                 self.robot.set_goal(&goal);
             }
-            self.robot.step_physics()?;
+            self.robot.step_motion()?;
             if k % per_check == 0 || k == steps + rest {
                 self.note_tilt();
                 if self.robot.fallen() {
@@ -261,7 +299,7 @@ impl WalkEpisode<'_> {
 
     /// The paradigm motion into `phase`: its key postures, the stance's
     /// action offset kept while the stance foot stays the same.
-    fn enter(&mut self, phase: Phase) -> Result<(), RobotError> {
+    fn enter(&mut self, phase: Phase) -> Result<(), B::Error> {
         let keys = self.scenario.gait.key_postures(phase, self.first_cycle);
         let stance = self.phase.stance();
         for (k, key) in keys.iter().enumerate() {
@@ -300,8 +338,8 @@ impl WalkEpisode<'_> {
     }
 }
 
-impl Environment for WalkEpisode<'_> {
-    type Error = RobotError;
+impl<B: Backend> Environment for WalkEpisode<'_, B> {
+    type Error = B::Error;
 
     fn observe(&self) -> Observation {
         let learned = self.phase.learned_index().unwrap_or(0);
@@ -322,7 +360,7 @@ impl Environment for WalkEpisode<'_> {
         }
     }
 
-    fn act(&mut self, action: usize) -> Result<Observation, RobotError> {
+    fn act(&mut self, action: usize) -> Result<Observation, B::Error> {
         if !self.open_loop {
             let stance = self.phase.stance().unwrap_or(robot::Foot::Right);
             let step = actions::angles_for(&self.scenario.actions[action], stance);
@@ -336,7 +374,7 @@ impl Environment for WalkEpisode<'_> {
         Ok(self.observe())
     }
 
-    fn advance(&mut self, reached: &Observation) -> Result<Observation, RobotError> {
+    fn advance(&mut self, reached: &Observation) -> Result<Observation, B::Error> {
         if reached.zmp.is_some() && (self.open_loop || reached.in_region()) {
             if self.free_foot_loaded() {
                 self.fell = true;
@@ -355,7 +393,7 @@ impl Environment for WalkEpisode<'_> {
     }
 
     fn finished(&self) -> bool {
-        !self.fell && self.robot.past_finish()
+        !self.fell && self.robot.ground_truth().is_some_and(|g| g.past_finish)
     }
 
     fn walk_record(&self) -> Option<WalkRecord> {

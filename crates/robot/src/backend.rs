@@ -2,6 +2,7 @@
 
 use crate::posture::Posture;
 use crate::{Backend, Foot, Robot, RobotError, Zmp};
+use bioloid::GroundTruth;
 
 impl Backend for Robot {
     type Error = RobotError;
@@ -44,6 +45,31 @@ impl Backend for Robot {
 
     fn control_interval_s(&self) -> f64 {
         self.config().control_interval_s
+    }
+
+    fn motion_step_s(&self) -> f64 {
+        self.timestep()
+    }
+
+    fn step_motion(&mut self) -> Result<(), RobotError> {
+        self.step_physics()
+    }
+
+    fn motion_steps_per_control(&self) -> usize {
+        self.steps_per_control()
+    }
+
+    fn time_s(&self) -> f64 {
+        self.time()
+    }
+
+    fn ground_truth(&self) -> Option<GroundTruth> {
+        Some(GroundTruth {
+            torso_x_m: self.torso_position()[0],
+            seesaw_tilt_deg: self.seesaw_tilt_deg(),
+            seesaw_pivot_x_m: self.seesaw_pivot_x(),
+            past_finish: self.past_finish(),
+        })
     }
 
     fn torque_off(&mut self) -> Result<(), RobotError> {
