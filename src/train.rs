@@ -939,10 +939,11 @@ fn eval_on_hardware(
     task: &Task,
     table: &learner::QTable,
     policy: Policy,
+    episodes: usize,
 ) -> Result<Vec<EpisodeRecord>> {
     let mut robot = args.link.connect(config.robot.control_interval_s)?;
     let mut records = Vec::new();
-    for episode in 0..args.episodes {
+    for episode in 0..episodes {
         let record = task.run_on(
             &mut robot,
             &mut table.clone(),
@@ -1045,7 +1046,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
             0..episodes,
             false,
         )?,
-        BackendArg::Hardware => eval_on_hardware(args, &config, &scenario, &table, policy)?,
+        BackendArg::Hardware => {
+            eval_on_hardware(args, &config, &scenario, &table, policy, episodes)?
+        }
     };
     // The baseline runs in simulation, on the same start postures.
     let random = run_policy(
@@ -1088,6 +1091,10 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
         value["speed_m_per_min"] = json!(w.speed_m_per_min);
         value["max_board_tilt_deg"] = json!(w.max_board_tilt_deg);
         let record = walked.walk.unwrap_or_default();
+        if args.backend == BackendArg::Hardware {
+            value["distance_from"] =
+                json!("the gait: two steps a cycle (the robot has no position sensor)");
+        }
         value["board_swing_deg"] = json!(record.board_swing_deg);
         value["crossed_pivot"] = json!(record.crossed_pivot);
         let random_walk = serde_json::to_value(WalkWindow::of(&random, config.gait.step_m))?;

@@ -7,12 +7,15 @@ mod common;
 use common::*;
 
 use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bioloid::Backend;
 use emulator::{serve, EmulatorConfig, EmulatorHandle, SensorMode};
-use hardware::dynamixel::{ChannelCalibration, FootCalibration, CHANNEL_NAMES};
+use hardware::dynamixel::{
+    ChannelCalibration, Fault, FootCalibration, RobotCalibration, StatusErrors, CHANNEL_NAMES,
+};
 use hardware::{HardwareConfig, HardwareRobot};
 use robot::{posture, Foot, ModelFiles, Robot, RobotConfig, Terrain};
 use serde_json::Value;
@@ -627,5 +630,214 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
         checkpoint["qtable"]["values"],
         serde_json::from_str::<Value>(&std::fs::read_to_string(&q).unwrap()).unwrap()["values"],
         "nothing was learned on the robot"
+    );
+}
+
+/// The fixed policy "E3 on the right foot, W3 on the left" as a walking
+/// table file: it walks the plain with no learning at all, and with
+/// margin enough to walk the same through the emulator's quantised servo
+/// positions and sensor counts (E2/W2 walks a cycle less in 24 actions
+/// there).
+fn east_west_table(dir: &Path) -> PathBuf {
+    use learner::config::{RewardKind, Scenario, TrainConfig};
+    use robot::actions::{self, Direction};
+    use robot::gait::Phase;
+    let config = TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous);
+    let encoder = learner::StateEncoder {
+        phases: Phase::LEARNED.len(),
+    };
+    let mut table = learner::QTable::zeros(encoder.state_count(), actions::ACTION_COUNT);
+    let level_3 = |d: Direction| {
+        actions::table()
+            .iter()
+            .position(|a| a.direction == d && a.level == 3)
+            .unwrap()
+    };
+    for phase in Phase::LEARNED {
+        let toward_stance = match phase.stance() {
+            Some(Foot::Right) => level_3(Direction::E),
+            _ => level_3(Direction::W),
+        };
+        let first = phase.learned_index().unwrap() * 100;
+        for state in first..first + 100 {
+            table.values[[state, toward_stance]] = 1.0;
+        }
+    }
+    let path = dir.join("east-west.json");
+    learner::qfile::QFile::new(&table, &encoder, &config, 0, 0)
+        .save(&path)
+        .unwrap();
+    path
+}
+
+/// A robot calibration whose servos move at the simulation's speed (59 rpm,
+/// the AX-12A's no-load speed), as the tables learned there expect; the
+/// file's default, 22 rpm, is a gentler start for a real robot.
+fn calibration_at_full_speed(dir: &Path) -> (RobotCalibration, PathBuf) {
+    let calibration = RobotCalibration {
+        moving_speed: hardware::dynamixel::ax12::rpm_to_moving_speed(59.0),
+        ..RobotCalibration::default()
+    };
+    let path = dir.join("calibration.toml");
+    std::fs::write(&path, calibration.to_toml_string()).unwrap();
+    (calibration, path)
+}
+
+/// The emulator, 4 times faster than real time, its servos at full speed.
+fn walking_emulator(calibration: RobotCalibration) -> EmulatorHandle {
+    serve(
+        sim(),
+        EmulatorConfig {
+            calibration,
+            speed: 4.0,
+            ..EmulatorConfig::default()
+        },
+    )
+    .expect("the emulator starts")
+}
+
+/// The flags of a hardware command against `emu` with `calibration`.
+fn link_flags<'a>(emu: &'a EmulatorHandle, calibration: &'a Path) -> Vec<&'a str> {
+    vec![
+        "--backend",
+        "hardware",
+        "--servo-port",
+        emu.servo_port(),
+        "--sensor-port",
+        emu.sensor_port(),
+        "--calibration",
+        calibration.to_str().unwrap(),
+        "--bus-timeout-ms",
+        BUS_TIMEOUT_MS,
+        "--emulator-speed",
+        "4",
+    ]
+}
+
+#[test]
+fn a_walking_table_walks_through_the_emulator_as_in_simulation() {
+    let dir = scratch("hil-walk");
+    let table = east_west_table(&dir);
+    let (calibration, calibration_file) = calibration_at_full_speed(&dir);
+    let q = table.to_str().unwrap();
+    let walk = ["eval", "--q", q, "--steps", "40", "--json"];
+    let sim = json(&walk);
+    let emu = walking_emulator(calibration);
+    let before = emu.status().torso_position_m[0];
+    let hw = json(&[&walk[..], &link_flags(&emu, &calibration_file)].concat());
+    let walked = emu.status().torso_position_m[0] - before;
+    assert_eq!(hw["backend"], "hardware");
+    assert_eq!(
+        (&hw["steps"], &hw["fell"]),
+        (&sim["steps"], &sim["fell"]),
+        "sim {sim} vs hardware {hw}"
+    );
+    let distance = sim["distance_m"].as_f64().unwrap();
+    assert!(distance > 0.3, "the policy walks: {sim}");
+    assert!(
+        (walked - distance).abs() < 0.1 * distance,
+        "the emulated robot walked {walked} m, the simulation {distance} m"
+    );
+    // The robot cannot tell how far it went: the report says whence its
+    // distance comes.
+    assert!(
+        hw["distance_from"].as_str().unwrap().contains("gait"),
+        "{hw}"
+    );
+}
+
+/// `biped train --scenario walk` on the emulator, greedy from the walking
+/// table, stopped by `stop` once the first episode is checkpointed: the run
+/// must end with the torque off, a message naming `what`, and its
+/// checkpoint whole.
+fn walk_training_stops(stop: impl FnOnce(&EmulatorHandle, u32), what: &[&str]) {
+    let dir = scratch(&format!("hil-walk-stop-{}", what[0].replace(' ', "-")));
+    let table = east_west_table(&dir);
+    let (calibration, calibration_file) = calibration_at_full_speed(&dir);
+    let greedy = dir.join("greedy.toml");
+    std::fs::write(&greedy, "exploration = \"constant\"\nepsilon = 0.0\n").unwrap();
+    let run = dir.join("run");
+    let emu = walking_emulator(calibration);
+    let args = [
+        &[
+            "train",
+            "--scenario",
+            "walk",
+            "--config",
+            greedy.to_str().unwrap(),
+            "--init-q",
+            table.to_str().unwrap(),
+            "--episodes",
+            "20",
+            "--max-steps",
+            "8",
+            "--seeds",
+            "1",
+            "--out",
+            run.to_str().unwrap(),
+        ][..],
+        &link_flags(&emu, &calibration_file),
+    ]
+    .concat();
+    let child = biped(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("biped train starts");
+    let checkpoint = run.join("checkpoints").join("seed-0000.json");
+    assert!(
+        wait_for(Duration::from_secs(90), || checkpoint.exists()),
+        "no episode was checkpointed"
+    );
+    stop(&emu, child.id());
+    let out = child.wait_with_output().expect("biped train ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    for needle in what {
+        assert!(stderr.contains(needle), "`{stderr}` lacks `{needle}`");
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        wait_for(Duration::from_secs(2), || torque(&emu, false)),
+        "the torque is still on: {stderr}"
+    );
+    let saved: Value = serde_json::from_str(&read(&checkpoint)).expect("a whole checkpoint");
+    let records = saved["records"].as_array().unwrap();
+    assert!(
+        !records.is_empty() && records.len() < 20,
+        "{}",
+        records.len()
+    );
+}
+
+#[test]
+fn a_servo_error_bit_stops_a_walk_with_the_torque_off() {
+    walk_training_stops(
+        |emu, _| {
+            emu.set_fault(13, Fault::ErrorBits(StatusErrors::OVERHEATING));
+        },
+        &["overheating", "r_knee"],
+    );
+}
+
+#[test]
+fn a_silent_sensor_link_stops_a_walk_with_the_torque_off() {
+    walk_training_stops(
+        |emu, _| emu.set_sensor_mode(SensorMode::Silent),
+        &["sensor link", "no valid frame"],
+    );
+}
+
+#[test]
+fn sigterm_stops_a_walk_with_the_torque_off() {
+    walk_training_stops(
+        |_, pid| {
+            let killed = Command::new("kill")
+                .args(["-TERM", &pid.to_string()])
+                .status()
+                .expect("kill runs");
+            assert!(killed.success());
+        },
+        &["SIGTERM"],
     );
 }

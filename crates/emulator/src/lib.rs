@@ -115,6 +115,9 @@ pub struct EmulatorStatus {
     pub zmp_left: Option<Zmp>,
     /// The simulation's fall test.
     pub fallen: bool,
+    /// Where the torso is (m, world frame): what a walk on the emulator
+    /// covered, which the real robot cannot tell.
+    pub torso_position_m: [f64; 3],
     /// Each servo's goal position as a joint angle (rad, joint order).
     pub goal: Posture,
     /// Measured joint angles (rad).
@@ -440,6 +443,7 @@ impl EmulatorHandle {
             zmp_right: s.robot.zmp(Foot::Right),
             zmp_left: s.robot.zmp(Foot::Left),
             fallen: s.robot.fallen(),
+            torso_position_m: s.robot.torso_position(),
             goal,
             joint_angles: s.robot.joint_angles(),
             torque_enabled,

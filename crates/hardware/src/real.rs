@@ -402,6 +402,8 @@ pub struct HardwareRobot {
     motion_interval: Duration,
     time_scale: f64,
     connected: Instant,
+    /// Motion steps since the servos were last read back.
+    unread_motion_steps: usize,
     safety: SafetyConfig,
     goal: Posture,
     goal_error: Option<String>,
@@ -554,6 +556,7 @@ impl HardwareRobot {
             motion_interval: Duration::from_secs_f64(config.motion_step_s / config.time_scale),
             time_scale: config.time_scale,
             connected: Instant::now(),
+            unread_motion_steps: 0,
             safety: config.safety,
             goal,
             goal_error: None,
@@ -778,6 +781,7 @@ impl Backend for HardwareRobot {
     }
 
     fn step_control(&mut self) -> Result<(), HardwareError> {
+        self.unread_motion_steps = 0;
         self.wait_with_goal(self.interval, true)
     }
 
@@ -803,11 +807,22 @@ impl Backend for HardwareRobot {
         self.motion_step_s
     }
 
-    /// As [`Backend::step_control`] over a motion step, without reading
-    /// the joint angles back (the servos' error bits are still checked at
-    /// every control interval).
+    /// As [`Backend::step_control`] over a motion step, reading the joint
+    /// angles back (and so the servos' error bits) once a control interval
+    /// of motion steps has passed, not at every step.
+    /// Once a fall has stopped the robot, a motion step does nothing: the
+    /// fall is the motion's outcome, which its caller reads from
+    /// [`Backend::fallen`] at the end of the control interval.
     fn step_motion(&mut self) -> Result<(), HardwareError> {
-        self.wait_with_goal(self.motion_interval, false)
+        if self.fallen() && matches!(self.shared.stopped(), Some(Stop::Fallen(_))) {
+            return Ok(());
+        }
+        self.unread_motion_steps += 1;
+        let read = self.unread_motion_steps >= self.motion_steps_per_control();
+        if read {
+            self.unread_motion_steps = 0;
+        }
+        self.wait_with_goal(self.motion_interval, read)
     }
 
     fn time_s(&self) -> f64 {
