@@ -12,6 +12,11 @@ use std::sync::OnceLock;
 /// Debian's DejaVu Sans (package fonts-dejavu-core), the figures' font.
 const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 
+/// "1 seed", "2 seeds": for titles and reports.
+pub fn seeds(n: usize) -> String {
+    format!("{n} seed{}", if n == 1 { "" } else { "s" })
+}
+
 /// Registers the figures' font with plotters (once per process; a failure
 /// is reported to every caller).
 pub fn register_font() -> Result<()> {

@@ -837,7 +837,7 @@ fn report_text(
          A claim needs learning: an untrained table fails it. A control holds without \
          learning and shows what the claims are measured against.\n",
         headline(rows),
-        verdicts::seeds_text(args.seeds),
+        plots::seeds(args.seeds),
         args.episodes_scale,
         machine(),
         training_s,

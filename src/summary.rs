@@ -379,75 +379,114 @@ pub fn mean(values: impl IntoIterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| sum / n as f64)
 }
 
+/// Summaries for the tests of their readers.
 #[cfg(test)]
-mod tests {
+pub(crate) mod fixtures {
     use super::*;
 
-    /// A balance run's summary as `biped train` writes it.
-    fn written() -> serde_json::Value {
-        let window = LastWindow {
-            falls_last_100: 0,
-            steps_to_center_last_100: 1.0,
-            stay_fraction_last_100: 1.0,
-            stay_fraction_reached_last_100: Some(1.0),
-            mean_return_last_100: 0.0,
+    /// A seed that balanced (or walked) perfectly in its last 100 episodes.
+    pub fn good_seed(seed: u64) -> SeedSummary {
+        SeedSummary {
+            seed,
+            last: LastWindow {
+                falls_last_100: 0,
+                steps_to_center_last_100: 1.0,
+                stay_fraction_last_100: 1.0,
+                stay_fraction_reached_last_100: Some(1.0),
+                mean_return_last_100: 0.0,
+            },
+            first: FirstWindow {
+                falls_first_100: 80,
+                steps_to_center_first_100: 20.0,
+                stay_fraction_first_100: 0.3,
+                stay_fraction_reached_first_100: Some(0.4),
+                mean_return_first_100: -9.0,
+            },
+            walk: WalkWindow {
+                distance_last_100_m: Some(1.8),
+                speed_m_per_min: Some(0.95),
+                walking_speed_m_per_min: Some(0.95),
+                cycles_last_100: Some(25.0),
+                max_board_tilt_deg: Some(0.0),
+            },
+            walks_last_100: Some(true),
+            episodes_to_stable: Some(250),
+            greedy_stable_from: Some(250),
+            greedy_last_steps: Some(100),
+            greedy_last_distance_m: Some(1.8),
+        }
+    }
+
+    /// A walking run of `seeds`, its means recomputed, its random policy
+    /// and open-loop gait falling `random_falls` and `open_falls` times.
+    pub fn run(seeds: Vec<SeedSummary>, random_falls: usize, open_falls: usize) -> RunSummary {
+        let baseline = |falls| {
+            BaselineSummary::of(
+                seeds
+                    .iter()
+                    .map(|s| BaselineSeed {
+                        seed: s.seed,
+                        last: LastWindow {
+                            falls_last_100: falls,
+                            stay_fraction_last_100: 0.04,
+                            ..s.last
+                        },
+                        walk: WalkWindow::default(),
+                    })
+                    .collect(),
+            )
         };
-        let first = FirstWindow {
-            falls_first_100: 70,
-            steps_to_center_first_100: 15.0,
-            stay_fraction_first_100: 0.3,
-            stay_fraction_reached_first_100: Some(0.4),
-            mean_return_first_100: -9.0,
-        };
-        let seed = SeedSummary {
-            seed: 0,
-            last: window,
-            first,
-            walk: WalkWindow::default(),
-            walks_last_100: None,
-            episodes_to_stable: None,
-            greedy_stable_from: None,
-            greedy_last_steps: None,
-            greedy_last_distance_m: None,
-        };
-        let baseline = BaselineSummary::of(vec![BaselineSeed {
-            seed: 0,
-            last: window,
-            walk: WalkWindow::default(),
-        }]);
-        let summary = RunSummary {
-            scenario: Scenario::Balance,
+        let count = |f: fn(&SeedSummary) -> bool| Some(seeds.iter().filter(|s| f(s)).count());
+        RunSummary {
+            scenario: Scenario::Walk,
             reward: RewardKind::Continuous,
             terrain: "plain".into(),
             payload_kg: 0.0,
-            episodes: 1000,
+            episodes: 3000,
             max_steps: 100,
-            seeds: 1,
+            seeds: seeds.len(),
             window_episodes: 100,
             elapsed_s: 1.0,
             actions_per_s: 1.0,
             seed_seconds_total: 1.0,
             threads: 1,
             mean: MeanSummary {
-                last: LastWindow::mean([&window]),
-                first: FirstWindow::mean([&first]),
-                walk: WalkWindow::default(),
-                falls_last_100_max: 0,
+                last: LastWindow::mean(seeds.iter().map(|s| &s.last)),
+                first: FirstWindow::mean(seeds.iter().map(|s| &s.first)),
+                walk: WalkWindow::mean(seeds.iter().map(|s| &s.walk)),
+                falls_last_100_max: seeds.iter().map(|s| s.last.falls_last_100).max().unwrap(),
                 episodes_to_stable: None,
-                greedy_stable_from: None,
+                greedy_stable_from: Some(250.0),
                 greedy_last_steps: None,
                 greedy_last_distance_m: None,
-                seeds_stable: None,
-                seeds_stable_walking: None,
-                seeds_greedy_stable: None,
+                seeds_stable: count(|s| s.episodes_to_stable.is_some()),
+                seeds_stable_walking: count(|s| s.stable_walking_from().is_some()),
+                seeds_greedy_stable: count(|s| s.greedy_stable_from.is_some()),
             },
-            random_policy: baseline,
-            per_seed: vec![seed],
-            greedy_check_every: None,
-            stable_window: None,
-            open_loop: None,
-        };
-        serde_json::to_value(&summary).unwrap()
+            random_policy: baseline(random_falls),
+            per_seed: seeds.clone(),
+            greedy_check_every: Some(50),
+            stable_window: Some(StableWindow {
+                episodes: 100,
+                falls_at_most: 2,
+            }),
+            open_loop: Some(baseline(open_falls)),
+        }
+    }
+
+    /// `n` seeds that walked perfectly.
+    pub fn good_run(n: u64) -> RunSummary {
+        run((0..n).map(good_seed).collect(), 100, 100)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run's summary as `biped train` writes it.
+    fn written() -> serde_json::Value {
+        serde_json::to_value(fixtures::good_run(1)).unwrap()
     }
 
     fn read(value: &serde_json::Value) -> Result<RunSummary> {

@@ -382,11 +382,11 @@ fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Task) -> Result<SeedRun
 fn run_seed(
     dir: &RunDir,
     config: &TrainConfig,
+    scenario: Task,
     seed: u64,
     record_zmp: bool,
     bar: &ProgressBar,
 ) -> Result<(Checkpoint, usize)> {
-    let scenario = scenario_for(config)?;
     let encoder = scenario.encoder();
     let mut run = fresh_run(config, seed, &scenario)?;
     let (mut random, mut open_loop, mut earlier_s) = (None, None, 0.0);
@@ -463,15 +463,9 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
     }
     let mut robot = args.link.connect(config.robot.control_interval_s)?;
     let started = Instant::now();
-    let schedule = config.schedule();
     while run.records.len() < config.episodes {
         let episode = run.records.len();
-        let policy = Policy::Learn {
-            epsilon: schedule.epsilon(episode),
-            alpha: config.alpha,
-            gamma: config.gamma,
-            chain_stages: config.chain_phases,
-        };
+        let policy = config.learning_policy(episode);
         let record = task.run_on(
             &mut robot,
             &mut run.table,
@@ -565,11 +559,16 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     );
     bar.set_message(format!("{} seeds", config.seeds));
     let started = Instant::now();
-    let seeds: Vec<u64> = config.seed_list().collect();
+    // One model and one set of settled starts for the run, a copy for
+    // each seed (MuJoCo loads one model at a time, under a lock).
+    let task = scenario_for(&config)?;
+    let seeds: Vec<(u64, Task)> = config.seed_list().map(|s| (s, task.clone())).collect();
     let results: Vec<(Checkpoint, usize)> = pool.install(|| {
         seeds
-            .par_iter()
-            .map(|&seed| run_seed(&dir, &config, seed, seed == config.first_seed, &bar))
+            .into_par_iter()
+            .map(|(seed, task)| {
+                run_seed(&dir, &config, task, seed, seed == config.first_seed, &bar)
+            })
             .collect::<Result<_>>()
     })?;
     bar.finish_and_clear();
@@ -810,33 +809,21 @@ fn write_outputs(
         String::new()
     };
     let curves: Vec<&[EpisodeRecord]> = runs.iter().map(|r| r.records.as_slice()).collect();
-    let seed_count = |n: usize| format!("{n} seed{}", if n == 1 { "" } else { "s" });
+    let (terrain, reward, seeds) = (&config.terrain, config.reward, plots::seeds(runs.len()));
     if config.scenario == Scenario::Walk {
         // The paper's Figures 19 and 20 (plain) or 22 and 23 (seesaw).
+        let title = format!("Walking on {terrain}, {reward} reward{payload}: {seeds}");
+        let panels = [plots::SURVIVED, plots::FELL, plots::DISTANCE];
         plots::learning_curve(
             &dir.file("learning_curve.png"),
-            &format!(
-                "Walking on {}, {} reward{payload}: {}",
-                config.terrain,
-                config.reward,
-                seed_count(runs.len())
-            ),
+            &title,
             &curves,
             steps,
-            &[plots::SURVIVED, plots::FELL, plots::DISTANCE],
+            &panels,
         )?;
         let checks: Vec<&[GreedyCheck]> = runs.iter().map(|r| r.greedy.as_slice()).collect();
-        plots::greedy_curve(
-            &dir.file("greedy_checks.png"),
-            &format!(
-                "Greedy walks during learning, {} on {}: {}",
-                config.reward,
-                config.terrain,
-                seed_count(runs.len())
-            ),
-            &checks,
-            steps,
-        )?;
+        let title = format!("Greedy walks during learning, {reward} on {terrain}: {seeds}");
+        plots::greedy_curve(&dir.file("greedy_checks.png"), &title, &checks, steps)?;
         return Ok(());
     }
     let (all_fig, last_fig) = if config.robot.payload_kg > 0.0 {
@@ -870,8 +857,7 @@ fn write_outputs(
         &dir.file("learning_curve.png"),
         &format!(
             "One-leg balance, {} reward{payload}: {}",
-            config.reward,
-            seed_count(runs.len())
+            config.reward, seeds
         ),
         &curves,
         steps,

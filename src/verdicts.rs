@@ -4,6 +4,7 @@
 //! each criterion is one an untrained table fails (tested below, and by a
 //! reproduction too short to learn anything).
 
+use crate::plots::seeds;
 use crate::summary::{RunSummary, SeedSummary};
 use learner::episode::EpisodeRecord;
 use learner::walk::WalkRecord;
@@ -140,11 +141,6 @@ pub struct FloorWalk {
     pub distance_m: f64,
 }
 
-/// "1 seed", "2 seeds".
-pub fn seeds_text(n: usize) -> String {
-    format!("{n} seed{}", if n == 1 { "" } else { "s" })
-}
-
 /// Mean and population standard deviation.
 fn mean_sd(values: &[f64]) -> (f64, f64) {
     let n = values.len().max(1) as f64;
@@ -254,8 +250,8 @@ pub fn earlier(earlier: &RunSummary, later: &RunSummary) -> Verdict {
     if a.len() < MIN_SEEDS_FOR_TEST || b.len() < MIN_SEEDS_FOR_TEST {
         ours += &format!(
             "; too few seeds for the test ({} and {})",
-            seeds_text(a.len()),
-            seeds_text(b.len())
+            seeds(a.len()),
+            seeds(b.len())
         );
         return Verdict {
             outcome: Outcome::TooFewSeeds,
@@ -483,104 +479,7 @@ pub fn mann_whitney_less(a: &[f64], b: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::summary::{
-        BaselineSeed, BaselineSummary, FirstWindow, LastWindow, MeanSummary, StableWindow,
-        WalkWindow,
-    };
-    use learner::config::{RewardKind, Scenario};
-
-    /// A seed that balanced (or walked) perfectly in its last 100 episodes.
-    fn good_seed(seed: u64) -> SeedSummary {
-        SeedSummary {
-            seed,
-            last: LastWindow {
-                falls_last_100: 0,
-                steps_to_center_last_100: 1.0,
-                stay_fraction_last_100: 1.0,
-                stay_fraction_reached_last_100: Some(1.0),
-                mean_return_last_100: 0.0,
-            },
-            first: FirstWindow {
-                falls_first_100: 80,
-                steps_to_center_first_100: 20.0,
-                stay_fraction_first_100: 0.3,
-                stay_fraction_reached_first_100: Some(0.4),
-                mean_return_first_100: -9.0,
-            },
-            walk: WalkWindow {
-                distance_last_100_m: Some(1.8),
-                speed_m_per_min: Some(0.95),
-                walking_speed_m_per_min: Some(0.95),
-                cycles_last_100: Some(25.0),
-                max_board_tilt_deg: Some(0.0),
-            },
-            walks_last_100: Some(true),
-            episodes_to_stable: Some(250),
-            greedy_stable_from: Some(250),
-            greedy_last_steps: Some(100),
-            greedy_last_distance_m: Some(1.8),
-        }
-    }
-
-    /// A run of `seeds` from a seed's measures, its means recomputed.
-    fn run(seeds: Vec<SeedSummary>, random_falls: usize, open_falls: usize) -> RunSummary {
-        let baseline = |falls| {
-            BaselineSummary::of(
-                seeds
-                    .iter()
-                    .map(|s| BaselineSeed {
-                        seed: s.seed,
-                        last: LastWindow {
-                            falls_last_100: falls,
-                            stay_fraction_last_100: 0.04,
-                            ..s.last
-                        },
-                        walk: WalkWindow::default(),
-                    })
-                    .collect(),
-            )
-        };
-        let count = |f: fn(&SeedSummary) -> bool| Some(seeds.iter().filter(|s| f(s)).count());
-        RunSummary {
-            scenario: Scenario::Walk,
-            reward: RewardKind::Continuous,
-            terrain: "plain".into(),
-            payload_kg: 0.0,
-            episodes: 3000,
-            max_steps: 100,
-            seeds: seeds.len(),
-            window_episodes: 100,
-            elapsed_s: 1.0,
-            actions_per_s: 1.0,
-            seed_seconds_total: 1.0,
-            threads: 1,
-            mean: MeanSummary {
-                last: LastWindow::mean(seeds.iter().map(|s| &s.last)),
-                first: FirstWindow::mean(seeds.iter().map(|s| &s.first)),
-                walk: WalkWindow::mean(seeds.iter().map(|s| &s.walk)),
-                falls_last_100_max: seeds.iter().map(|s| s.last.falls_last_100).max().unwrap(),
-                episodes_to_stable: None,
-                greedy_stable_from: Some(250.0),
-                greedy_last_steps: None,
-                greedy_last_distance_m: None,
-                seeds_stable: count(|s| s.episodes_to_stable.is_some()),
-                seeds_stable_walking: count(|s| s.stable_walking_from().is_some()),
-                seeds_greedy_stable: count(|s| s.greedy_stable_from.is_some()),
-            },
-            random_policy: baseline(random_falls),
-            per_seed: seeds.clone(),
-            greedy_check_every: Some(50),
-            stable_window: Some(StableWindow {
-                episodes: 100,
-                falls_at_most: 2,
-            }),
-            open_loop: Some(baseline(open_falls)),
-        }
-    }
-
-    fn good_run(n: u64) -> RunSummary {
-        run((0..n).map(good_seed).collect(), 100, 100)
-    }
+    use crate::summary::fixtures::{good_run, good_seed, run};
 
     /// A seed that learned nothing: falls in most of its last episodes.
     fn untrained(seed: u64) -> SeedSummary {

@@ -492,7 +492,7 @@ fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
     let config = dir.join("quick.toml");
     std::fs::write(&config, "temperature = 30.0\n").unwrap();
     let run_dir = dir.join("run");
-    let trained = run(&[
+    succeeds(&[
         "train",
         "--out",
         run_dir.to_str().unwrap(),
@@ -505,11 +505,6 @@ fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
         "--seeds",
         "1",
     ]);
-    assert!(
-        trained.status.success(),
-        "{}",
-        String::from_utf8_lossy(&trained.stderr)
-    );
     let q = run_dir.join("qtables").join("seed-0000.json");
     let q = q.to_str().unwrap();
     let sim = json(&["eval", "--q", q, "--episodes", "2", "--json"]);
@@ -561,7 +556,7 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
     let dir = std::env::temp_dir().join(format!("biped-hil-train-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let sim_run = dir.join("sim");
-    let trained = run(&[
+    succeeds(&[
         "train",
         "--out",
         sim_run.to_str().unwrap(),
@@ -572,11 +567,6 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
         "--seeds",
         "1",
     ]);
-    assert!(
-        trained.status.success(),
-        "{}",
-        String::from_utf8_lossy(&trained.stderr)
-    );
     let q = sim_run.join("qtables").join("seed-0000.json");
     let emu = Emulate::spawn_with(&["--speed", "4"]);
     let robot_run = dir.join("robot");

@@ -143,33 +143,19 @@ fn bad_parameters_are_refused_by_name() {
     let dir = scratch("bad");
     let out = dir.join("out");
     let out = out.to_str().unwrap();
-    fails_naming(biped(&["train", "--out", out, "--alpha", "1.5"]), "alpha");
-    fails_naming(biped(&["train", "--out", out, "--alpha", "0"]), "alpha");
-    fails_naming(biped(&["train", "--out", out, "--gamma", "1"]), "gamma");
-    fails_naming(
-        biped(&["train", "--out", out, "--episodes", "0"]),
-        "episodes",
-    );
-    fails_naming(
-        biped(&["train", "--out", out, "--initial-q", "inf"]),
-        "initial_q",
-    );
-    fails_naming(
-        biped(&["train", "--out", out, "--reward", "sparse"]),
-        "reward `sparse`",
-    );
-    fails_naming(
-        biped(&["train", "--out", out, "--scenario", "juggle"]),
-        "scenario `juggle`",
-    );
-    fails_naming(
-        biped(&["train", "--out", out, "--payload-kg", "-1"]),
-        "payload_kg",
-    );
-    fails_naming(
-        biped(&["train", "--out", out, "--shift-m", "0.2"]),
-        "gait.shift_m",
-    );
+    for (flag, value, named) in [
+        ("--alpha", "1.5", "alpha"),
+        ("--alpha", "0", "alpha"),
+        ("--gamma", "1", "gamma"),
+        ("--episodes", "0", "episodes"),
+        ("--initial-q", "inf", "initial_q"),
+        ("--reward", "sparse", "reward `sparse`"),
+        ("--scenario", "juggle", "scenario `juggle`"),
+        ("--payload-kg", "-1", "payload_kg"),
+        ("--shift-m", "0.2", "gait.shift_m"),
+    ] {
+        fails_naming(biped(&["train", "--out", out, flag, value]), named);
+    }
     let toml = dir.join("bad.toml");
     std::fs::write(&toml, "alpha = 0.9\nlearning_rate = 0.5\n").unwrap();
     fails_naming(

@@ -9,7 +9,7 @@
 //! changes what the robot carries, not how far off the centre it starts.
 
 use crate::episode::{Environment, Observation};
-use crate::{IdealRegion, StateEncoder};
+use crate::{IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION, TRANSITION_S};
 use bioloid::Backend;
 use robot::actions::{self, Direction, JointAction, ACTION_COUNT};
 use robot::posture::{one_leg_stance, weight_over, Posture};
@@ -44,10 +44,6 @@ const START_OFFSET_TOLERANCE: f64 = 0.02;
 /// Seconds a start posture is held before the episode begins, for the sway
 /// of reaching it to die out.
 pub const START_SETTLE_S: f64 = 1.5;
-
-/// Share of the robot's weight on the free foot that means it has touched
-/// down: the one-leg stance is lost, which ends the episode as a fall.
-pub const FREE_FOOT_LOAD_FRACTION: f64 = 0.1;
 
 /// How close to the sole's centre [`centred_stance`] brings the settled ZMP (m).
 pub const CENTRING_TOLERANCE_M: f64 = 0.001;
@@ -147,6 +143,7 @@ fn find_start(
 }
 
 /// The scenario: its settled start states, built once and cloned per episode.
+#[derive(Clone)]
 pub struct Balance {
     stance: Posture,
     start_postures: Vec<Posture>,
@@ -291,12 +288,6 @@ impl Balance {
         Ok(())
     }
 }
-
-/// Seconds of each stage of [`Balance::move_to_start`]: long enough that
-/// each control interval's step of the goal is small, since the servos run
-/// each step at full speed and a large one makes the robot lurch (at 1.5 s
-/// the heel-side start fell in the emulator).
-pub const TRANSITION_S: f64 = 3.0;
 
 /// One episode of [`Balance`]: a robot of its own (by default the
 /// simulated one).

@@ -385,6 +385,17 @@ impl TrainConfig {
         }
     }
 
+    /// How episode `episode` of a training run acts and learns: eq. (1)
+    /// with this configuration's rates, exploring by its schedule.
+    pub fn learning_policy(&self, episode: usize) -> crate::episode::Policy {
+        crate::episode::Policy::Learn {
+            epsilon: self.schedule().epsilon(episode),
+            alpha: self.alpha,
+            gamma: self.gamma,
+            chain_stages: self.chain_phases,
+        }
+    }
+
     /// The state encoder of the scenario: one grid for balance, one per
     /// learned gait phase for walking.
     pub fn encoder(&self) -> crate::StateEncoder {

@@ -27,6 +27,18 @@ pub mod task;
 pub mod train;
 pub mod walk;
 
+/// Share of the robot's weight on the free foot that means it has touched
+/// down: the one-leg stance is lost (balance), or a phase would carry a
+/// loaded foot (walking); either ends the episode as a fall.
+pub const FREE_FOOT_LOAD_FRACTION: f64 = 0.1;
+
+/// Seconds of each stage of a robot's move to an episode's start
+/// ([`balance::Balance::move_to_start`], [`walk::Walk::move_to_start`]):
+/// long enough that each control interval's step of the goal is small,
+/// since the servos run each step at full speed and a large one makes the
+/// robot lurch (at 1.5 s the heel-side balance start fell in the emulator).
+pub const TRANSITION_S: f64 = 3.0;
+
 use ndarray::Array2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -11,6 +11,7 @@ use rand::RngExt;
 use robot::{Robot, RobotError};
 
 /// A scenario, its start states settled and ready to clone per episode.
+#[derive(Clone)]
 pub enum Task {
     /// One-leg balance from 8 start postures.
     Balance(Box<Balance>),

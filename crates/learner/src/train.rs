@@ -83,14 +83,8 @@ pub fn train_seed<E: From<RobotError>>(
     record_zmp: bool,
     mut after_episode: impl FnMut(&SeedRun) -> Result<(), E>,
 ) -> Result<(), E> {
-    let schedule = config.schedule();
     for episode in run.records.len()..config.episodes {
-        let policy = Policy::Learn {
-            epsilon: schedule.epsilon(episode),
-            alpha: config.alpha,
-            gamma: config.gamma,
-            chain_stages: config.chain_phases,
-        };
+        let policy = config.learning_policy(episode);
         let record = scenario.run(
             &mut run.table,
             policy,

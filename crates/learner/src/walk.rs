@@ -22,9 +22,8 @@
 //! toward the free foot, and the balance actions must finish the weight
 //! shift before the gait goes on.
 
-use crate::balance::FREE_FOOT_LOAD_FRACTION;
 use crate::episode::{Environment, Observation};
-use crate::{IdealRegion, StateEncoder};
+use crate::{IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION, TRANSITION_S};
 use bioloid::Backend;
 use robot::actions::{self, ActionAngles, JointAction, ACTION_COUNT};
 use robot::gait::{Gait, Phase};
@@ -73,6 +72,7 @@ impl WalkRecord {
 
 /// The scenario: the robot at rest in phase 2 of the first cycle, built
 /// once and cloned per episode.
+#[derive(Clone)]
 pub struct Walk {
     gait: Gait,
     start: Robot,
@@ -164,7 +164,7 @@ impl Walk {
     /// Brings a robot standing on both feet (the real one, or the
     /// emulator's) to where every episode starts: into the gait's phase 1
     /// stance by goals interpolated per control interval over
-    /// [`crate::balance::TRANSITION_S`], a second's rest as in simulation,
+    /// [`TRANSITION_S`], a second's rest as in simulation,
     /// then the paradigm motion into phase 2. (The simulation places its
     /// start directly instead.) Whether the robot still stands shows in
     /// the episode's first observation.
@@ -172,9 +172,7 @@ impl Walk {
     /// # Errors
     /// As [`Backend::step_control`].
     pub fn move_to_start<B: Backend>(&self, robot: &mut B) -> Result<(), B::Error> {
-        let steps = (crate::balance::TRANSITION_S / robot.control_interval_s())
-            .ceil()
-            .max(1.0) as usize;
+        let steps = (TRANSITION_S / robot.control_interval_s()).ceil().max(1.0) as usize;
         let (from, target) = (*robot.goal(), self.gait.stance());
         for k in 1..=steps {
             let t = k as f64 / steps as f64;

@@ -3,6 +3,7 @@
 use crate::{sys, Model};
 use std::ops::Deref;
 use std::ptr::NonNull;
+use std::sync::Arc;
 
 /// Why a simulation step failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -69,8 +70,24 @@ pub struct Contact {
     pub force: [f64; 6],
 }
 
+mod sealed {
+    /// Only this crate's handles may hold a model for [`super::Data`].
+    pub trait Sealed {}
+    impl Sealed for &crate::Model {}
+    impl Sealed for std::sync::Arc<crate::Model> {}
+}
+
+/// How [`Data`] holds its model: `&Model` or `Arc<Model>`, whose `Deref`
+/// (and `Clone`) always yield the very model the data was made for, so safe
+/// code cannot pair data with another model's sizes. Sealed: no other type
+/// can implement it.
+pub trait ModelHandle: Deref<Target = Model> + sealed::Sealed {}
+
+impl ModelHandle for &Model {}
+impl ModelHandle for Arc<Model> {}
+
 /// Simulation data for one model; one per thread.
-pub struct Data<M: Deref<Target = Model>> {
+pub struct Data<M: ModelHandle> {
     ptr: NonNull<sys::mjData>,
     model: M,
 }
@@ -78,16 +95,16 @@ pub struct Data<M: Deref<Target = Model>> {
 // SAFETY: an `mjData` has no thread affinity; it is only touched through
 // `&self`/`&mut self`, so moving it to another thread is sound. It is not
 // `Sync`: MuJoCo functions write scratch memory inside it.
-unsafe impl<M: Deref<Target = Model> + Send> Send for Data<M> {}
+unsafe impl<M: ModelHandle + Send> Send for Data<M> {}
 
-impl<M: Deref<Target = Model>> Drop for Data<M> {
+impl<M: ModelHandle> Drop for Data<M> {
     fn drop(&mut self) {
         // SAFETY: `ptr` came from `mj_makeData` and is freed exactly once.
         unsafe { sys::mj_deleteData(self.ptr.as_ptr()) }
     }
 }
 
-impl<M: Deref<Target = Model> + Clone> Clone for Data<M> {
+impl<M: ModelHandle + Clone> Clone for Data<M> {
     fn clone(&self) -> Self {
         // SAFETY: both data belong to the same model; `mj_copyData` with a
         // NULL destination allocates a new copy, or returns NULL when out of memory.
@@ -104,7 +121,7 @@ impl<M: Deref<Target = Model> + Clone> Clone for Data<M> {
     }
 }
 
-impl<M: Deref<Target = Model>> Data<M> {
+impl<M: ModelHandle> Data<M> {
     /// Fresh data at the model's reference configuration, with `mj_forward` run.
     ///
     /// # Errors
@@ -138,14 +155,6 @@ impl<M: Deref<Target = Model>> Data<M> {
     fn raw(&self) -> &sys::mjData {
         // SAFETY: `ptr` is valid for our lifetime.
         unsafe { self.ptr.as_ref() }
-    }
-
-    /// Copies the whole state of `other` (same model) into this data.
-    pub fn copy_from(&mut self, other: &Data<M>) {
-        debug_assert!(std::ptr::eq(self.model.as_ptr(), other.model.as_ptr()));
-        // SAFETY: both belong to the same model (sizes match); distinct
-        // allocations, since `self` is borrowed mutably and `other` shared.
-        unsafe { sys::mj_copyData(self.ptr.as_ptr(), self.model.as_ptr(), other.ptr.as_ptr()) };
     }
 
     /// Resets to the reference configuration and runs `mj_forward`.

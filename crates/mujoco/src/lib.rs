@@ -4,7 +4,7 @@
 //! - [`Model`] owns a compiled `mjModel`. It is immutable once built (edits
 //!   take `&mut self`), so one model is shared by many threads (`Arc<Model>`).
 //! - [`Data`] owns an `mjData` and holds its model through any
-//!   `Deref<Target = Model>` (`&Model`, `Arc<Model>`): one per thread.
+//!   [`ModelHandle`] (`&Model` or `Arc<Model>`): one per thread.
 //! - Loads are serialised behind one process-wide lock, because MuJoCo's
 //!   XML parser keeps global state.
 //! - MuJoCo's warnings (unstable simulation, full contact buffer, ...) become
@@ -22,7 +22,7 @@ mod egl;
 mod model;
 pub mod render;
 
-pub use data::{Contact, Data, SimError};
+pub use data::{Contact, Data, ModelHandle, SimError};
 pub use model::{LoadError, Model, ObjKind};
 pub use render::{Camera, Image, Marker, RenderError, RenderSettings, Renderer};
 

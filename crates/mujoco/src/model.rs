@@ -113,7 +113,17 @@ struct Vfs(Box<sys::mjVFS>);
 
 impl Vfs {
     fn new() -> Self {
-        let mut vfs: Box<sys::mjVFS> = Box::default();
+        let layout = std::alloc::Layout::new::<sys::mjVFS>();
+        // SAFETY: `mjVFS` is plain C data (counts, names, pointers), for
+        // which all-zero bytes are a valid value; allocated zeroed straight
+        // on the heap, since it is too large for a thread's stack.
+        let mut vfs = unsafe {
+            let raw = std::alloc::alloc_zeroed(layout).cast::<sys::mjVFS>();
+            if raw.is_null() {
+                std::alloc::handle_alloc_error(layout);
+            }
+            Box::from_raw(raw)
+        };
         // SAFETY: `vfs` points to writable memory of the right size.
         unsafe { sys::mj_defaultVFS(&mut *vfs) };
         Vfs(vfs)
@@ -122,6 +132,10 @@ impl Vfs {
     /// Adds a file under its base name (MuJoCo strips directories).
     fn add(&mut self, name: &str, contents: &[u8]) -> Result<(), LoadError> {
         let bad = || LoadError::BadName(name.to_string());
+        // MuJoCo would cut a longer name silently.
+        if name.len() >= sys::mjMAXVFSNAME as usize {
+            return Err(bad());
+        }
         let c_name = CString::new(name).map_err(|_| bad())?;
         // MuJoCo's XML reader wants the text NUL-terminated within the file size.
         let size = i32::try_from(contents.len() + 1).map_err(|_| bad())?;
@@ -414,5 +428,26 @@ impl Model {
         // SAFETY: MuJoCo allocates each model array with the length given by
         // the model's sizes, for the model's lifetime.
         unsafe { std::slice::from_raw_parts(ptr, len) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const WORLD: &str = "<mujoco><worldbody><geom size=\"1\"/></worldbody></mujoco>";
+
+    #[test]
+    fn a_file_name_too_long_for_the_virtual_file_system_is_refused() {
+        let fits = "a".repeat(sys::mjMAXVFSNAME as usize - 5) + ".xml";
+        assert!(Model::from_xml_str(WORLD, Path::new("/nonexistent"), &fits, &[]).is_ok());
+        let long = "a".repeat(sys::mjMAXVFSNAME as usize) + ".xml";
+        let Err(error) = Model::from_xml_str(WORLD, Path::new("/nonexistent"), &long, &[]) else {
+            panic!("a name MuJoCo would cut was taken");
+        };
+        assert!(
+            matches!(error, LoadError::BadName(ref n) if *n == long),
+            "{error}"
+        );
     }
 }

@@ -16,9 +16,8 @@
 //! `libEGL.so.1` is loaded at run time; the environment variable
 //! `BIPED_EGL_LIBRARY` names another file to load instead.
 
-use crate::{egl, sys, Data, Model};
+use crate::{egl, sys, Data, Model, ModelHandle};
 use std::marker::PhantomData;
-use std::ops::Deref;
 use std::sync::Mutex;
 
 /// The largest image side, in pixels, that a renderer accepts (well inside
@@ -256,7 +255,7 @@ impl Camera {
         }
     }
 
-    fn raw<M: Deref<Target = Model>>(&self, data: &Data<M>) -> Result<sys::mjvCamera, RenderError> {
+    fn raw<M: ModelHandle>(&self, data: &Data<M>) -> Result<sys::mjvCamera, RenderError> {
         let bad = |what: String| Err(RenderError::BadCamera(what));
         if !(self.distance > 0.0 && self.distance.is_finite()) {
             return bad(format!(
@@ -410,7 +409,7 @@ impl Marker {
 }
 
 /// An offscreen renderer for one model. See the [module documentation](self).
-pub struct Renderer<M: Deref<Target = Model>> {
+pub struct Renderer<M: ModelHandle> {
     model: M,
     width: u32,
     height: u32,
@@ -429,7 +428,7 @@ pub struct Renderer<M: Deref<Target = Model>> {
     _thread_bound: PhantomData<*const ()>,
 }
 
-impl<M: Deref<Target = Model>> Renderer<M> {
+impl<M: ModelHandle> Renderer<M> {
     /// A renderer of `width x height` RGB images of `model`'s scenes, with
     /// the default [`RenderSettings`].
     ///
@@ -582,7 +581,7 @@ impl<M: Deref<Target = Model>> Renderer<M> {
     /// # Errors
     /// [`RenderError::WrongModel`] for data of another model; a bad camera
     /// or marker, named; an OpenGL error.
-    pub fn render<D: Deref<Target = Model>>(
+    pub fn render<D: ModelHandle>(
         &mut self,
         data: &Data<D>,
         camera: &Camera,
@@ -597,7 +596,7 @@ impl<M: Deref<Target = Model>> Renderer<M> {
     ///
     /// # Errors
     /// As [`Renderer::render`].
-    pub fn render_into<D: Deref<Target = Model>>(
+    pub fn render_into<D: ModelHandle>(
         &mut self,
         data: &Data<D>,
         camera: &Camera,
@@ -719,7 +718,7 @@ impl<M: Deref<Target = Model>> Renderer<M> {
     }
 }
 
-impl<M: Deref<Target = Model>> Drop for Renderer<M> {
+impl<M: ModelHandle> Drop for Renderer<M> {
     fn drop(&mut self) {
         // MuJoCo's GL objects must be freed with their context current; if
         // that fails they are left to the context's destruction.
