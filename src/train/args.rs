@@ -1,0 +1,149 @@
+//! `biped train`'s flags and their layering over `--config` and the
+//! defaults.
+
+use anyhow::{Context, Result};
+use learner::config::{RewardKind, Scenario, TrainConfig};
+use learner::qfile::QFile;
+use std::path::PathBuf;
+
+/// Options of `biped train`: flags override `--config`, which overrides the defaults.
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    /// Output directory (created; refused if it holds another run unless --resume).
+    #[arg(long)]
+    pub(super) out: PathBuf,
+    /// TOML file with any parameters of config.toml (see README).
+    #[arg(long)]
+    pub(super) config: Option<PathBuf>,
+    /// Continue the run in --out from its checkpoints.
+    #[arg(long)]
+    pub(super) resume: bool,
+    /// Worker threads (default: every core). Results do not depend on it.
+    #[arg(long)]
+    pub(super) threads: Option<usize>,
+    /// Task: balance (one leg) or walk (the gait).
+    #[arg(long)]
+    pub(super) scenario: Option<String>,
+    /// Reward: discrete (eq. 3) or continuous (eq. 4).
+    #[arg(long)]
+    pub(super) reward: Option<String>,
+    /// Episodes per seed.
+    #[arg(long)]
+    pub(super) episodes: Option<usize>,
+    /// Actions per episode at most.
+    #[arg(long)]
+    pub(super) max_steps: Option<usize>,
+    /// Independent runs.
+    #[arg(long)]
+    pub(super) seeds: Option<usize>,
+    /// First seed.
+    #[arg(long)]
+    pub(super) first_seed: Option<u64>,
+    /// Learning rate, in (0, 1].
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) alpha: Option<f64>,
+    /// Discount, in [0, 1).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) gamma: Option<f64>,
+    /// Temperature T of eq. (5), in episodes (with `exploration = "logistic"`).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) temperature: Option<f64>,
+    /// The value every Q-table entry starts from (without --init-q).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) initial_q: Option<f64>,
+    /// Terrain: plain, seesaw, slope:DEG or an MJCF file.
+    #[arg(long)]
+    pub(super) terrain: Option<String>,
+    /// Walking: how far the hips lead the stance foot while the free foot
+    /// swings (m; the gait's `shift_m`). 0.01 makes the seesaw learnable.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) shift_m: Option<f64>,
+    /// Mass carried on the torso's back (kg): the paper's item is 0.2.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) payload_kg: Option<f64>,
+    /// Start every seed from this Q-table (qtables/seed-NNNN.json) instead of a table filled with --initial-q.
+    #[arg(long)]
+    pub(super) init_q: Option<PathBuf>,
+    /// Where to learn: the simulation, or the real robot (or `biped
+    /// emulate`) through --servo-port and --sensor-port, one seed, one
+    /// episode after another (see docs/HARDWARE.md).
+    #[arg(long, value_enum, default_value_t = BackendArg::Sim)]
+    pub(super) backend: BackendArg,
+    #[command(flatten)]
+    pub(super) link: crate::hardware_cli::LinkArgs,
+}
+
+impl TrainArgs {
+    /// The scenario's and reward's defaults, then the file, then the
+    /// flags; validated.
+    pub(super) fn resolve(&self) -> Result<TrainConfig> {
+        let file: toml::Table = match &self.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("reading {}", path.display()))?;
+                toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
+            }
+            None => toml::Table::new(),
+        };
+        let named = |flag: &Option<String>, key: &str| -> Option<String> {
+            flag.clone()
+                .or_else(|| file.get(key).and_then(|v| v.as_str()).map(String::from))
+        };
+        let scenario = named(&self.scenario, "scenario")
+            .map_or(Ok(Scenario::Balance), |s| s.parse::<Scenario>())
+            .map_err(anyhow::Error::msg)?;
+        let reward = named(&self.reward, "reward")
+            .map_or(Ok(RewardKind::Continuous), |s| s.parse::<RewardKind>())
+            .map_err(anyhow::Error::msg)?;
+        let mut merged = toml::Table::try_from(TrainConfig::defaults_for(scenario, reward))
+            .context("serialising the defaults")?;
+        overlay(&mut merged, file);
+        let source = self
+            .config
+            .as_ref()
+            .map_or("the defaults".to_string(), |p| p.display().to_string());
+        let mut config: TrainConfig = merged
+            .try_into()
+            .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+        config.scenario = scenario;
+        config.reward = reward;
+        macro_rules! set {
+            ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };
+        }
+        set!(episodes => config.episodes, max_steps => config.max_steps, seeds => config.seeds,
+             first_seed => config.first_seed, alpha => config.alpha, gamma => config.gamma,
+             temperature => config.temperature, initial_q => config.initial_q,
+             terrain => config.terrain, payload_kg => config.robot.payload_kg,
+             shift_m => config.gait.shift_m);
+        if let Some(path) = &self.init_q {
+            config.init_q = Some(path.clone());
+        }
+        config.validate()?;
+        if let Some(path) = &config.init_q {
+            // Refused before anything is written.
+            QFile::load(path, &config.encoder()).context("--init-q")?;
+        }
+        Ok(config)
+    }
+}
+
+/// Puts `over`'s keys into `base`, table into table.
+pub(super) fn overlay(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(inner)), toml::Value::Table(more)) => overlay(inner, more),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
+/// Where `biped eval` runs a table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(super) enum BackendArg {
+    /// The MuJoCo simulation.
+    Sim,
+    /// The Dynamixel servo bus and the foot-sensor link.
+    Hardware,
+}

@@ -1,0 +1,326 @@
+//! `biped train` and `biped eval`: the training pipeline over the learner
+//! crate. Seeds run in parallel; each checkpoints atomically and a run
+//! resumes from its checkpoints bit for bit.
+
+mod args;
+mod eval;
+mod outputs;
+mod run_dir;
+
+use args::BackendArg;
+pub use args::TrainArgs;
+pub use eval::{eval, evaluate, EvalArgs, Evaluation};
+use outputs::write_outputs;
+use run_dir::{Checkpoint, RunDir};
+
+use crate::commands::model_files;
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use learner::config::{Scenario, TrainConfig};
+use learner::episode::{EpisodeRecord, Policy};
+use learner::qfile::QFile;
+use learner::task::Task;
+use learner::train::{run_policy, train_seed, SeedRun};
+use rayon::prelude::*;
+use robot::{Robot, Terrain};
+use std::time::Instant;
+
+/// Episodes the summary's windows span (the paper's "last 100").
+const WINDOW: usize = 100;
+
+/// Falls a window may have for walking to count as stable: 2%.
+const STABLE_FALLS: usize = 2;
+
+/// Builds the scenario's robot and start states.
+fn scenario_for(config: &TrainConfig) -> Result<Task> {
+    let terrain: Terrain = config.terrain.parse().map_err(anyhow::Error::msg)?;
+    let robot = Robot::load(&model_files(), &terrain, config.robot.clone())?;
+    Ok(Task::new(config, &robot)?)
+}
+
+/// The episodes of the last window of a run of `episodes`.
+fn last_window(episodes: usize) -> std::ops::Range<usize> {
+    episodes.saturating_sub(WINDOW)..episodes
+}
+
+/// The random policy on the seed's last window of episodes (its start
+/// postures are those the learner met there); with `open_loop`, the
+/// walking gait without balance actions instead.
+fn baseline(
+    scenario: &Task,
+    config: &TrainConfig,
+    seed: u64,
+    open_loop: bool,
+) -> Result<Vec<EpisodeRecord>> {
+    let unused = learner::QTable::zeros(
+        scenario.encoder().state_count(),
+        robot::actions::ACTION_COUNT,
+    );
+    Ok(run_policy(
+        scenario,
+        &unused,
+        Policy::Random,
+        config,
+        seed,
+        last_window(config.episodes),
+        open_loop,
+    )?)
+}
+
+fn random_baseline(scenario: &Task, config: &TrainConfig, seed: u64) -> Result<Vec<EpisodeRecord>> {
+    baseline(scenario, config, seed, false)
+}
+
+/// The open-loop gait's episodes, for walking only.
+fn open_loop_baseline(
+    scenario: &Task,
+    config: &TrainConfig,
+    seed: u64,
+) -> Result<Option<Vec<EpisodeRecord>>> {
+    match scenario {
+        Task::Balance(_) => Ok(None),
+        Task::Walk(_) => baseline(scenario, config, seed, true).map(Some),
+    }
+}
+
+/// A seed's run before its first episode: every value `initial_q`, or the `init_q` table.
+fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Task) -> Result<SeedRun> {
+    let mut run = SeedRun::new(seed, scenario, config.initial_q);
+    if let Some(path) = &config.init_q {
+        run.table = QFile::load(path, &scenario.encoder())
+            .context("--init-q")?
+            .table();
+    }
+    Ok(run)
+}
+
+/// One seed: resume or start, learn with checkpoints, then the baseline.
+fn run_seed(
+    dir: &RunDir,
+    config: &TrainConfig,
+    scenario: Task,
+    seed: u64,
+    record_zmp: bool,
+    bar: &ProgressBar,
+) -> Result<(Checkpoint, usize)> {
+    let encoder = scenario.encoder();
+    let mut run = fresh_run(config, seed, &scenario)?;
+    let (mut random, mut open_loop, mut earlier_s) = (None, None, 0.0);
+    if let Some(checkpoint) = dir.load_checkpoint(seed, &scenario)? {
+        run.table = checkpoint.qtable.table();
+        run.records = checkpoint.records;
+        run.greedy = checkpoint.greedy;
+        random = checkpoint.random;
+        open_loop = checkpoint.open_loop;
+        earlier_s = checkpoint.seconds;
+    }
+    let started = Instant::now();
+    bar.inc(run.records.len() as u64 + random.as_ref().map_or(0, |r| r.len() as u64));
+    let mut actions = 0;
+    let checkpoint = |run: &SeedRun, random, open_loop| Checkpoint {
+        qtable: QFile::new(&run.table, &encoder, config, run.seed, run.records.len()),
+        records: run.records.clone(),
+        random,
+        open_loop,
+        greedy: run.greedy.clone(),
+        seconds: earlier_s + started.elapsed().as_secs_f64(),
+    };
+    train_seed(
+        &scenario,
+        config,
+        &mut run,
+        record_zmp,
+        |run| -> Result<()> {
+            bar.inc(1);
+            actions += run.records.last().map_or(0, |r| r.steps);
+            if run.records.len() % config.checkpoint_every == 0 {
+                dir.save_checkpoint(&checkpoint(run, None, None))?;
+            }
+            Ok(())
+        },
+    )?;
+    let random = match random {
+        Some(done) => done,
+        None => {
+            let records = random_baseline(&scenario, config, seed)?;
+            bar.inc(records.len() as u64);
+            actions += records.iter().map(|r| r.steps).sum::<usize>();
+            records
+        }
+    };
+    if open_loop.is_none() {
+        open_loop = open_loop_baseline(&scenario, config, seed)?;
+    }
+    let done = checkpoint(&run, Some(random), open_loop);
+    dir.save_checkpoint(&done)?;
+    done.qtable.save(&dir.qtable(seed))?;
+    Ok((done, actions))
+}
+
+/// `biped train --backend hardware`: one seed learning on the robot, an
+/// episode at a time, each checkpointed; a fall stops the run, to be
+/// resumed with `--resume` once the robot stands again.
+fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Result<()> {
+    if config.seeds != 1 {
+        bail!(
+            "--seeds {}: the robot learns one seed at a time; pass --seeds 1",
+            config.seeds
+        );
+    }
+    let seed = config.first_seed;
+    let task = scenario_for(config)?;
+    let encoder = task.encoder();
+    let mut run = fresh_run(config, seed, &task)?;
+    let mut earlier_s = 0.0;
+    if let Some(checkpoint) = dir.load_checkpoint(seed, &task)? {
+        run.table = checkpoint.qtable.table();
+        run.records = checkpoint.records;
+        earlier_s = checkpoint.seconds;
+    }
+    let mut robot = args.link.connect(config.robot.control_interval_s)?;
+    let started = Instant::now();
+    while run.records.len() < config.episodes {
+        let episode = run.records.len();
+        let policy = config.learning_policy(episode);
+        let record = task.run_on(
+            &mut robot,
+            &mut run.table,
+            policy,
+            config,
+            (seed, episode),
+            true,
+        )?;
+        let fell = record.fell;
+        run.records.push(record);
+        let qtable = QFile::new(&run.table, &encoder, config, seed, run.records.len());
+        dir.save_checkpoint(&Checkpoint {
+            qtable,
+            records: run.records.clone(),
+            random: None,
+            open_loop: None,
+            greedy: Vec::new(),
+            seconds: earlier_s + started.elapsed().as_secs_f64(),
+        })?;
+        eprintln!(
+            "episode {episode}: {} actions{}",
+            run.records[episode].steps,
+            if fell { ", fell" } else { "" }
+        );
+        if fell && run.records.len() < config.episodes {
+            bail!(
+                "the robot fell in episode {episode}: stand it up and continue with --resume (its table and episodes are saved in {})",
+                dir.0.display()
+            );
+        }
+    }
+    // The baseline runs in simulation, on the same start postures.
+    let random = random_baseline(&task, config, seed)?;
+    let done = Checkpoint {
+        qtable: QFile::new(&run.table, &encoder, config, seed, run.records.len()),
+        records: run.records,
+        random: Some(random),
+        open_loop: None,
+        greedy: Vec::new(),
+        seconds: earlier_s + started.elapsed().as_secs_f64(),
+    };
+    dir.save_checkpoint(&done)?;
+    done.qtable.save(&dir.qtable(seed))?;
+    let actions: usize = done.records.iter().map(|r| r.steps).sum();
+    let elapsed = started.elapsed().as_secs_f64();
+    write_outputs(
+        dir,
+        config,
+        &[done],
+        elapsed,
+        actions as f64 / elapsed.max(1e-9),
+    )?;
+    println!(
+        "learned {} episodes on the robot; results in {}",
+        config.episodes,
+        dir.0.display()
+    );
+    Ok(())
+}
+
+/// `biped train`.
+pub fn train(args: &TrainArgs) -> Result<()> {
+    let config = args.resolve()?;
+    if config.scenario == Scenario::Walk && config.terrain != "plain" && config.gait.shift_m == 0.0
+    {
+        eprintln!(
+            "note: walking on `{}` with no hip lead (--shift-m 0): on tilted ground the robot stands tilted with it, and the seesaw and 2.5-degree slopes were learned only with --shift-m 0.01 (README, walking section)",
+            config.terrain
+        );
+    }
+    let dir = RunDir(args.out.clone());
+    dir.prepare(&config, args.resume)?;
+    if args.backend == BackendArg::Hardware {
+        return train_on_hardware(args, &config, &dir);
+    }
+    let threads = match args.threads {
+        Some(0) => bail!("--threads 0: expected at least one thread"),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("starting the worker threads")?;
+    let per_seed = config.episodes + last_window(config.episodes).len();
+    let bar = ProgressBar::new((per_seed * config.seeds) as u64).with_style(
+        ProgressStyle::with_template(
+            "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes (eta {eta})",
+        )
+        .expect("a valid template"),
+    );
+    bar.set_message(format!("{} seeds", config.seeds));
+    let started = Instant::now();
+    // One model and one set of settled starts for the run, a copy for
+    // each seed (MuJoCo loads one model at a time, under a lock).
+    let task = scenario_for(&config)?;
+    let seeds: Vec<(u64, Task)> = config.seed_list().map(|s| (s, task.clone())).collect();
+    let results: Vec<(Checkpoint, usize)> = pool.install(|| {
+        seeds
+            .into_par_iter()
+            .map(|(seed, task)| {
+                run_seed(&dir, &config, task, seed, seed == config.first_seed, &bar)
+            })
+            .collect::<Result<_>>()
+    })?;
+    bar.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+    let actions: usize = results.iter().map(|(_, a)| a).sum();
+    let runs: Vec<Checkpoint> = results.into_iter().map(|(c, _)| c).collect();
+    write_outputs(
+        &dir,
+        &config,
+        &runs,
+        elapsed,
+        actions as f64 / elapsed.max(1e-9),
+    )?;
+    println!(
+        "trained {} seeds x {} episodes in {:.0} s ({:.0} actions/s); results in {}",
+        config.seeds,
+        config.episodes,
+        elapsed,
+        actions as f64 / elapsed.max(1e-9),
+        dir.0.display()
+    );
+    println!("  summary: {}", dir.file("summary.json").display());
+    for figure in figures(config.scenario) {
+        println!("  figure:  {}", dir.file(figure).display());
+    }
+    Ok(())
+}
+
+/// The PNG files `biped train` writes for a scenario.
+fn figures(scenario: Scenario) -> &'static [&'static str] {
+    match scenario {
+        Scenario::Balance => &[
+            "zmp_all_episodes.png",
+            "zmp_last_5_episodes.png",
+            "learning_curve.png",
+        ],
+        Scenario::Walk => &["learning_curve.png", "greedy_checks.png"],
+    }
+}

@@ -1,0 +1,165 @@
+//! A run's directory: its configuration, each seed's checkpoint and
+//! table, and the check that `--resume` meets the same parameters.
+
+use anyhow::{bail, Context, Result};
+use learner::config::TrainConfig;
+use learner::episode::EpisodeRecord;
+use learner::qfile::{write_atomic, QFile};
+use learner::task::Task;
+use learner::train::GreedyCheck;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::path::PathBuf;
+
+/// What a seed's checkpoint file holds.
+#[derive(Serialize, Deserialize)]
+pub(super) struct Checkpoint {
+    pub(super) qtable: QFile,
+    pub(super) records: Vec<EpisodeRecord>,
+    /// The random policy on the last window's episodes, once learning is done.
+    pub(super) random: Option<Vec<EpisodeRecord>>,
+    /// The walking gait without balance actions on the same episodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) open_loop: Option<Vec<EpisodeRecord>>,
+    /// Walking: the greedy checks so far.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub(super) greedy: Vec<GreedyCheck>,
+    /// Wall time spent on this seed (s), summed over every invocation
+    /// that learned or ran its baselines.
+    #[serde(default)]
+    pub(super) seconds: f64,
+}
+
+/// The files of a run directory.
+pub(super) struct RunDir(pub(super) PathBuf);
+
+impl RunDir {
+    pub(super) fn config(&self) -> PathBuf {
+        self.0.join("config.toml")
+    }
+    pub(super) fn checkpoint(&self, seed: u64) -> PathBuf {
+        self.0
+            .join("checkpoints")
+            .join(format!("seed-{seed:04}.json"))
+    }
+    pub(super) fn qtable(&self, seed: u64) -> PathBuf {
+        self.0.join("qtables").join(format!("seed-{seed:04}.json"))
+    }
+    pub(super) fn file(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+
+    /// Creates the directory for a new run, or checks that `--resume` meets
+    /// the same configuration.
+    pub(super) fn prepare(&self, config: &TrainConfig, resume: bool) -> Result<()> {
+        let stored = self.config();
+        if stored.exists() {
+            if !resume {
+                bail!(
+                    "{} holds a run already: pass --resume to continue it, or choose another --out",
+                    self.0.display()
+                );
+            }
+            let text = std::fs::read_to_string(&stored)
+                .with_context(|| format!("reading {}", stored.display()))?;
+            let before: TrainConfig =
+                toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", stored.display()))?;
+            if &before != config {
+                let differing = differing_fields(&before, config);
+                bail!(
+                    "{}: the run was started with other parameters ({}); resume it with the same ones, or choose another --out",
+                    stored.display(),
+                    differing.join(", ")
+                );
+            }
+        } else if !resume
+            && self.0.exists()
+            && std::fs::read_dir(&self.0)
+                .with_context(|| format!("reading {}", self.0.display()))?
+                .next()
+                .is_some()
+        {
+            bail!(
+                "{} exists and is not empty: choose another --out",
+                self.0.display()
+            );
+        }
+        for dir in ["checkpoints", "qtables"] {
+            std::fs::create_dir_all(self.0.join(dir))
+                .with_context(|| format!("creating {}", self.0.join(dir).display()))?;
+        }
+        let text = toml::to_string(config).context("serialising the configuration")?;
+        write_atomic(&stored, text.as_bytes())
+            .with_context(|| format!("writing {}", stored.display()))
+    }
+
+    pub(super) fn load_checkpoint(&self, seed: u64, scenario: &Task) -> Result<Option<Checkpoint>> {
+        let path = self.checkpoint(seed);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {name}"))?;
+        let mut value: Value = serde_json::from_str(&text).with_context(|| {
+            format!("{name}: not a complete checkpoint (truncated or corrupt?)")
+        })?;
+        let table = value
+            .get_mut("qtable")
+            .map(Value::take)
+            .with_context(|| format!("{name}: no `qtable`"))?;
+        let qtable = QFile::parse(&table.to_string(), &name, &scenario.encoder())?;
+        let records = serde_json::from_value(value["records"].take());
+        let random = serde_json::from_value(value["random"].take());
+        let open_loop = serde_json::from_value(value["open_loop"].take());
+        let greedy = match value["greedy"].take() {
+            Value::Null => Ok(Vec::new()),
+            checks => serde_json::from_value(checks),
+        };
+        let seconds = value["seconds"].as_f64().unwrap_or(0.0);
+        let (Ok(records), Ok(random), Ok(open_loop), Ok(greedy)) =
+            (records, random, open_loop, greedy)
+        else {
+            bail!("{name}: not a complete checkpoint (its episodes are unreadable)");
+        };
+        Ok(Some(Checkpoint {
+            qtable,
+            records,
+            random,
+            open_loop,
+            greedy,
+            seconds,
+        }))
+    }
+
+    pub(super) fn save_checkpoint(&self, checkpoint: &Checkpoint) -> Result<()> {
+        let path = self.checkpoint(checkpoint.qtable.seed);
+        let text = serde_json::to_string(checkpoint)?;
+        write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
+    }
+}
+
+pub(super) fn differing_fields(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
+    let (a, b) = (
+        serde_json::to_value(a).unwrap_or_default(),
+        serde_json::to_value(b).unwrap_or_default(),
+    );
+    let mut fields = Vec::new();
+    pub(super) fn walk(prefix: &str, a: &Value, b: &Value, out: &mut Vec<String>) {
+        match (a, b) {
+            (Value::Object(x), Value::Object(y)) => {
+                for (key, value) in x {
+                    let name = if prefix.is_empty() {
+                        key.clone()
+                    } else {
+                        format!("{prefix}.{key}")
+                    };
+                    walk(&name, value, y.get(key).unwrap_or(&Value::Null), out);
+                }
+            }
+            _ if a != b => out.push(format!("{prefix}: {a} then, {b} now")),
+            _ => {}
+        }
+    }
+    walk("", &a, &b, &mut fields);
+    fields
+}
