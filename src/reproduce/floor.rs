@@ -1,0 +1,150 @@
+//! The exploration floor: a table that walks, walked under the paper's
+//! exploration rates.
+
+use super::{shift_for, EvalCli, Figure, ReproduceArgs};
+use crate::summary::{self};
+use crate::verdicts::FloorWalk;
+use crate::{plots, train};
+use anyhow::{Context, Result};
+use clap::Parser;
+use learner::qfile::write_atomic;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// The labels of the exploration floor's two rates the verdicts read (as
+/// [`paper_exploration_rates`] names them).
+pub(super) const DISCRETE_RATE: &str = "discrete reward";
+pub(super) const LATE_RATE: &str = "eq. 5, episode 2200";
+
+/// The exploration rates the paper's walking runs learn under: the
+/// discrete reward's constant epsilon, and eq. (5)'s late in a continuous
+/// run, when the paper's runs are stable; then one below them all.
+pub(super) fn paper_exploration_rates() -> Vec<(f64, String)> {
+    use learner::config::{RewardKind, Scenario, TrainConfig};
+    let schedule = |reward| TrainConfig::defaults_for(Scenario::Walk, reward).schedule();
+    let (discrete, continuous) = (
+        schedule(RewardKind::Discrete),
+        schedule(RewardKind::Continuous),
+    );
+    let mut rates = vec![(discrete.epsilon(0), DISCRETE_RATE.to_string())];
+    for episode in [2200, 2600, 3000] {
+        rates.push((
+            continuous.epsilon(episode),
+            format!("eq. 5, episode {episode}"),
+        ));
+    }
+    rates.push((0.001, "0.001".into()));
+    rates
+}
+
+/// `exploration-floor.json`: a table's walks under each exploration rate.
+#[derive(Serialize, Deserialize)]
+pub(super) struct ExplorationFloor {
+    /// The table walked.
+    pub(super) table: PathBuf,
+    /// Walks per rate.
+    pub(super) episodes: usize,
+    /// One entry per rate.
+    pub(super) walks: Vec<FloorWalk>,
+}
+
+/// The exploration floor: Qp of the fast trainings (a table that walks the
+/// plain stably) walked with the paper's exploration rates mixed in. A
+/// training cannot fall less often than its own greedy walk does under the
+/// random actions it takes, so this is the lowest fall rate the paper's
+/// schedules allow. Kept in `exploration-floor.json` and reused.
+pub(super) fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloor, Figure)> {
+    let file = args.out.join("exploration-floor.json");
+    let episodes = args.episodes(100);
+    let table = args.qp_fast();
+    let kept = if file.exists() {
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("reading {}", file.display()))?;
+        let floor: ExplorationFloor = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not an exploration floor", file.display()))?;
+        Some(floor).filter(|f| f.episodes == episodes)
+    } else {
+        None
+    };
+    let floor = match kept {
+        Some(floor) => floor,
+        None => {
+            eprintln!("reproduce: the exploration floor ({episodes} walks per rate)");
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(args.threads.unwrap_or(0))
+                .build()?;
+            let rates = paper_exploration_rates();
+            let walks: Vec<FloorWalk> = pool.install(|| {
+                use rayon::prelude::*;
+                rates
+                    .par_iter()
+                    .map(|(epsilon, label)| -> Result<FloorWalk> {
+                        let argv = [
+                            "eval",
+                            "--q",
+                            table.to_str().context("a UTF-8 path")?,
+                            "--terrain",
+                            "plain",
+                            "--shift-m",
+                            shift_for("plain"),
+                            "--episodes",
+                            &episodes.to_string(),
+                            "--epsilon",
+                            &epsilon.to_string(),
+                            "--json",
+                        ];
+                        let cli =
+                            EvalCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
+                        let walks = train::evaluate(&cli.args)?.episodes;
+                        let falls = walks.iter().filter(|w| w.fell).count();
+                        Ok(FloorWalk {
+                            epsilon: *epsilon,
+                            label: label.clone(),
+                            falls,
+                            falls_percent: 100.0 * falls as f64 / episodes as f64,
+                            distance_m: summary::mean(
+                                walks.iter().filter_map(|w| w.walk).map(|w| w.distance_m),
+                            )
+                            .unwrap_or(0.0),
+                        })
+                    })
+                    .collect::<Result<_>>()
+            })?;
+            let floor = ExplorationFloor {
+                table,
+                episodes,
+                walks,
+            };
+            write_atomic(&file, serde_json::to_string_pretty(&floor)?.as_bytes())?;
+            floor
+        }
+    };
+    let points: Vec<plots::FloorPoint> = floor
+        .walks
+        .iter()
+        .map(|w| plots::FloorPoint {
+            epsilon: w.epsilon,
+            falls_percent: w.falls_percent,
+            label: w.label.clone(),
+        })
+        .collect();
+    plots::exploration_floor(
+        &args.out.join("exploration-floor.png"),
+        &format!("Qp (fast exploration) on the plain, epsilon-greedy: {episodes} walks per rate"),
+        &points,
+    )?;
+    let reading = floor
+        .walks
+        .iter()
+        .map(|w| format!("{:.0}% at {}", w.falls_percent, w.label))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let figure = Figure {
+        number: "- (exploration floor)",
+        file: "exploration-floor.png".into(),
+        reading: format!(
+            "the fast Qp walked on the plain with random actions mixed in falls in {reading}; the comparison's row says whether that table walks greedily at all"
+        ),
+    };
+    Ok((floor, figure))
+}

@@ -1,0 +1,384 @@
+//! `biped reproduce`: every simulation experiment of the reference paper,
+//! each a `biped train` or `biped eval` run under one directory, and a
+//! report that sets our numbers beside the paper's.
+//!
+//! Runs already finished in the directory are reused and interrupted ones
+//! resumed (each training runs with `--resume`), so the command can be
+//! stopped and started again at any point.
+
+mod floor;
+mod report;
+
+use floor::exploration_floor;
+use report::{comparison, headline, machine, report_text, training_figures, Row};
+
+use crate::commands::model_files;
+use crate::summary::RunSummary;
+use crate::{plots, render, train};
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use learner::qfile::write_atomic;
+use robot::{Robot, RobotConfig, Terrain};
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Options of `biped reproduce`.
+#[derive(clap::Args)]
+pub struct ReproduceArgs {
+    /// Directory of the runs and the report (created, or resumed).
+    #[arg(long)]
+    out: PathBuf,
+    /// Seeds per training (the paper's 20 cases).
+    #[arg(long, default_value_t = 20)]
+    seeds: usize,
+    /// Scale of every run's episode count (1: the paper's 1000 and 3000).
+    #[arg(long, default_value_t = 1.0)]
+    episodes_scale: f64,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Actions in each clip of Qp walking on the plain and the seesaw
+    /// (MP4, 640 x 480); 0 films none.
+    #[arg(long, default_value_t = 24)]
+    clip_actions: usize,
+}
+
+#[derive(Parser)]
+struct TrainCli {
+    #[command(flatten)]
+    args: train::TrainArgs,
+}
+
+#[derive(Parser)]
+struct EvalCli {
+    #[command(flatten)]
+    args: train::EvalArgs,
+}
+
+/// Episodes, learning rate, eq. (5)'s temperature and the tables' initial
+/// value of the trainings that depart from the paper's parameters (the
+/// `-fast` ones).
+const FAST_EPISODES: usize = 600;
+const FAST_ALPHA: &str = "0.3";
+const FAST_TEMPERATURE: &str = "40";
+const FAST_INITIAL_Q: &str = "-2";
+
+/// The seesaw's gait: the hips lead the stance foot by 1 cm while the free
+/// foot swings. On the board's uphill half the robot stands tilted back
+/// with it, its ZMP about 9 mm further back than on the plain, and with the
+/// plain's gait (no lead) no seed learned the board (see the README).
+const SEESAW_SHIFT_M: &str = "0.01";
+
+/// The gait's hip lead each terrain is walked with, whichever table walks it.
+fn shift_for(terrain: &str) -> &'static str {
+    if terrain == "seesaw" {
+        SEESAW_SHIFT_M
+    } else {
+        "0"
+    }
+}
+
+/// One training of the reproduction: its directory name and flags.
+struct Training {
+    name: &'static str,
+    flags: Vec<String>,
+}
+
+/// A figure of the report: the paper's number, the file, what it shows.
+struct Figure {
+    pub(super) number: &'static str,
+    pub(super) file: String,
+    pub(super) reading: String,
+}
+
+impl ReproduceArgs {
+    fn episodes(&self, paper: usize) -> usize {
+        ((paper as f64 * self.episodes_scale).round() as usize).max(1)
+    }
+
+    fn trainings(&self) -> Vec<Training> {
+        let (balance, walk) = (self.episodes(1000), self.episodes(3000));
+        let common = |episodes: usize, extra: &[&str]| -> Vec<String> {
+            let mut flags: Vec<String> = [
+                "--episodes",
+                &episodes.to_string(),
+                "--seeds",
+                &self.seeds.to_string(),
+            ]
+            .iter()
+            .chain(extra)
+            .map(|s| s.to_string())
+            .collect();
+            if let Some(threads) = self.threads {
+                flags.extend(["--threads".into(), threads.to_string()]);
+            }
+            flags
+        };
+        let qp = self.qp().display().to_string();
+        let balancing = |extra: &[&str]| {
+            let flags = [
+                &["--scenario", "balance", "--reward", "continuous"][..],
+                extra,
+            ]
+            .concat();
+            common(balance, &flags)
+        };
+        // Each terrain with its own gait.
+        let walking_for = |episodes: usize, reward: &str, terrain: &str, extra: &[&str]| {
+            let flags = [
+                &[
+                    "--scenario",
+                    "walk",
+                    "--reward",
+                    reward,
+                    "--terrain",
+                    terrain,
+                    "--shift-m",
+                    shift_for(terrain),
+                ][..],
+                extra,
+            ]
+            .concat();
+            common(episodes, &flags)
+        };
+        let walking =
+            |reward: &str, terrain: &str, extra: &[&str]| walking_for(walk, reward, terrain, extra);
+        // Not the paper's: exploration all but gone by episode 300, a
+        // gentler learning rate, and untried actions valued below the ones
+        // seen to walk, which make the plain stable.
+        let fast = |terrain: &str, extra: &[&str]| {
+            let schedule = [
+                "--alpha",
+                FAST_ALPHA,
+                "--temperature",
+                FAST_TEMPERATURE,
+                "--initial-q",
+                FAST_INITIAL_Q,
+            ];
+            let flags = [&schedule[..], extra].concat();
+            walking_for(self.episodes(FAST_EPISODES), "continuous", terrain, &flags)
+        };
+        let qp_fast = self.qp_fast().display().to_string();
+        let training = |name, flags| Training { name, flags };
+        vec![
+            training("balance", balancing(&[])),
+            training("balance-payload", balancing(&["--payload-kg", "0.2"])),
+            training("plain-discrete", walking("discrete", "plain", &[])),
+            training("plain-continuous", walking("continuous", "plain", &[])),
+            training("seesaw-discrete", walking("discrete", "seesaw", &[])),
+            training("seesaw-continuous", walking("continuous", "seesaw", &[])),
+            training(
+                "seesaw-from-qp",
+                walking("continuous", "seesaw", &["--init-q", &qp]),
+            ),
+            training("plain-continuous-fast", fast("plain", &[])),
+            training("seesaw-continuous-fast", fast("seesaw", &[])),
+            training(
+                "seesaw-from-qp-fast",
+                fast("seesaw", &["--init-q", &qp_fast]),
+            ),
+        ]
+    }
+
+    /// Qp: the first seed's table learned on the plain (continuous reward).
+    fn qp(&self) -> PathBuf {
+        self.out.join("plain-continuous/qtables/seed-0000.json")
+    }
+
+    /// Qp': Qp after learning on the seesaw.
+    fn qp_prime(&self) -> PathBuf {
+        self.out.join("seesaw-from-qp/qtables/seed-0000.json")
+    }
+
+    /// Qs: the first seed's table learned on the seesaw from scratch.
+    fn qs(&self) -> PathBuf {
+        self.out.join("seesaw-continuous/qtables/seed-0000.json")
+    }
+
+    /// Qs of the fast trainings.
+    fn qs_fast(&self) -> PathBuf {
+        self.out
+            .join("seesaw-continuous-fast/qtables/seed-0000.json")
+    }
+
+    /// Qp of the fast trainings.
+    fn qp_fast(&self) -> PathBuf {
+        self.out
+            .join("plain-continuous-fast/qtables/seed-0000.json")
+    }
+
+    /// Qp' of the fast trainings.
+    fn qp_prime_fast(&self) -> PathBuf {
+        self.out.join("seesaw-from-qp-fast/qtables/seed-0000.json")
+    }
+}
+
+/// `biped reproduce`.
+pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
+    if !(args.episodes_scale > 0.0 && args.episodes_scale <= 1.0) {
+        bail!(
+            "--episodes-scale {}: expected a factor in (0, 1]",
+            args.episodes_scale
+        );
+    }
+    if args.seeds == 0 {
+        bail!("--seeds 0: expected at least one seed");
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let started = Instant::now();
+    let mut figures = vec![calibration(&args.out)?];
+    let mut runs = Runs::new();
+    for training in args.trainings() {
+        let dir = args.out.join(training.name);
+        let state = if dir.join("summary.json").exists() {
+            "finished: reusing it"
+        } else if dir.exists() {
+            "interrupted: resuming it"
+        } else {
+            "starting"
+        };
+        eprintln!(
+            "reproduce: {} ({}): {state}",
+            training.name,
+            training.flags.join(" ")
+        );
+        let argv = [
+            "train",
+            "--resume",
+            "--out",
+            dir.to_str().context("a UTF-8 --out")?,
+        ]
+        .into_iter()
+        .map(String::from)
+        .chain(training.flags);
+        let cli = TrainCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
+        train::train(&cli.args)?;
+        runs.insert(training.name, RunSummary::read(&dir.join("summary.json"))?);
+    }
+    let walks = [
+        ("qp-plain", args.qp(), "plain"),
+        ("qp-seesaw", args.qp(), "seesaw"),
+        ("qp-prime-plain", args.qp_prime(), "plain"),
+        ("qs-seesaw", args.qs(), "seesaw"),
+        ("qp-fast-plain", args.qp_fast(), "plain"),
+        ("qp-fast-seesaw", args.qp_fast(), "seesaw"),
+        ("qp-prime-fast-plain", args.qp_prime_fast(), "plain"),
+        ("qs-fast-seesaw", args.qs_fast(), "seesaw"),
+    ];
+    let mut evals = Walks::new();
+    for (name, table, terrain) in walks {
+        let argv = [
+            "eval",
+            "--q",
+            table.to_str().context("a UTF-8 path")?,
+            "--terrain",
+            terrain,
+            "--shift-m",
+            shift_for(terrain),
+            "--steps",
+            "300",
+            "--json",
+        ];
+        let cli = EvalCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
+        evals.insert(name, train::evaluate(&cli.args)?);
+    }
+    let (floor, floor_figure) = exploration_floor(args)?;
+    figures.extend(training_figures(&runs));
+    figures.push(floor_figure);
+    let clips = clips(args)?;
+    let elapsed = started.elapsed().as_secs_f64();
+    let rows = comparison(&runs, &evals, &floor, args)?;
+    // Each training's own time, summed over its seeds and over every
+    // invocation that worked on it (a reused run takes none now).
+    let training_s: f64 = runs.values().map(|s| s.seed_seconds_total).sum();
+    let report = report_text(args, &figures, &clips, &rows, elapsed, training_s);
+    write_atomic(&args.out.join("report.md"), report.as_bytes())?;
+    let mut walks_json: serde_json::Map<String, Value> = evals
+        .iter()
+        .map(|(name, e)| (name.to_string(), e.json.clone()))
+        .collect();
+    walks_json.insert("exploration-floor".into(), serde_json::to_value(&floor)?);
+    let summary = json!({
+        "seeds": args.seeds,
+        "episodes_scale": args.episodes_scale,
+        "elapsed_s": elapsed,
+        "training_seed_seconds": training_s,
+        "machine": machine(),
+        "headline": headline(&rows),
+        "comparison": rows.iter().map(Row::to_json).collect::<Vec<_>>(),
+        "runs": runs,
+        "walks": walks_json,
+    });
+    write_atomic(
+        &args.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    println!(
+        "reproduced in {:.0} s: {}\n  {}",
+        elapsed,
+        args.out.join("report.md").display(),
+        headline(&rows)
+    );
+    Ok(())
+}
+
+/// The trainings' summaries, by run name.
+type Runs = BTreeMap<&'static str, RunSummary>;
+
+/// The tables' walks, by name.
+type Walks = BTreeMap<&'static str, train::Evaluation>;
+
+/// Clips of Qp walking greedily on the plain and the seesaw (Figure 24 as
+/// video), each terrain with its own gait; a clip already in the directory
+/// is kept.
+fn clips(args: &ReproduceArgs) -> Result<Vec<String>> {
+    if args.clip_actions == 0 {
+        return Ok(Vec::new());
+    }
+    let qp = learner::qfile::QFile::load_any(&args.qp())?;
+    let mut names = Vec::new();
+    for terrain in ["plain", "seesaw"] {
+        let mut file = qp.clone();
+        file.config.gait.shift_m = shift_for(terrain).parse()?;
+        let name = format!("qp-{terrain}.mp4");
+        let out = args.out.join(&name);
+        if !out.exists() {
+            eprintln!("reproduce: filming {name}");
+            let terrain: Terrain = terrain.parse().map_err(anyhow::Error::msg)?;
+            let robot = Robot::load(&model_files(), &terrain, file.config.robot.clone())?;
+            let options = render::RecordOptions {
+                progress: false,
+                ..render::RecordOptions::default()
+            };
+            render::replay_walk(&file, robot, args.clip_actions, &out, &options)?;
+        }
+        names.push(name);
+    }
+    Ok(names)
+}
+
+/// Figure 6: the 24 actions' ZMP shifts.
+fn calibration(out: &Path) -> Result<Figure> {
+    let file = "fig06_actions.png";
+    let robot = Robot::load(&model_files(), &Terrain::Plain, RobotConfig::default())?;
+    let shifts = robot::actions::calibrate(&robot)?;
+    plots::action_shifts(&out.join(file), &shifts)?;
+    let worst = shifts
+        .iter()
+        .map(|s| s.direction_error_deg())
+        .fold(0.0, f64::max);
+    let (least, most) = shifts.iter().fold((f64::MAX, 0.0f64), |(lo, hi), s| {
+        let d = s.distance() * 1e3;
+        (lo.min(d), hi.max(d))
+    });
+    Ok(Figure {
+        number: "6",
+        file: file.into(),
+        reading: format!(
+            "every action moves the ZMP within {worst:.1} degrees of its direction, by {least:.0} to {most:.0} mm"
+        ),
+    })
+}
