@@ -1,12 +1,11 @@
 //! One episode: an action per control interval, learning as it goes, until
 //! a fall, the step limit or the end of the course; and the metrics the paper's figures are read by.
 
-use crate::walk::WalkRecord;
+pub use crate::record::{EpisodeRecord, Metrics, WalkRecord};
 use crate::{epsilon_greedy, IdealRegion, QTable, Reward, FALL_REWARD};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use robot::Zmp;
-use serde::{Deserialize, Serialize};
 
 /// What the controller sees after each action.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,41 +95,6 @@ pub enum Policy {
     Random,
 }
 
-/// What happened in one episode.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct EpisodeRecord {
-    /// Index of the start posture.
-    pub start: usize,
-    /// Actions taken.
-    pub steps: usize,
-    /// Whether it ended in a fall.
-    pub fell: bool,
-    /// Sum of the rewards.
-    #[serde(rename = "return")]
-    pub total_reward: f64,
-    /// Actions until the ZMP first lay in the ideal region (`None`: never).
-    pub steps_to_center: Option<usize>,
-    /// Observations in the ideal region after the first one.
-    pub steps_in_center_after: usize,
-    /// The ZMP before the first action and after each (empty unless recorded).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub zmp: Vec<Zmp>,
-    /// The walking measures, in a walking task.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub walk: Option<WalkRecord>,
-}
-
-impl EpisodeRecord {
-    /// The fraction of the steps left after first reaching the ideal region
-    /// (up to the episode's limit; steps lost to a fall count as outside)
-    /// spent in it; `None` when it was never reached or reached at the end.
-    pub fn stay_fraction(&self, max_steps: usize) -> Option<f64> {
-        let reached = self.steps_to_center?;
-        let left = max_steps.checked_sub(reached).filter(|&n| n > 0)?;
-        Some(self.steps_in_center_after as f64 / left as f64)
-    }
-}
-
 /// Runs one episode of at most `max_steps` actions from `env`'s present
 /// state; `rng` draws the random actions. With `record_zmp` the record keeps
 /// every ZMP the controller saw.
@@ -211,56 +175,4 @@ pub fn run_episode<E: Environment + ?Sized>(
     }
     record.walk = env.walk_record();
     Ok(record)
-}
-
-/// The paper's measures over a window of episodes.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Metrics {
-    /// Episodes in the window.
-    pub episodes: usize,
-    /// Episodes that ended in a fall.
-    pub falls: usize,
-    /// Mean actions until the ZMP first entered the ideal region, counting
-    /// `max_steps` for an episode that never did.
-    pub steps_to_center: f64,
-    /// Mean over every episode of the window of the share of the steps
-    /// left after first reaching the ideal region that were spent in it
-    /// ([`EpisodeRecord::stay_fraction`]): an episode that never reached
-    /// it counts 0, one that reached it with its last action 1.
-    pub stay_fraction: f64,
-    /// Mean [`EpisodeRecord::stay_fraction`] over only the episodes that
-    /// reached the region with actions to spare (`None` if none did).
-    pub stay_fraction_reached: Option<f64>,
-    /// Mean return.
-    pub mean_return: f64,
-}
-
-impl Metrics {
-    /// The measures of `records`, episodes of at most `max_steps` actions.
-    pub fn of(records: &[EpisodeRecord], max_steps: usize) -> Metrics {
-        let n = records.len().max(1) as f64;
-        let stays: Vec<f64> = records
-            .iter()
-            .filter_map(|r| r.stay_fraction(max_steps))
-            .collect();
-        let stay_or_zero = |r: &EpisodeRecord| match (r.steps_to_center, r.stay_fraction(max_steps))
-        {
-            (None, _) => 0.0,
-            (Some(_), Some(stay)) => stay,
-            (Some(_), None) => 1.0,
-        };
-        Metrics {
-            episodes: records.len(),
-            falls: records.iter().filter(|r| r.fell).count(),
-            steps_to_center: records
-                .iter()
-                .map(|r| r.steps_to_center.unwrap_or(max_steps) as f64)
-                .sum::<f64>()
-                / n,
-            stay_fraction: records.iter().map(stay_or_zero).sum::<f64>() / n,
-            stay_fraction_reached: (!stays.is_empty())
-                .then(|| stays.iter().sum::<f64>() / stays.len() as f64),
-            mean_return: records.iter().map(|r| r.total_reward).sum::<f64>() / n,
-        }
-    }
 }

@@ -23,6 +23,7 @@ pub mod balance;
 pub mod config;
 pub mod episode;
 pub mod qfile;
+pub mod record;
 pub mod task;
 pub mod train;
 pub mod walk;

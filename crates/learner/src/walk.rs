@@ -23,6 +23,7 @@
 //! shift before the gait goes on.
 
 use crate::episode::{Environment, Observation};
+pub use crate::record::WalkRecord;
 use crate::{IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION, TRANSITION_S};
 use bioloid::Backend;
 use robot::actions::{self, ActionAngles, JointAction, ACTION_COUNT};
@@ -30,45 +31,6 @@ use robot::gait::{Gait, Phase};
 use robot::posture::Posture;
 use robot::{Robot, RobotError};
 use serde::{Deserialize, Serialize};
-
-/// What a walking episode achieved, beside the balance measures.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct WalkRecord {
-    /// Forward displacement of the torso (m).
-    pub distance_m: f64,
-    /// Gait cycles completed (weight transfers onto the right foot, phase 7).
-    pub cycles: usize,
-    /// Simulated time the episode took (s).
-    pub seconds: f64,
-    /// Largest tilt of the seesaw board (degrees; 0 without one).
-    pub max_board_tilt_deg: f64,
-    /// Whether the walk reached the scene's finish line (the seesaw
-    /// board's far end), which ends an episode without a fall.
-    #[serde(default)]
-    pub finished: bool,
-    /// How far the seesaw board swung from where it rested at the
-    /// episode's start (degrees, the largest change; 0 without one). The
-    /// board starts on its stop under a robot standing before the pivot,
-    /// so only a walk that carries the robot past the pivot swings it.
-    #[serde(default)]
-    pub board_swing_deg: f64,
-    /// Whether the torso passed over the seesaw's pivot along x (never
-    /// without a seesaw).
-    #[serde(default)]
-    pub crossed_pivot: bool,
-}
-
-impl WalkRecord {
-    /// Whether the `steps` actions this record took walked: a gait cycle
-    /// per 8 actions at least (at most 2 actions per learned phase on
-    /// average, so standing in a phase does not count), each cycle
-    /// advancing half a step of `step_m` at least (a cycle is two steps, so
-    /// walking in place, the feet stepping without moving on, does not
-    /// count either).
-    pub fn walks(&self, steps: usize, step_m: f64) -> bool {
-        self.cycles * 8 >= steps && self.distance_m >= self.cycles as f64 * step_m / 2.0
-    }
-}
 
 /// The scenario: the robot at rest in phase 2 of the first cycle, built
 /// once and cloned per episode.
