@@ -47,13 +47,12 @@ pub(super) fn sole_markers(
     zmp: Option<&Zmp>,
     ideal: &IdealRegion,
 ) -> Vec<Marker> {
-    let (origin, rot) = robot.sole_frame(foot);
+    let (origin, sole) = robot.sole_frame(foot);
     // A point (forward, right, up) of the sole frame in the world.
     let at = |forward: f64, right: f64, up: f64| {
-        [0, 1, 2].map(|k| {
-            origin[k] + forward * rot[3 * k] - right * rot[3 * k + 1] + up * rot[3 * k + 2]
-        })
+        (origin + sole * nalgebra::Vector3::new(forward, -right, up)).into()
     };
+    let rot: [f64; 9] = std::array::from_fn(|i| sole.matrix()[(i / 3, i % 3)]);
     let mut markers = vec![Marker::cuboid(
         at(ideal.center.forward, ideal.center.right, 0.0008),
         rot,

@@ -443,7 +443,7 @@ impl EmulatorHandle {
             zmp_right: s.robot.zmp(Foot::Right),
             zmp_left: s.robot.zmp(Foot::Left),
             fallen: s.robot.fallen(),
-            torso_position_m: s.robot.torso_position(),
+            torso_position_m: s.robot.torso_position().into(),
             goal,
             joint_angles: s.robot.joint_angles(),
             torque_enabled,

@@ -5,6 +5,7 @@ use crate::{
     median, zmp_from_forces, Foot, ModelFiles, Terrain, Zmp, FORCE_SENSORS, MIN_FOOT_FORCE_N,
 };
 use mujoco::{Data, LoadError, Model, ObjKind, SimError};
+use nalgebra::{Matrix3, Point3, Quaternion, Rotation3, UnitQuaternion};
 use std::sync::Arc;
 
 /// Why the robot could not be built or simulated.
@@ -378,11 +379,11 @@ impl Robot {
         out
     }
 
-    /// The world pose of the start site.
-    fn start_position(&self) -> [f64; 3] {
+    /// The world position of the start site.
+    fn start_position(&self) -> Point3<f64> {
         self.layout
             .start_site
-            .map_or([0.0; 3], |s| self.data.site_xpos(s))
+            .map_or(Point3::origin(), |s| self.data.site_xpos(s).into())
     }
 
     /// Sets the joints to `posture` and the root so that the sole(s) rest on
@@ -398,33 +399,29 @@ impl Robot {
         self.data.forward();
         // Where the reference point and its frame are with the root at the
         // origin, unrotated.
+        let site_pose = |site: usize| site_pose(&self.data, site);
         let (anchor, anchor_rot) = match stance {
-            Some(foot) => {
-                let site = layout.sole_site[foot_index(foot)];
-                (self.data.site_xpos(site), self.data.site_xmat(site))
-            }
+            Some(foot) => site_pose(layout.sole_site[foot_index(foot)]),
             None => {
-                let soles = layout.sole_site.map(|s| self.data.site_xpos(s));
-                (
-                    [0, 1, 2].map(|k| 0.5 * (soles[0][k] + soles[1][k])),
-                    IDENTITY,
-                )
+                let [r, l] = layout
+                    .sole_site
+                    .map(|s| Point3::from(self.data.site_xpos(s)));
+                (nalgebra::center(&r, &l), Rotation3::identity())
             }
         };
-        let (start, start_rot) = match layout.start_site {
-            Some(s) => (self.data.site_xpos(s), self.data.site_xmat(s)),
-            None => ([0.0; 3], IDENTITY),
-        };
-        // Root rotation R = start_rot * anchor_rot^T puts the anchor frame on
-        // the start frame; root position = start - R * anchor, lifted 0.1 mm
-        // along the start's normal so nothing starts in penetration.
-        let rot = mat_mul(&start_rot, &transpose(&anchor_rot));
-        let lifted = [0, 1, 2].map(|k| start[k] + 1e-4 * start_rot[3 * k + 2]);
+        let (start, start_rot) = layout
+            .start_site
+            .map_or((Point3::origin(), Rotation3::identity()), site_pose);
+        // The root rotation that puts the anchor frame on the start frame,
+        // and the root position that puts the anchor on the start, lifted
+        // 0.1 mm along the start's normal so nothing starts in penetration.
+        let rot = start_rot * anchor_rot.inverse();
+        let lifted = start + 1e-4 * start_rot.matrix().column(2);
+        let position = lifted - rot * anchor.coords;
+        let quat = quaternion_of(&rot);
         let q = self.data.qpos_mut();
-        for k in 0..3 {
-            q[root + k] = lifted[k] - (0..3).map(|j| rot[3 * k + j] * anchor[j]).sum::<f64>();
-        }
-        q[root + 3..root + 7].copy_from_slice(&mat_to_quat(&rot));
+        q[root..root + 3].copy_from_slice(position.coords.as_slice());
+        q[root + 3..root + 7].copy_from_slice(&[quat.w, quat.i, quat.j, quat.k]);
         self.data.qvel_mut().iter_mut().for_each(|v| *v = 0.0);
         self.data.forward();
     }
@@ -464,9 +461,9 @@ impl Robot {
     /// columns are the sole's x (toward the toe), y (left) and z (up). A
     /// [`Zmp`] `(forward, right)` of that foot lies at
     /// `origin + forward * x - right * y`.
-    pub fn sole_frame(&self, foot: Foot) -> ([f64; 3], [f64; 9]) {
+    pub fn sole_frame(&self, foot: Foot) -> (Point3<f64>, Rotation3<f64>) {
         let site = self.layout.sole_site[foot_index(foot)];
-        (self.data.site_xpos(site), self.data.site_xmat(site))
+        site_pose(&self.data, site)
     }
 
     /// Index of the torso body, the root of the robot's subtree (a tracking
@@ -674,13 +671,12 @@ impl Robot {
     /// The centre of mass projected on a sole, in that sole's [`Zmp`] frame:
     /// where a static robot's ZMP would be.
     pub fn com_on_sole(&self, foot: Foot) -> Zmp {
-        let site = self.layout.sole_site[foot_index(foot)];
-        let (origin, rot) = (self.data.site_xpos(site), self.data.site_xmat(site));
-        let com = self.center_of_mass();
-        let d = [0, 1, 2].map(|k| com[k] - origin[k]);
+        let (origin, rot) = self.sole_frame(foot);
+        let d = self.center_of_mass() - origin;
+        let axes = rot.matrix();
         Zmp {
-            forward: (0..3).map(|k| rot[3 * k] * d[k]).sum(),
-            right: -(0..3).map(|k| rot[3 * k + 1] * d[k]).sum::<f64>(),
+            forward: axes.column(0).dot(&d),
+            right: -axes.column(1).dot(&d),
         }
     }
 
@@ -691,13 +687,13 @@ impl Robot {
     }
 
     /// World position of the torso (its origin, at hip height).
-    pub fn torso_position(&self) -> [f64; 3] {
-        self.data.xpos(self.layout.torso)
+    pub fn torso_position(&self) -> Point3<f64> {
+        self.data.xpos(self.layout.torso).into()
     }
 
     /// The robot's centre of mass (world frame).
-    pub fn center_of_mass(&self) -> [f64; 3] {
-        self.data.subtree_com(self.layout.torso)
+    pub fn center_of_mass(&self) -> Point3<f64> {
+        self.data.subtree_com(self.layout.torso).into()
     }
 
     /// Cosine of the torso's tilt from the vertical (1 upright).
@@ -809,58 +805,56 @@ impl Robot {
     }
 }
 
-const IDENTITY: [f64; 9] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
-
-fn mat_mul(a: &[f64; 9], b: &[f64; 9]) -> [f64; 9] {
-    let mut m = [0.0; 9];
-    for r in 0..3 {
-        for c in 0..3 {
-            m[3 * r + c] = (0..3).map(|k| a[3 * r + k] * b[3 * k + c]).sum();
-        }
-    }
-    m
+/// Where site `id` is and how it is turned (world frame).
+fn site_pose(data: &Data<Arc<Model>>, id: usize) -> (Point3<f64>, Rotation3<f64>) {
+    let rot = Matrix3::from_row_slice(&data.site_xmat(id));
+    (
+        data.site_xpos(id).into(),
+        Rotation3::from_matrix_unchecked(rot),
+    )
 }
 
-fn transpose(a: &[f64; 9]) -> [f64; 9] {
-    [a[0], a[3], a[6], a[1], a[4], a[7], a[2], a[5], a[8]]
-}
-
-fn mat_to_quat(m: &[f64; 9]) -> [f64; 4] {
-    // Shepperd's method on a row-major rotation matrix.
-    let trace = m[0] + m[4] + m[8];
-    let q = if trace > 0.0 {
+/// The rotation as a unit quaternion, by Shepperd's method, normalised.
+/// Not nalgebra's
+/// `UnitQuaternion::from_rotation_matrix`: that rounds some start postures'
+/// quaternions differently in the last bit, which would change every table
+/// trained from them.
+fn quaternion_of(rot: &Rotation3<f64>) -> UnitQuaternion<f64> {
+    let m = rot.matrix();
+    let trace = m.trace();
+    let (w, i, j, k) = if trace > 0.0 {
         let s = (trace + 1.0).sqrt() * 2.0;
-        [
+        (
             0.25 * s,
-            (m[7] - m[5]) / s,
-            (m[2] - m[6]) / s,
-            (m[3] - m[1]) / s,
-        ]
-    } else if m[0] > m[4] && m[0] > m[8] {
-        let s = (1.0 + m[0] - m[4] - m[8]).sqrt() * 2.0;
-        [
-            (m[7] - m[5]) / s,
+            (m[(2, 1)] - m[(1, 2)]) / s,
+            (m[(0, 2)] - m[(2, 0)]) / s,
+            (m[(1, 0)] - m[(0, 1)]) / s,
+        )
+    } else if m[(0, 0)] > m[(1, 1)] && m[(0, 0)] > m[(2, 2)] {
+        let s = (1.0 + m[(0, 0)] - m[(1, 1)] - m[(2, 2)]).sqrt() * 2.0;
+        (
+            (m[(2, 1)] - m[(1, 2)]) / s,
             0.25 * s,
-            (m[1] + m[3]) / s,
-            (m[2] + m[6]) / s,
-        ]
-    } else if m[4] > m[8] {
-        let s = (1.0 + m[4] - m[0] - m[8]).sqrt() * 2.0;
-        [
-            (m[2] - m[6]) / s,
-            (m[1] + m[3]) / s,
+            (m[(0, 1)] + m[(1, 0)]) / s,
+            (m[(0, 2)] + m[(2, 0)]) / s,
+        )
+    } else if m[(1, 1)] > m[(2, 2)] {
+        let s = (1.0 + m[(1, 1)] - m[(0, 0)] - m[(2, 2)]).sqrt() * 2.0;
+        (
+            (m[(0, 2)] - m[(2, 0)]) / s,
+            (m[(0, 1)] + m[(1, 0)]) / s,
             0.25 * s,
-            (m[5] + m[7]) / s,
-        ]
+            (m[(1, 2)] + m[(2, 1)]) / s,
+        )
     } else {
-        let s = (1.0 + m[8] - m[0] - m[4]).sqrt() * 2.0;
-        [
-            (m[3] - m[1]) / s,
-            (m[2] + m[6]) / s,
-            (m[5] + m[7]) / s,
+        let s = (1.0 + m[(2, 2)] - m[(0, 0)] - m[(1, 1)]).sqrt() * 2.0;
+        (
+            (m[(1, 0)] - m[(0, 1)]) / s,
+            (m[(0, 2)] + m[(2, 0)]) / s,
+            (m[(1, 2)] + m[(2, 1)]) / s,
             0.25 * s,
-        ]
+        )
     };
-    let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-    q.map(|v| v / n)
+    let n = (w * w + i * i + j * j + k * k).sqrt();
+    UnitQuaternion::new_unchecked(Quaternion::new(w / n, i / n, j / n, k / n))
 }
