@@ -1,4 +1,5 @@
-//! A headless OpenGL context through EGL, loaded at run time.
+//! A headless OpenGL context through EGL, loaded at run time with the
+//! `khronos-egl` crate.
 //!
 //! `libEGL.so.1` (Debian's `libegl1`, the GLVND dispatcher) is opened with
 //! `dlopen` rather than linked, so a machine without it gets a
@@ -14,35 +15,14 @@
 //! current before MuJoCo is called.
 
 use crate::render::RenderError;
-use std::ffi::{c_char, c_void, CStr};
+use khronos_egl as egl;
 use std::sync::OnceLock;
 
-type EGLDisplay = *mut c_void;
-type EGLConfig = *mut c_void;
-type EGLContext = *mut c_void;
-type EGLSurface = *mut c_void;
-type EGLint = i32;
-type EGLenum = u32;
-type EGLBoolean = u32;
-type EGLAttrib = isize;
+/// The EGL of a process: the library with every entry point up to EGL 1.5.
+type Instance = egl::DynamicInstance<egl::EGL1_5>;
 
-const EGL_NONE: EGLint = 0x3038;
-const EGL_RED_SIZE: EGLint = 0x3024;
-const EGL_GREEN_SIZE: EGLint = 0x3023;
-const EGL_BLUE_SIZE: EGLint = 0x3022;
-const EGL_ALPHA_SIZE: EGLint = 0x3021;
-const EGL_DEPTH_SIZE: EGLint = 0x3025;
-const EGL_STENCIL_SIZE: EGLint = 0x3026;
-const EGL_COLOR_BUFFER_TYPE: EGLint = 0x303F;
-const EGL_RGB_BUFFER: EGLint = 0x308E;
-const EGL_SURFACE_TYPE: EGLint = 0x3033;
-const EGL_PBUFFER_BIT: EGLint = 0x0001;
-const EGL_RENDERABLE_TYPE: EGLint = 0x3040;
-const EGL_OPENGL_BIT: EGLint = 0x0008;
-const EGL_OPENGL_API: EGLenum = 0x30A2;
-const EGL_EXTENSIONS: EGLint = 0x3055;
-const EGL_VENDOR: EGLint = 0x3053;
-const EGL_PLATFORM_SURFACELESS_MESA: EGLenum = 0x31DD;
+/// Mesa's surfaceless platform (`EGL_MESA_platform_surfaceless`).
+const PLATFORM_SURFACELESS_MESA: egl::Enum = 0x31DD;
 
 /// The library, by its run-time name (the unversioned `libEGL.so` is only
 /// in the `-dev` package).
@@ -56,41 +36,17 @@ pub(crate) const LIBRARY_VAR: &str = "BIPED_EGL_LIBRARY";
 pub(crate) const PACKAGES_HINT: &str =
     "install Debian's libegl1, libegl-mesa0 and libgl1-mesa-dri (`apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri`, or `cargo xtask setup`)";
 
-/// The EGL entry points the renderer uses.
-struct Functions {
-    get_error: unsafe extern "C" fn() -> EGLint,
-    query_string: unsafe extern "C" fn(EGLDisplay, EGLint) -> *const c_char,
-    get_platform_display:
-        unsafe extern "C" fn(EGLenum, *mut c_void, *const EGLAttrib) -> EGLDisplay,
-    initialize: unsafe extern "C" fn(EGLDisplay, *mut EGLint, *mut EGLint) -> EGLBoolean,
-    choose_config: unsafe extern "C" fn(
-        EGLDisplay,
-        *const EGLint,
-        *mut EGLConfig,
-        EGLint,
-        *mut EGLint,
-    ) -> EGLBoolean,
-    bind_api: unsafe extern "C" fn(EGLenum) -> EGLBoolean,
-    create_context:
-        unsafe extern "C" fn(EGLDisplay, EGLConfig, EGLContext, *const EGLint) -> EGLContext,
-    make_current:
-        unsafe extern "C" fn(EGLDisplay, EGLSurface, EGLSurface, EGLContext) -> EGLBoolean,
-    destroy_context: unsafe extern "C" fn(EGLDisplay, EGLContext) -> EGLBoolean,
-}
-
 /// The loaded library and the initialised surfaceless display.
 struct Egl {
-    functions: Functions,
-    display: EGLDisplay,
-    config: EGLConfig,
+    instance: Instance,
+    display: egl::Display,
+    config: egl::Config,
     vendor: String,
-    /// Keeps the library mapped for the process's lifetime.
-    _library: libloading::Library,
 }
 
 // SAFETY: EGL is thread-safe by specification (EGL 1.5, section 3.0): a
 // display and a config may be used from any thread. The struct only holds
-// those handles, function pointers and the library handle.
+// those handles and the library's entry points.
 unsafe impl Send for Egl {}
 // SAFETY: as above; nothing here is mutated after initialisation.
 unsafe impl Sync for Egl {}
@@ -101,27 +57,12 @@ fn egl() -> Result<&'static Egl, RenderError> {
     EGL.get_or_init(Egl::load).as_ref().map_err(Clone::clone)
 }
 
-/// The name of an EGL error code.
-fn error_name(code: EGLint) -> String {
-    let name = match code {
-        0x3000 => "EGL_SUCCESS",
-        0x3001 => "EGL_NOT_INITIALIZED",
-        0x3002 => "EGL_BAD_ACCESS",
-        0x3003 => "EGL_BAD_ALLOC",
-        0x3004 => "EGL_BAD_ATTRIBUTE",
-        0x3005 => "EGL_BAD_CONFIG",
-        0x3006 => "EGL_BAD_CONTEXT",
-        0x3007 => "EGL_BAD_CURRENT_SURFACE",
-        0x3008 => "EGL_BAD_DISPLAY",
-        0x3009 => "EGL_BAD_MATCH",
-        0x300A => "EGL_BAD_NATIVE_PIXMAP",
-        0x300B => "EGL_BAD_NATIVE_WINDOW",
-        0x300C => "EGL_BAD_PARAMETER",
-        0x300D => "EGL_BAD_SURFACE",
-        0x300E => "EGL_CONTEXT_LOST",
-        _ => return format!("EGL error 0x{code:04X}"),
-    };
-    name.to_string()
+/// An EGL call's failure, named.
+fn failed(call: &'static str) -> impl FnOnce(egl::Error) -> RenderError {
+    move |error| RenderError::Egl {
+        call,
+        error: format!("{error:?}: {error}"),
+    }
 }
 
 impl Egl {
@@ -140,50 +81,23 @@ impl Egl {
             });
         }
         // SAFETY: loading libEGL runs its initialisers, which have no
-        // preconditions; GLVND's libEGL is made to be dlopen'ed.
-        let library =
-            unsafe { libloading::Library::new(&path) }.map_err(|e| RenderError::Library {
+        // preconditions; GLVND's libEGL is made to be dlopen'ed, and the
+        // crate gives each entry point its EGL 1.5 signature.
+        let instance = unsafe { Instance::load_required_from_filename(&path) }.map_err(|e| {
+            RenderError::Library {
                 library: name.clone(),
-                reason: e.to_string(),
-            })?;
-        macro_rules! symbol {
-            ($name:literal) => {
-                // SAFETY: the symbol is looked up by its EGL name and given
-                // the signature of the EGL 1.5 specification.
-                *unsafe { library.get(concat!($name, "\0").as_bytes()) }.map_err(|e| {
-                    RenderError::Library {
-                        library: name.clone(),
-                        reason: format!("no {}: {e}", $name),
-                    }
-                })?
-            };
-        }
-        let functions = Functions {
-            get_error: symbol!("eglGetError"),
-            query_string: symbol!("eglQueryString"),
-            get_platform_display: symbol!("eglGetPlatformDisplay"),
-            initialize: symbol!("eglInitialize"),
-            choose_config: symbol!("eglChooseConfig"),
-            bind_api: symbol!("eglBindAPI"),
-            create_context: symbol!("eglCreateContext"),
-            make_current: symbol!("eglMakeCurrent"),
-            destroy_context: symbol!("eglDestroyContext"),
-        };
-        let f = &functions;
-        let fail = |call: &'static str| {
-            // SAFETY: eglGetError has no preconditions.
-            let code = unsafe { (f.get_error)() };
-            RenderError::Egl {
-                call,
-                error: error_name(code),
+                reason: match e {
+                    egl::LoadError::Library(e) => e.to_string(),
+                    other => other.to_string(),
+                },
             }
-        };
-
+        })?;
         // The surfaceless platform is a client extension of Mesa's EGL.
-        // SAFETY: querying EGL_NO_DISPLAY's extensions is allowed (EGL 1.5)
-        // and returns a static NUL-terminated string or NULL.
-        let client = unsafe { (f.query_string)(std::ptr::null_mut(), EGL_EXTENSIONS) };
-        let client = c_string(client);
+        let client = instance
+            .query_string(None, egl::EXTENSIONS)
+            .map_err(failed("eglQueryString(EGL_EXTENSIONS)"))?
+            .to_string_lossy()
+            .into_owned();
         if !client
             .split_whitespace()
             .any(|e| e == "EGL_MESA_platform_surfaceless")
@@ -195,95 +109,67 @@ impl Egl {
                 ),
             });
         }
-        // SAFETY: the platform is supported (checked above); the native
-        // display is EGL_DEFAULT_DISPLAY and there are no attributes.
+        // SAFETY: the platform is supported (checked above); its native
+        // display is EGL_DEFAULT_DISPLAY.
         let display = unsafe {
-            (f.get_platform_display)(
-                EGL_PLATFORM_SURFACELESS_MESA,
-                std::ptr::null_mut(),
-                std::ptr::null(),
+            instance.get_platform_display(
+                PLATFORM_SURFACELESS_MESA,
+                egl::DEFAULT_DISPLAY,
+                &[egl::ATTRIB_NONE],
             )
-        };
-        if display.is_null() {
-            return Err(fail("eglGetPlatformDisplay(EGL_PLATFORM_SURFACELESS_MESA)"));
         }
-        let (mut major, mut minor) = (0, 0);
-        // SAFETY: `display` is a valid display; the out-pointers are valid.
-        if unsafe { (f.initialize)(display, &mut major, &mut minor) } == 0 {
-            return Err(fail("eglInitialize"));
-        }
+        .map_err(failed(
+            "eglGetPlatformDisplay(EGL_PLATFORM_SURFACELESS_MESA)",
+        ))?;
+        instance
+            .initialize(display)
+            .map_err(failed("eglInitialize"))?;
         let attributes = [
-            EGL_RED_SIZE,
+            egl::RED_SIZE,
             8,
-            EGL_GREEN_SIZE,
+            egl::GREEN_SIZE,
             8,
-            EGL_BLUE_SIZE,
+            egl::BLUE_SIZE,
             8,
-            EGL_ALPHA_SIZE,
+            egl::ALPHA_SIZE,
             8,
-            EGL_DEPTH_SIZE,
+            egl::DEPTH_SIZE,
             24,
-            EGL_STENCIL_SIZE,
+            egl::STENCIL_SIZE,
             8,
-            EGL_COLOR_BUFFER_TYPE,
-            EGL_RGB_BUFFER,
-            EGL_SURFACE_TYPE,
-            EGL_PBUFFER_BIT,
-            EGL_RENDERABLE_TYPE,
-            EGL_OPENGL_BIT,
-            EGL_NONE,
+            egl::COLOR_BUFFER_TYPE,
+            egl::RGB_BUFFER,
+            egl::SURFACE_TYPE,
+            egl::PBUFFER_BIT,
+            egl::RENDERABLE_TYPE,
+            egl::OPENGL_BIT,
+            egl::NONE,
         ];
-        let mut config: EGLConfig = std::ptr::null_mut();
-        let mut count = 0;
-        // SAFETY: the attribute list ends with EGL_NONE; room for one config.
-        let chosen =
-            unsafe { (f.choose_config)(display, attributes.as_ptr(), &mut config, 1, &mut count) };
-        if chosen == 0 {
-            return Err(fail("eglChooseConfig"));
-        }
-        if count < 1 {
-            return Err(RenderError::Egl {
+        let config = instance
+            .choose_first_config(display, &attributes)
+            .map_err(failed("eglChooseConfig"))?
+            .ok_or_else(|| RenderError::Egl {
                 call: "eglChooseConfig",
                 error: "no config with 8-bit RGBA, 24-bit depth, 8-bit stencil and desktop OpenGL"
                     .into(),
-            });
-        }
-        // SAFETY: the display is initialised; the string is static.
-        let vendor = c_string(unsafe { (f.query_string)(display, EGL_VENDOR) });
+            })?;
+        let vendor = instance
+            .query_string(Some(display), egl::VENDOR)
+            .map_or_else(|_| String::new(), |v| v.to_string_lossy().into_owned());
         Ok(Egl {
-            functions,
+            instance,
             display,
             config,
             vendor,
-            _library: library,
         })
     }
-
-    fn fail(&self, call: &'static str) -> RenderError {
-        // SAFETY: eglGetError has no preconditions.
-        let code = unsafe { (self.functions.get_error)() };
-        RenderError::Egl {
-            call,
-            error: error_name(code),
-        }
-    }
-}
-
-fn c_string(ptr: *const c_char) -> String {
-    if ptr.is_null() {
-        return String::new();
-    }
-    // SAFETY: EGL returns NUL-terminated strings that live as long as the display.
-    unsafe { CStr::from_ptr(ptr) }
-        .to_string_lossy()
-        .into_owned()
 }
 
 /// One desktop-OpenGL context on the surfaceless display, with no surface
 /// (MuJoCo draws into its own framebuffer objects).
 pub(crate) struct Context {
     egl: &'static Egl,
-    context: EGLContext,
+    context: egl::Context,
 }
 
 impl Context {
@@ -291,46 +177,26 @@ impl Context {
     /// renderer needs) and makes it current on this thread.
     pub(crate) fn new() -> Result<Context, RenderError> {
         let egl = egl()?;
-        let f = &egl.functions;
-        // SAFETY: EGL_OPENGL_API is a valid API; binding is per thread.
-        if unsafe { (f.bind_api)(EGL_OPENGL_API) } == 0 {
-            return Err(egl.fail("eglBindAPI(EGL_OPENGL_API)"));
-        }
-        // SAFETY: display and config are valid; no sharing, no attributes.
-        let context = unsafe {
-            (f.create_context)(
-                egl.display,
-                egl.config,
-                std::ptr::null_mut(),
-                [EGL_NONE].as_ptr(),
-            )
-        };
-        if context.is_null() {
-            return Err(egl.fail("eglCreateContext"));
-        }
+        egl.instance
+            .bind_api(egl::OPENGL_API)
+            .map_err(failed("eglBindAPI(EGL_OPENGL_API)"))?;
+        let context = egl
+            .instance
+            .create_context(egl.display, egl.config, None, &[egl::NONE])
+            .map_err(failed("eglCreateContext"))?;
         let context = Context { egl, context };
         context.make_current()?;
         Ok(context)
     }
 
-    /// Makes this context current on the calling thread (a no-op when it is).
+    /// Makes this context current on the calling thread (a no-op when it
+    /// is). Its owner is neither `Send` nor `Sync`, so it is never current
+    /// on another thread; surfaceless contexts take no draw or read surface.
     pub(crate) fn make_current(&self) -> Result<(), RenderError> {
-        let f = &self.egl.functions;
-        // SAFETY: the context belongs to the display and is never current on
-        // another thread (its owner is neither Send nor Sync); surfaceless
-        // contexts take no draw or read surface.
-        let ok = unsafe {
-            (f.make_current)(
-                self.egl.display,
-                std::ptr::null_mut(),
-                std::ptr::null_mut(),
-                self.context,
-            )
-        };
-        if ok == 0 {
-            return Err(self.egl.fail("eglMakeCurrent"));
-        }
-        Ok(())
+        self.egl
+            .instance
+            .make_current(self.egl.display, None, None, Some(self.context))
+            .map_err(failed("eglMakeCurrent"))
     }
 
     /// The EGL vendor string (e.g. `Mesa Project`).
@@ -341,17 +207,10 @@ impl Context {
 
 impl Drop for Context {
     fn drop(&mut self) {
-        let f = &self.egl.functions;
-        // SAFETY: releases the context from this thread, where its owner
-        // lives, then destroys it, once.
-        unsafe {
-            (f.make_current)(
-                self.egl.display,
-                std::ptr::null_mut(),
-                std::ptr::null_mut(),
-                std::ptr::null_mut(),
-            );
-            (f.destroy_context)(self.egl.display, self.context);
-        }
+        // Released from this thread, where its owner lives, then destroyed
+        // once; a failure leaves nothing more to do.
+        let egl = &self.egl.instance;
+        let _ = egl.make_current(self.egl.display, None, None, None);
+        let _ = egl.destroy_context(self.egl.display, self.context);
     }
 }
