@@ -46,28 +46,9 @@ impl Format {
     }
 }
 
-/// A temporary path beside `path`, in the same directory (so the final
-/// rename stays on one file system).
+/// A temporary path beside `path` ([`learner::qfile::temp_beside`]).
 pub(super) fn temp_beside(path: &Path) -> Result<PathBuf> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| anyhow!("{}: expected a file name", path.display()))?;
-    let dir = match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if !dir.is_dir() {
-        bail!(
-            "{}: the directory {} does not exist",
-            path.display(),
-            dir.display()
-        );
-    }
-    Ok(dir.join(format!(
-        ".{}.partial-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    )))
+    learner::qfile::temp_beside(path).with_context(|| path.display().to_string())
 }
 
 pub(super) fn rename_into_place(temp: &Path, path: &Path) -> Result<()> {

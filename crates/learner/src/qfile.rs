@@ -285,20 +285,47 @@ impl QFile {
     }
 }
 
-/// Writes `bytes` to a temporary file beside `path`, then renames it over
-/// `path`: a reader (or a run killed mid-write) sees the old file or the
-/// new one, never half of one.
+/// Writes `bytes` to a temporary file beside `path` ([`temp_beside`]),
+/// then renames it over `path`: a reader (or a run killed mid-write) sees
+/// the old file or the new one, never half of one.
 ///
 /// # Errors
 /// The file cannot be written or renamed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
+    let tmp = temp_beside(path)?;
     let mut file = std::fs::File::create(&tmp)?;
     file.write_all(bytes)?;
     file.sync_all()?;
     drop(file);
     std::fs::rename(&tmp, path)
+}
+
+/// Where a file on its way to `path` is written first, `.NAME.partial-PID`
+/// in the same directory, so that the rename that puts it in place stays
+/// on one file system and is atomic. Every file the project writes whole
+/// goes through it (`biped render`'s videos too).
+///
+/// # Errors
+/// `path` has no file name, or its directory does not exist.
+pub fn temp_beside(path: &Path) -> std::io::Result<std::path::PathBuf> {
+    use std::io::{Error, ErrorKind};
+    let name = path
+        .file_name()
+        .ok_or_else(|| Error::new(ErrorKind::InvalidInput, "expected a file name"))?;
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(Error::new(
+            ErrorKind::NotFound,
+            format!("the directory {} does not exist", dir.display()),
+        ));
+    }
+    Ok(dir.join(format!(
+        ".{}.partial-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    )))
 }
