@@ -5,6 +5,7 @@
 mod commands;
 mod hardware_cli;
 mod plots;
+mod probe;
 mod render;
 mod reproduce;
 mod summary;
@@ -46,6 +47,8 @@ enum Command {
     Train(Box<train::TrainArgs>),
     /// Run a saved Q-table greedily against a random policy on the same starts.
     Eval(train::EvalArgs),
+    /// How often one action other than a table's own leads to a fall (the single-action tolerance test).
+    Probe(probe::ProbeArgs),
     /// Run every simulation experiment of the paper and write a report against its numbers.
     Reproduce(reproduce::ReproduceArgs),
     /// The real robot: ping, read or turn off its servos, calibrate its foot sensors, hold a posture.
@@ -63,6 +66,7 @@ fn main() {
         Command::Bench(args) => commands::bench(&args),
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => train::eval(&args),
+        Command::Probe(args) => probe::probe(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
         Command::Robot(args) => hardware_cli::robot(&args),
         Command::Emulate(args) => hardware_cli::emulate(&args),

@@ -452,3 +452,74 @@ pub fn exploration_floor(path: &Path, title: &str, points: &[FloorPoint]) -> Res
     root.present()?;
     Ok(())
 }
+
+/// One bar of [`fatal_actions`]: a group of single-action trials.
+pub struct FatalBar {
+    /// What the group is (`level 1`, `phase 3`...).
+    pub label: String,
+    /// Trials that fell (%).
+    pub percent: f64,
+    /// Trials in the group.
+    pub trials: usize,
+}
+
+/// The single-action tolerance test (`biped probe`): the share of actions
+/// other than the greedy one that led to a fall, by group, with the 2%
+/// line.
+pub fn fatal_actions(path: &Path, title: &str, bars: &[FatalBar]) -> Result<()> {
+    register_font()?;
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let n = bars.len() as f64;
+    let top = bars.iter().map(|b| b.percent).fold(10.0_f64, f64::max) * 1.15;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(-0.5..n - 0.5, 0.0..top)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(bars.len())
+        .x_label_formatter(&|x| {
+            let k = x.round();
+            if (x - k).abs() < 1e-6 && k >= 0.0 {
+                bars.get(k as usize)
+                    .map_or(String::new(), |b| b.label.clone())
+            } else {
+                String::new()
+            }
+        })
+        .y_desc("single actions that led to a fall (%)")
+        .y_label_formatter(&|v| format!("{v:.0}"))
+        .draw()?;
+    for (k, bar) in bars.iter().enumerate() {
+        let x = k as f64;
+        chart.draw_series([Rectangle::new(
+            [(x - 0.35, 0.0), (x + 0.35, bar.percent)],
+            BLUE.mix(0.7).filled(),
+        )])?;
+        chart.draw_series([Text::new(
+            format!("{:.1}% of {}", bar.percent, bar.trials),
+            (x - 0.3, bar.percent + top * 0.02),
+            ("sans-serif", 12),
+        )])?;
+    }
+    chart
+        .draw_series(LineSeries::new(
+            [(-0.5, 2.0), (n - 0.5, 2.0)],
+            RED.stroke_width(1),
+        ))?
+        .label("2%")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], RED));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

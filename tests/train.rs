@@ -632,3 +632,50 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         "--episodes-scale",
     );
 }
+
+#[test]
+fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
+    let dir = scratch("probe");
+    let run = dir.join("run");
+    succeeds(&[
+        "train",
+        "--out",
+        run.to_str().unwrap(),
+        "--episodes",
+        "2",
+        "--max-steps",
+        "4",
+        "--seeds",
+        "1",
+    ]);
+    let q = run.join("qtables").join("seed-0000.json");
+    let q = q.to_str().unwrap();
+    let plot = dir.join("probe.png");
+    let probe = json(&[
+        "probe",
+        "--q",
+        q,
+        "--decisions",
+        "1",
+        "--after",
+        "2",
+        "--plot",
+        plot.to_str().unwrap(),
+        "--json",
+    ]);
+    // One decision from each of the 8 start postures, the 23 actions other
+    // than the greedy one at each.
+    assert_eq!(probe["trials"], 8 * 23, "{probe}");
+    let fatal = probe["fatal_percent"].as_f64().unwrap();
+    assert!((0.0..=100.0).contains(&fatal), "{probe}");
+    assert_eq!(probe["groups"].as_array().map(Vec::len), Some(3));
+    assert!(std::fs::metadata(&plot).map_or(0, |m| m.len()) > 1000);
+    fails_naming(
+        biped(&["probe", "--q", q, "--decisions", "0"]),
+        "--decisions 0",
+    );
+    fails_naming(
+        biped(&["probe", "--q", "/nonexistent/table.json"]),
+        "/nonexistent/table.json",
+    );
+}

@@ -32,7 +32,7 @@ const WINDOW: usize = 100;
 const STABLE_FALLS: usize = 2;
 
 /// Builds the scenario's robot and start states.
-fn scenario_for(config: &TrainConfig) -> Result<Task> {
+pub(crate) fn scenario_for(config: &TrainConfig) -> Result<Task> {
     let terrain: Terrain = config.terrain.parse().map_err(anyhow::Error::msg)?;
     let robot = Robot::load(&model_files(), &terrain, config.robot.clone())?;
     Ok(Task::new(config, &robot)?)

@@ -291,6 +291,7 @@ impl Balance {
 
 /// One episode of [`Balance`]: a robot of its own (by default the
 /// simulated one).
+#[derive(Clone)]
 pub struct BalanceEpisode<'a, B = Robot> {
     /// The robot.
     pub robot: B,

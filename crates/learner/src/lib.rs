@@ -22,6 +22,7 @@
 pub mod balance;
 pub mod config;
 pub mod episode;
+pub mod probe;
 pub mod qfile;
 pub mod record;
 pub mod task;

@@ -348,3 +348,21 @@ fn the_seesaw_swings_only_once_a_walk_carries_the_robot_past_its_pivot() {
         records.len()
     );
 }
+
+#[test]
+fn the_probe_finds_the_single_actions_that_topple_a_walk() {
+    use learner::probe::{fatal_fraction, single_actions};
+    let walk = walk(Terrain::Plain);
+    let table = east_west(&walk);
+    let trials = single_actions(walk.episode(false), &table, 4, 8).unwrap();
+    // Four decisions of a walk that does not fall, all 24 actions at each.
+    assert_eq!(trials.len(), 4 * actions::ACTION_COUNT);
+    assert!(trials.iter().filter(|t| t.greedy).all(|t| !t.fell));
+    for t in &trials {
+        assert_eq!(t.level, actions::table()[t.action].level);
+    }
+    // Today's gait takes one coarse decision a phase: many single actions
+    // in place of the policy's are fatal, though not all.
+    let fatal = fatal_fraction(&trials).unwrap();
+    assert!(fatal > 0.1 && fatal < 1.0, "{fatal}");
+}

@@ -1,0 +1,142 @@
+//! `biped probe`: the single-action tolerance test of a saved table
+//! ([`learner::probe`]): at every decision of its greedy episode, each of
+//! the 24 actions in place of the greedy one, then the greedy policy; how
+//! many of those lead to a fall, overall, by level and by learned phase.
+
+use crate::commands::print;
+use crate::plots::{self, FatalBar};
+use crate::train::scenario_for;
+use anyhow::{bail, Result};
+use learner::probe::{fatal_fraction, single_actions, Trial};
+use learner::qfile::QFile;
+use learner::task::Task;
+use robot::gait::Phase;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+
+/// Options of `biped probe`.
+#[derive(clap::Args)]
+pub struct ProbeArgs {
+    /// A Q-table file written by `biped train` (qtables/seed-NNNN.json).
+    #[arg(long)]
+    q: PathBuf,
+    /// Terrain (default: the one the table was learned on).
+    #[arg(long)]
+    terrain: Option<String>,
+    /// Walking: the gait's hip lead `shift_m` (m; default: the table's).
+    #[arg(long, allow_negative_numbers = true)]
+    shift_m: Option<f64>,
+    /// Decisions of the greedy episode to probe (default: the table's
+    /// actions per episode); balance probes this many from each start.
+    #[arg(long)]
+    decisions: Option<usize>,
+    /// Greedy decisions after the action tried, within which a fall counts.
+    #[arg(long, default_value_t = 20)]
+    after: usize,
+    /// Draw the fatal shares by level and phase into this PNG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Machine-readable output (JSON on stdout).
+    #[arg(long)]
+    json: bool,
+}
+
+/// `biped probe`.
+pub fn probe(args: &ProbeArgs) -> Result<()> {
+    let (value, text) = measure(args)?;
+    print(args.json, &value, || text);
+    Ok(())
+}
+
+/// The probe's report, as JSON and as text.
+pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
+    let file = QFile::load_any(&args.q)?;
+    let mut config = file.config.clone();
+    if let Some(t) = &args.terrain {
+        config.terrain = t.clone();
+    }
+    if let Some(shift) = args.shift_m {
+        config.gait.shift_m = shift;
+    }
+    config.validate()?;
+    let decisions = args.decisions.unwrap_or(config.max_steps);
+    if decisions == 0 {
+        bail!("--decisions 0: expected at least one decision");
+    }
+    let table = file.table();
+    let task = scenario_for(&config)?;
+    let trials: Vec<Trial> = match &task {
+        Task::Walk(walk) => single_actions(walk.episode(false), &table, decisions, args.after)?,
+        Task::Balance(balance) => {
+            let mut all = Vec::new();
+            for start in 0..balance.start_count() {
+                all.extend(single_actions(
+                    balance.episode(start),
+                    &table,
+                    decisions,
+                    args.after,
+                )?);
+            }
+            all
+        }
+    };
+    let walking = matches!(task, Task::Walk(_));
+    let group = |label: String, keep: &dyn Fn(&Trial) -> bool| {
+        let of: Vec<&Trial> = trials.iter().filter(|t| !t.greedy && keep(t)).collect();
+        FatalBar {
+            label,
+            percent: 100.0 * fatal_fraction(of.iter().copied()).unwrap_or(0.0),
+            trials: of.len(),
+        }
+    };
+    let mut bars: Vec<FatalBar> = (1..=3)
+        .map(|level| group(format!("level {level}"), &|t| t.level == level))
+        .collect();
+    if walking {
+        bars.extend(
+            Phase::LEARNED.iter().enumerate().map(|(stage, phase)| {
+                group(format!("phase {}", *phase as u8), &|t| t.stage == stage)
+            }),
+        );
+    }
+    let overall = 100.0 * fatal_fraction(&trials).unwrap_or(0.0);
+    let probed = trials.iter().filter(|t| !t.greedy).count();
+    let greedy_fell = trials.iter().any(|t| t.greedy && t.fell);
+    if let Some(path) = &args.plot {
+        plots::fatal_actions(
+            path,
+            &format!(
+                "Single actions in place of the greedy one, then {} greedy: {overall:.1}% of {probed} fall",
+                args.after
+            ),
+            &bars,
+        )?;
+    }
+    let groups: Vec<Value> = bars
+        .iter()
+        .map(|b| json!({"group": b.label, "trials": b.trials, "fatal_percent": b.percent}))
+        .collect();
+    let value = json!({
+        "q": args.q,
+        "scenario": config.scenario.to_string(),
+        "terrain": config.terrain,
+        "decisions_probed": trials.iter().map(|t| t.decision).max().map_or(0, |d| d + 1),
+        "after": args.after,
+        "trials": probed,
+        "fatal_percent": overall,
+        "greedy_fell": greedy_fell,
+        "groups": groups,
+        "per_trial": trials,
+    });
+    let mut text = format!(
+        "{probed} single actions in place of the greedy one, each followed by {} greedy decisions, on {}: {overall:.1}% led to a fall",
+        args.after, config.terrain
+    );
+    for bar in &bars {
+        text += &format!(
+            "\n  {:<8} {:>5.1}% of {}",
+            bar.label, bar.percent, bar.trials
+        );
+    }
+    Ok((value, text))
+}
