@@ -591,7 +591,7 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         report.lines().take(3).any(|l| l.contains(&headline)),
         "{report}"
     );
-    assert!(out.join("exploration-floor.png").exists());
+    assert!(out.join("exploration-floor.png").exists() && out.join("probe.png").exists());
     let floor = rows
         .iter()
         .find(|row| {
@@ -613,7 +613,7 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
         10,
         "{stderr}"
     );
-    for again in ["filming", "exploration floor"] {
+    for again in ["filming", "exploration floor", "probing"] {
         assert!(!stderr.contains(again), "`{again}` ran again: {stderr}");
     }
     assert_eq!(

@@ -148,3 +148,82 @@ pub(super) fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloo
     };
     Ok((floor, figure))
 }
+
+/// `probe.json`: the single-action tolerance test of the fast Qp.
+#[derive(Serialize, Deserialize)]
+pub(super) struct Tolerance {
+    /// The table probed.
+    pub(super) table: PathBuf,
+    /// Decisions of its greedy walk probed.
+    pub(super) decisions: usize,
+    /// Single actions tried in place of the greedy one.
+    pub(super) trials: usize,
+    /// Of those, the share that led to a fall within 20 greedy decisions (%).
+    pub(super) fatal_percent: f64,
+}
+
+#[derive(clap::Parser)]
+struct ProbeCli {
+    #[command(flatten)]
+    args: crate::probe::ProbeArgs,
+}
+
+/// The single-action tolerance of the fast Qp on the plain (`biped probe`
+/// over the first decisions of its greedy walk, scaled like the episodes):
+/// a table a run explores with must survive the random actions it takes.
+/// Kept in `probe.json` with its figure `probe.png`, and reused.
+pub(super) fn tolerance(args: &ReproduceArgs) -> Result<(Tolerance, Figure)> {
+    let file = args.out.join("probe.json");
+    let decisions = args.episodes(24);
+    let table = args.qp_fast();
+    let kept = if file.exists() {
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("reading {}", file.display()))?;
+        let kept: Tolerance = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a probe of this version", file.display()))?;
+        Some(kept).filter(|k| k.decisions == decisions)
+    } else {
+        None
+    };
+    let tolerance = match kept {
+        Some(kept) => kept,
+        None => {
+            eprintln!("reproduce: probing single actions ({decisions} decisions)");
+            let plot = args.out.join("probe.png");
+            let argv = [
+                "probe",
+                "--q",
+                table.to_str().context("a UTF-8 path")?,
+                "--terrain",
+                "plain",
+                "--shift-m",
+                shift_for("plain"),
+                "--decisions",
+                &decisions.to_string(),
+                "--plot",
+                plot.to_str().context("a UTF-8 path")?,
+            ];
+            let cli = ProbeCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let (value, _) = crate::probe::measure(&cli.args)?;
+            let tolerance = Tolerance {
+                table,
+                decisions,
+                trials: value["trials"].as_u64().context("the probe's trials")? as usize,
+                fatal_percent: value["fatal_percent"]
+                    .as_f64()
+                    .context("the probe's fatal_percent")?,
+            };
+            write_atomic(&file, serde_json::to_string_pretty(&tolerance)?.as_bytes())?;
+            tolerance
+        }
+    };
+    let figure = Figure {
+        number: "- (single-action tolerance)",
+        file: "probe.png".into(),
+        reading: format!(
+            "of {} single actions in place of the fast Qp's own, over the first {} decisions of its walk on the plain, {:.1}% led to a fall within 20 greedy decisions",
+            tolerance.trials, tolerance.decisions, tolerance.fatal_percent
+        ),
+    };
+    Ok((tolerance, figure))
+}

@@ -9,7 +9,7 @@
 mod floor;
 mod report;
 
-use floor::exploration_floor;
+use floor::{exploration_floor, tolerance};
 use report::{comparison, headline, machine, report_text, training_figures, Row};
 
 use crate::commands::model_files;
@@ -286,11 +286,12 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         evals.insert(name, train::evaluate(&cli.args)?);
     }
     let (floor, floor_figure) = exploration_floor(args)?;
+    let (probe, probe_figure) = tolerance(args)?;
     figures.extend(training_figures(&runs));
-    figures.push(floor_figure);
+    figures.extend([floor_figure, probe_figure]);
     let clips = clips(args)?;
     let elapsed = started.elapsed().as_secs_f64();
-    let rows = comparison(&runs, &evals, &floor, args)?;
+    let rows = comparison(&runs, &evals, &floor, &probe, args)?;
     // Each training's own time, summed over its seeds and over every
     // invocation that worked on it (a reused run takes none now).
     let training_s: f64 = runs.values().map(|s| s.seed_seconds_total).sum();
@@ -301,6 +302,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         .map(|(name, e)| (name.to_string(), e.json.clone()))
         .collect();
     walks_json.insert("exploration-floor".into(), serde_json::to_value(&floor)?);
+    walks_json.insert("probe".into(), serde_json::to_value(&probe)?);
     let summary = json!({
         "seeds": args.seeds,
         "episodes_scale": args.episodes_scale,

@@ -1,6 +1,6 @@
 //! The comparison with the paper and `report.md`.
 
-use super::floor::{ExplorationFloor, DISCRETE_RATE, LATE_RATE};
+use super::floor::{ExplorationFloor, Tolerance, DISCRETE_RATE, LATE_RATE};
 use super::{Figure, ReproduceArgs, Runs, Walks};
 use crate::plots;
 use crate::verdicts::{self, Outcome, Verdict, Walked};
@@ -140,6 +140,7 @@ pub(super) fn comparison(
     runs: &Runs,
     evals: &Walks,
     floor: &ExplorationFloor,
+    probe: &Tolerance,
     args: &ReproduceArgs,
 ) -> Result<Vec<Row>> {
     let scale = args.episodes_scale;
@@ -242,6 +243,12 @@ pub(super) fn comparison(
             "A stable table under the paper's exploration (this project's check of the stable rows; the fast Qp)",
             "at most 2% falls while exploring, from episode 2200 (continuous) and 2600 (discrete)",
             verdicts::exploration_floor(&walk("qp-fast-plain")?, &floor.walks, &[LATE_RATE, DISCRETE_RATE]),
+            false,
+        ),
+        claim(
+            "A stable table tolerates single random actions (this project's check; the fast Qp, `biped probe`)",
+            "-",
+            verdicts::single_action_tolerance(&walk("qp-fast-plain")?, probe.fatal_percent, probe.trials),
             false,
         ),
         claim(

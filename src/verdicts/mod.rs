@@ -415,6 +415,29 @@ pub fn exploration_floor(table: &Walked, floor: &[FloorWalk], rates: &[&str]) ->
     )
 }
 
+/// This project's check of what exploration costs: of single actions in
+/// place of a walking table's own (`biped probe`), at most 2% lead to a
+/// fall. A table that does not walk says nothing.
+pub fn single_action_tolerance(table: &Walked, fatal_percent: f64, trials: usize) -> Verdict {
+    let walks = table.covers(QP_DISTANCE_M);
+    let ours = if walks {
+        format!(
+            "{fatal_percent:.1}% of {trials} single actions led to a fall (greedily: {})",
+            table.describe()
+        )
+    } else {
+        format!(
+            "the table does not walk greedily ({}), so its tolerance says nothing; {fatal_percent:.1}% of {trials}",
+            table.describe()
+        )
+    };
+    Verdict::new(
+        walks && trials > 0 && fatal_percent <= STABLE_FALLS_PERCENT,
+        ours,
+        "reproduced when a table that walks the plain greedily falls after at most 2% of single actions in place of its own, each followed by 20 greedy decisions",
+    )
+}
+
 /// The median (NaN when empty; infinite when most are).
 pub fn median(values: &[f64]) -> f64 {
     let mut v = values.to_vec();

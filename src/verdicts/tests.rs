@@ -207,3 +207,16 @@ fn the_floor_needs_a_walking_table_and_few_falls() {
         "a rate missing"
     );
 }
+
+#[test]
+fn tolerance_needs_a_walking_table_and_few_fatal_actions() {
+    let table = walked(100, false, 1.8, 25);
+    assert!(single_action_tolerance(&table, 1.5, 2300).holds());
+    assert!(!single_action_tolerance(&table, 44.4, 2300).holds());
+    assert!(
+        !single_action_tolerance(&table, 0.0, 0).holds(),
+        "nothing probed"
+    );
+    let verdict = single_action_tolerance(&walked(1, true, 0.0, 0), 0.0, 23);
+    assert!(!verdict.holds() && verdict.ours.contains("does not walk"));
+}
