@@ -72,12 +72,39 @@ pub fn print(json: bool, value: &serde_json::Value, text: impl FnOnce() -> Strin
     }
 }
 
+/// Which MuJoCo library this process runs on: the `libmujoco.so` its
+/// loader mapped (`/proc/self/maps`), `native` when a `build-info.json` of
+/// `cargo xtask engine` lies beside it (with its build flags), `debian`
+/// otherwise.
+pub fn engine() -> serde_json::Value {
+    let maps = std::fs::read_to_string("/proc/self/maps").unwrap_or_default();
+    let Some(library) = maps
+        .lines()
+        .filter_map(|l| l.split_whitespace().nth(5))
+        .find(|p| p.contains("libmujoco.so"))
+    else {
+        return json!({"engine": "unknown"});
+    };
+    let info = std::path::Path::new(library).with_file_name("build-info.json");
+    match std::fs::read_to_string(&info)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    {
+        Some(mut built) => {
+            built["library"] = json!(library);
+            built
+        }
+        None => json!({"engine": "debian", "library": library}),
+    }
+}
+
 /// `biped info`.
 pub fn info(args: &SceneArgs) -> Result<()> {
     let robot = args.robot()?;
     let height = robot_height(&robot);
     let value = json!({
         "mujoco_version": mujoco::library_version_string(),
+        "engine": engine(),
         "terrain": args.terrain,
         "joints": posture::JOINTS,
         "force_sensors": FORCE_SENSORS,
@@ -274,6 +301,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let steps = (args.steps / rounds * rounds) as f64;
     let per_control = ours.steps_per_control() as f64;
     let value = json!({
+        "engine": engine(),
         "scene": scene,
         "steps": steps,
         "physics_steps_per_s": steps / ours_s,

@@ -3,12 +3,15 @@
 //! - `setup`: install the Debian packages the project needs (when missing).
 //! - `test`: setup, then every check CI runs.
 //! - `codegen [--check]`: regenerate the MuJoCo bindings, or check they are fresh.
+//! - `engine`: build MuJoCo 2.2.2 for this CPU into `target/mujoco-native`.
+//! - `bench-engines`: `biped bench` on Debian's engine and the native one, in turns.
 //! - `train`: setup, build, run the default training and say where its outputs are.
 //! - `reproduce`: setup, build, run every simulation experiment of the paper
 //!   into `runs/reproduce` and write its report.
 #![forbid(unsafe_code)]
 
 mod codegen;
+mod engine;
 mod setup;
 mod tasks;
 
@@ -25,14 +28,23 @@ fn main() -> Result<()> {
         "setup" => setup::run(),
         "codegen" => codegen::run(rest.iter().any(|a| a == "--check")),
         "test" => tasks::test(),
+        "engine" => engine::build().map(|lib| {
+            println!("native engine: {}", lib.display());
+            println!(
+                "  use it with LD_LIBRARY_PATH={} biped ..., or build with MUJOCO_LIB_DIR={}",
+                lib.display(),
+                lib.display()
+            );
+        }),
+        "bench-engines" => tasks::bench_engines(),
         "train" => tasks::train(rest),
         "reproduce" => tasks::reproduce(rest),
         "help" | "--help" | "-h" => {
-            println!("usage: cargo xtask <setup|test|codegen [--check]|train [biped train flags]|reproduce [biped reproduce flags]>");
+            println!("usage: cargo xtask <setup|test|codegen [--check]|engine|bench-engines|train [biped train flags]|reproduce [biped reproduce flags]>");
             Ok(())
         }
         other => {
-            bail!("unknown task `{other}`; expected one of setup, test, codegen, train, reproduce")
+            bail!("unknown task `{other}`; expected one of setup, test, codegen, engine, bench-engines, train, reproduce")
         }
     }
 }

@@ -49,18 +49,23 @@ fn is_root() -> bool {
         .unwrap_or(false)
 }
 
-/// Installs what is missing, or says how to.
+/// Installs what is missing of the project's packages, or says how to.
 pub fn run() -> Result<()> {
-    let missing: Vec<&str> = PACKAGES
+    ensure(PACKAGES)
+}
+
+/// Installs what is missing of `packages` (name, what it is for), or says how to.
+pub fn ensure(packages: &[(&str, &str)]) -> Result<()> {
+    let missing: Vec<&str> = packages
         .iter()
         .map(|(p, _)| *p)
         .filter(|p| !installed(p))
         .collect();
     if missing.is_empty() {
-        eprintln!("setup: all {} packages present", PACKAGES.len());
+        eprintln!("setup: all {} packages present", packages.len());
         return Ok(());
     }
-    for (package, why) in PACKAGES.iter().filter(|(p, _)| missing.contains(p)) {
+    for (package, why) in packages.iter().filter(|(p, _)| missing.contains(p)) {
         eprintln!("setup: missing {package} ({why})");
     }
     let command = format!(

@@ -2,6 +2,7 @@
 
 use crate::{run, setup};
 use anyhow::Result;
+use std::path::Path;
 
 /// Setup, then formatting, lints, binding freshness and every test.
 pub fn test() -> Result<()> {
@@ -19,7 +20,124 @@ pub fn test() -> Result<()> {
         ],
     )?;
     crate::codegen::run(true)?;
-    run_tests()
+    run_tests()?;
+    native_engine_tests()
+}
+
+/// The physics and learning tests, and the thread-count determinism test,
+/// again on the native engine built for this CPU (`cargo xtask engine`);
+/// skipped, saying why, on a CPU without AVX2/FMA.
+fn native_engine_tests() -> Result<()> {
+    if let Err(why) = crate::engine::check_cpu(Path::new("/proc/cpuinfo")) {
+        eprintln!("test: the native engine's tests skipped: {why:#}");
+        return Ok(());
+    }
+    let lib = crate::engine::build()?;
+    let env = [("LD_LIBRARY_PATH", lib.as_os_str())];
+    let info = output_with(
+        "cargo",
+        &["run", "--quiet", "--bin", "biped", "--", "info", "--json"],
+        &env,
+    )?;
+    let info: serde_json::Value = serde_json::from_str(&info)?;
+    anyhow::ensure!(
+        info["engine"]["engine"] == "native",
+        "the tests would not run on the native engine: `biped info` says {}",
+        info["engine"]
+    );
+    for args in [
+        &["test", "-p", "biped-robot", "-p", "biped-learner"][..],
+        &[
+            "test",
+            "--test",
+            "train",
+            "one_thread_and_two_threads_write_identical_tables",
+        ][..],
+    ] {
+        eprintln!(
+            "$ LD_LIBRARY_PATH={} cargo {}",
+            lib.display(),
+            args.join(" ")
+        );
+        let status = std::process::Command::new("cargo")
+            .args(args)
+            .envs(env)
+            .current_dir(crate::project_root())
+            .status()?;
+        anyhow::ensure!(
+            status.success(),
+            "`cargo {}` on the native engine failed ({status})",
+            args.join(" ")
+        );
+    }
+    eprintln!("test: the physics and learning tests passed on the native engine too");
+    Ok(())
+}
+
+/// Runs a command in the project root with `env` added; its standard output.
+fn output_with(program: &str, args: &[&str], env: &[(&str, &std::ffi::OsStr)]) -> Result<String> {
+    let out = std::process::Command::new(program)
+        .args(args)
+        .envs(env.iter().copied())
+        .current_dir(crate::project_root())
+        .output()?;
+    anyhow::ensure!(
+        out.status.success(),
+        "`{program} {}` failed: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// `biped bench` on Debian's engine and on the native one, in turns, 3
+/// rounds each; the medians and their ratios.
+pub fn bench_engines() -> Result<()> {
+    setup::run()?;
+    let lib = crate::engine::build()?;
+    run("cargo", &["build", "--release", "--bin", "biped"])?;
+    let biped = crate::project_root().join("target/release/biped");
+    let biped = biped.to_str().unwrap_or("target/release/biped");
+    let mut rounds: Vec<(&str, f64, f64)> = Vec::new();
+    for round in 1..=3 {
+        for (name, env) in [
+            ("debian", vec![]),
+            ("native", vec![("LD_LIBRARY_PATH", lib.as_os_str())]),
+        ] {
+            let out = output_with(biped, &["bench", "--json"], &env)?;
+            let bench: serde_json::Value = serde_json::from_str(&out)?;
+            anyhow::ensure!(
+                bench["engine"]["engine"] == name,
+                "round {round}: the {name} bench ran on {}",
+                bench["engine"]
+            );
+            let ours = bench["physics_steps_per_s"].as_f64().unwrap_or(f64::NAN);
+            let bare = bench["bare_mj_step_steps_per_s"]
+                .as_f64()
+                .unwrap_or(f64::NAN);
+            eprintln!(
+                "round {round}, {name}: {ours:.0} physics steps/s in our loop, {bare:.0} bare"
+            );
+            rounds.push((name, ours, bare));
+        }
+    }
+    let median = |name: &str, pick: fn(&(&str, f64, f64)) -> f64| {
+        let mut v: Vec<f64> = rounds.iter().filter(|r| r.0 == name).map(pick).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (d_ours, d_bare) = (median("debian", |r| r.1), median("debian", |r| r.2));
+    let (n_ours, n_bare) = (median("native", |r| r.1), median("native", |r| r.2));
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&serde_json::json!({
+            "debian": {"physics_steps_per_s": d_ours, "bare_mj_step_steps_per_s": d_bare, "ours_over_bare": d_ours / d_bare},
+            "native": {"physics_steps_per_s": n_ours, "bare_mj_step_steps_per_s": n_bare, "ours_over_bare": n_ours / n_bare},
+            "native_over_debian": n_ours / d_ours,
+            "rounds": 3,
+        }))?
+    );
+    Ok(())
 }
 
 /// `cargo test --workspace`, echoing its output, then one closing line with
