@@ -72,39 +72,47 @@ pub fn print(json: bool, value: &serde_json::Value, text: impl FnOnce() -> Strin
     }
 }
 
-/// Which MuJoCo library this process runs on: the `libmujoco.so` its
-/// loader mapped (`/proc/self/maps`), `native` when a `build-info.json` of
-/// `cargo xtask engine` lies beside it (with its build flags), `debian`
-/// otherwise.
-pub fn engine() -> serde_json::Value {
+/// Which MuJoCo library this process runs on, as the `engine*` fields of
+/// `biped info` and `biped bench`: the `libmujoco.so` its loader mapped
+/// (`/proc/self/maps`), `native` when a `build-info.json` of `cargo xtask
+/// engine` lies beside it (with its build flags), `debian` otherwise.
+fn engine_fields() -> serde_json::Map<String, serde_json::Value> {
     let maps = std::fs::read_to_string("/proc/self/maps").unwrap_or_default();
-    let Some(library) = maps
+    let library = maps
         .lines()
         .filter_map(|l| l.split_whitespace().nth(5))
-        .find(|p| p.contains("libmujoco.so"))
-    else {
-        return json!({"engine": "unknown"});
+        .find(|p| p.contains("libmujoco.so"));
+    let built = library.and_then(|l| {
+        let info = std::path::Path::new(l).with_file_name("build-info.json");
+        let text = std::fs::read_to_string(info).ok()?;
+        serde_json::from_str::<serde_json::Value>(&text).ok()
+    });
+    let mut fields = serde_json::Map::new();
+    let (engine, flags) = match &built {
+        Some(b) => ("native", b["flags"].clone()),
+        None if library.is_some() => ("debian", json!("Debian's build")),
+        None => ("unknown", serde_json::Value::Null),
     };
-    let info = std::path::Path::new(library).with_file_name("build-info.json");
-    match std::fs::read_to_string(&info)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-    {
-        Some(mut built) => {
-            built["library"] = json!(library);
-            built
-        }
-        None => json!({"engine": "debian", "library": library}),
+    fields.insert("engine".into(), json!(engine));
+    fields.insert("engine_flags".into(), flags);
+    fields.insert("engine_library".into(), json!(library));
+    fields
+}
+
+/// `value` with the engine's fields added.
+fn with_engine(mut value: serde_json::Value) -> serde_json::Value {
+    if let Some(object) = value.as_object_mut() {
+        object.extend(engine_fields());
     }
+    value
 }
 
 /// `biped info`.
 pub fn info(args: &SceneArgs) -> Result<()> {
     let robot = args.robot()?;
     let height = robot_height(&robot);
-    let value = json!({
+    let value = with_engine(json!({
         "mujoco_version": mujoco::library_version_string(),
-        "engine": engine(),
         "terrain": args.terrain,
         "joints": posture::JOINTS,
         "force_sensors": FORCE_SENSORS,
@@ -114,11 +122,12 @@ pub fn info(args: &SceneArgs) -> Result<()> {
         "foot_width_m": FOOT_WIDTH_M,
         "timestep_s": robot.timestep(),
         "control_interval_s": robot.config().control_interval_s,
-    });
+    }));
     print(args.json, &value, || {
         format!(
-            "MuJoCo {}; Bioloid: {} joints, {} force sensors, {:.3} kg, {:.3} m tall, soles {} x {} m; timestep {} s, control interval {} s",
+            "MuJoCo {} ({} engine); Bioloid: {} joints, {} force sensors, {:.3} kg, {:.3} m tall, soles {} x {} m; timestep {} s, control interval {} s",
             mujoco::library_version_string(),
+            value["engine"].as_str().unwrap_or("unknown"),
             posture::JOINTS.len(),
             FORCE_SENSORS.len(),
             robot.mass(),
@@ -300,8 +309,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     }
     let steps = (args.steps / rounds * rounds) as f64;
     let per_control = ours.steps_per_control() as f64;
-    let value = json!({
-        "engine": engine(),
+    let value = with_engine(json!({
         "scene": scene,
         "steps": steps,
         "physics_steps_per_s": steps / ours_s,
@@ -311,7 +319,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         "timestep_s": ours.timestep(),
         "physics_steps_per_control_interval": per_control,
         "walk": bench_walk(&ours)?,
-    });
+    }));
     print(args.json, &value, || {
         serde_json::to_string_pretty(&value).unwrap_or_default()
     });

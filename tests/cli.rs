@@ -7,6 +7,15 @@ use common::*;
 fn info_describes_the_papers_robot() {
     let info = json(&["info", "--json"]);
     assert_eq!(info["mujoco_version"], "2.2.2");
+    // The engine is the library the loader mapped: Debian's, or one that
+    // `cargo xtask engine` built (with its flags).
+    let library = info["engine_library"].as_str().unwrap_or_default();
+    assert!(library.contains("libmujoco.so"), "{info}");
+    match info["engine"].as_str() {
+        Some("debian") => assert!(library.starts_with("/usr/lib"), "{info}"),
+        Some("native") => assert!(info["engine_flags"].as_str().unwrap().contains("x86-64-v3")),
+        other => panic!("engine {other:?}"),
+    }
     assert_eq!(info["joints"].as_array().unwrap().len(), 18);
     assert_eq!(info["joints"][0], "r_shoulder_pitch");
     assert_eq!(info["joints"][17], "l_ankle_roll");

@@ -41,7 +41,7 @@ fn native_engine_tests() -> Result<()> {
     )?;
     let info: serde_json::Value = serde_json::from_str(&info)?;
     anyhow::ensure!(
-        info["engine"]["engine"] == "native",
+        info["engine"] == "native",
         "the tests would not run on the native engine: `biped info` says {}",
         info["engine"]
     );
@@ -107,7 +107,7 @@ pub fn bench_engines() -> Result<()> {
             let out = output_with(biped, &["bench", "--json"], &env)?;
             let bench: serde_json::Value = serde_json::from_str(&out)?;
             anyhow::ensure!(
-                bench["engine"]["engine"] == name,
+                bench["engine"] == name,
                 "round {round}: the {name} bench ran on {}",
                 bench["engine"]
             );
