@@ -435,20 +435,11 @@ pub fn exploration_floor(path: &Path, title: &str, points: &[FloorPoint]) -> Res
             ("sans-serif", 12),
         )])?;
     }
-    chart
-        .draw_series(LineSeries::new(
-            [(low / 2.0, 2.0), (high * 2.0, 2.0)],
-            RED.stroke_width(1),
-        ))?
-        .label("2%: the most a stable run may fall")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], RED));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 12))
-        .draw()?;
+    two_percent_line(
+        &mut chart,
+        low / 2.0..high * 2.0,
+        SeriesLabelPosition::UpperLeft,
+    )?;
     root.present()?;
     Ok(())
 }
@@ -506,20 +497,33 @@ pub fn fatal_actions(path: &Path, title: &str, bars: &[FatalBar]) -> Result<()> 
             ("sans-serif", 12),
         )])?;
     }
+    two_percent_line(&mut chart, -0.5..n - 0.5, SeriesLabelPosition::UpperRight)?;
+    root.present()?;
+    Ok(())
+}
+
+/// The 2% a stable run may fall, across `xs`, and the legend at `legend`.
+fn two_percent_line<'a, X>(
+    chart: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, RangedCoordf64>>,
+    xs: std::ops::Range<f64>,
+    legend: SeriesLabelPosition,
+) -> Result<()>
+where
+    X: Ranged<ValueType = f64>,
+{
     chart
         .draw_series(LineSeries::new(
-            [(-0.5, 2.0), (n - 0.5, 2.0)],
+            [(xs.start, 2.0), (xs.end, 2.0)],
             RED.stroke_width(1),
         ))?
-        .label("2%")
+        .label("2%: the most a stable run may fall")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], RED));
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(legend)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .label_font(("sans-serif", 12))
         .draw()?;
-    root.present()?;
     Ok(())
 }

@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use learner::qfile::write_atomic;
 use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The labels of the exploration floor's two rates the verdicts read (as
 /// [`paper_exploration_rates`] names them).
@@ -48,6 +48,23 @@ pub(super) struct ExplorationFloor {
     pub(super) walks: Vec<FloorWalk>,
 }
 
+/// What an earlier invocation kept in `file`, if it is there and `fits`
+/// this one (the same number of walks or decisions); a file that is not
+/// such a record is an error naming it.
+fn kept<T: serde::de::DeserializeOwned>(
+    file: &Path,
+    fits: impl Fn(&T) -> bool,
+) -> Result<Option<T>> {
+    if !file.exists() {
+        return Ok(None);
+    }
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let value: T = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a record of this version of biped", file.display()))?;
+    Ok(Some(value).filter(|v| fits(v)))
+}
+
 /// The exploration floor: Qp of the fast trainings (a table that walks the
 /// plain stably) walked with the paper's exploration rates mixed in. A
 /// training cannot fall less often than its own greedy walk does under the
@@ -57,16 +74,7 @@ pub(super) fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloo
     let file = args.out.join("exploration-floor.json");
     let episodes = args.episodes(100);
     let table = args.qp_fast();
-    let kept = if file.exists() {
-        let text = std::fs::read_to_string(&file)
-            .with_context(|| format!("reading {}", file.display()))?;
-        let floor: ExplorationFloor = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not an exploration floor", file.display()))?;
-        Some(floor).filter(|f| f.episodes == episodes)
-    } else {
-        None
-    };
-    let floor = match kept {
+    let floor = match kept(&file, |f: &ExplorationFloor| f.episodes == episodes)? {
         Some(floor) => floor,
         None => {
             eprintln!("reproduce: the exploration floor ({episodes} walks per rate)");
@@ -176,16 +184,7 @@ pub(super) fn tolerance(args: &ReproduceArgs) -> Result<(Tolerance, Figure)> {
     let file = args.out.join("probe.json");
     let decisions = args.episodes(24);
     let table = args.qp_fast();
-    let kept = if file.exists() {
-        let text = std::fs::read_to_string(&file)
-            .with_context(|| format!("reading {}", file.display()))?;
-        let kept: Tolerance = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a probe of this version", file.display()))?;
-        Some(kept).filter(|k| k.decisions == decisions)
-    } else {
-        None
-    };
-    let tolerance = match kept {
+    let tolerance = match kept(&file, |k: &Tolerance| k.decisions == decisions)? {
         Some(kept) => kept,
         None => {
             eprintln!("reproduce: probing single actions ({decisions} decisions)");
