@@ -492,20 +492,7 @@ fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
     let config = dir.join("quick.toml");
     std::fs::write(&config, "temperature = 30.0\n").unwrap();
     let run_dir = dir.join("run");
-    succeeds(&[
-        "train",
-        "--out",
-        run_dir.to_str().unwrap(),
-        "--config",
-        config.to_str().unwrap(),
-        "--episodes",
-        "150",
-        "--max-steps",
-        "12",
-        "--seeds",
-        "1",
-    ]);
-    let q = run_dir.join("qtables").join("seed-0000.json");
+    let q = train_one_seed(&run_dir, 150, 12, &["--config", config.to_str().unwrap()]);
     let q = q.to_str().unwrap();
     let sim = json(&["eval", "--q", q, "--episodes", "2", "--json"]);
     let mut emu = Emulate::spawn_with(&["--speed", "2"]);
@@ -556,40 +543,17 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
     let dir = std::env::temp_dir().join(format!("biped-hil-train-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let sim_run = dir.join("sim");
-    succeeds(&[
-        "train",
-        "--out",
-        sim_run.to_str().unwrap(),
-        "--episodes",
-        "3",
-        "--max-steps",
-        "4",
-        "--seeds",
-        "1",
-    ]);
-    let q = sim_run.join("qtables").join("seed-0000.json");
+    let q = train_one_seed(&sim_run, 3, 4, &[]);
     let emu = Emulate::spawn_with(&["--speed", "4"]);
     let robot_run = dir.join("robot");
     // Random actions only, so that some leave the centre and are learned
     // from (the simulated table's choices may all land in it, reward 0).
     let explore = dir.join("explore.toml");
     std::fs::write(&explore, "exploration = \"constant\"\nepsilon = 1.0\n").unwrap();
-    let out = run(&[
-        "train",
-        "--config",
-        explore.to_str().unwrap(),
+    let mut args = learning_on_the_robot(&robot_run, &q, &explore, "2", "4");
+    args.extend([
         "--backend",
         "hardware",
-        "--init-q",
-        q.to_str().unwrap(),
-        "--out",
-        robot_run.to_str().unwrap(),
-        "--episodes",
-        "2",
-        "--max-steps",
-        "4",
-        "--seeds",
-        "1",
         "--servo-port",
         &emu.servo_port,
         "--bus-timeout-ms",
@@ -599,6 +563,7 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
         "--emulator-speed",
         "4",
     ]);
+    let out = run(&args);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
     // Every episode run is checkpointed, whether the run finished or a fall
@@ -621,6 +586,30 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
         serde_json::from_str::<Value>(&std::fs::read_to_string(&q).unwrap()).unwrap()["values"],
         "nothing was learned on the robot"
     );
+}
+
+/// `biped train` of one seed from `table` into `out`, with `config`,
+/// `episodes` episodes of at most `max_steps` actions; the backend's and
+/// the link's flags are the caller's.
+fn learning_on_the_robot<'a>(
+    out: &'a Path,
+    table: &'a Path,
+    config: &'a Path,
+    episodes: &'a str,
+    max_steps: &'a str,
+) -> Vec<&'a str> {
+    let text = |p: &'a Path| p.to_str().expect("a UTF-8 path");
+    let mut args = vec!["train", "--config", text(config), "--init-q", text(table)];
+    args.extend([
+        "--out",
+        text(out),
+        "--episodes",
+        episodes,
+        "--max-steps",
+        max_steps,
+    ]);
+    args.extend(["--seeds", "1"]);
+    args
 }
 
 /// The fixed policy "E3 on the right foot, W3 on the left" as a walking
@@ -748,27 +737,9 @@ fn walk_training_stops(stop: impl FnOnce(&EmulatorHandle, u32), what: &[&str]) {
     std::fs::write(&greedy, "exploration = \"constant\"\nepsilon = 0.0\n").unwrap();
     let run = dir.join("run");
     let emu = walking_emulator(calibration);
-    let args = [
-        &[
-            "train",
-            "--scenario",
-            "walk",
-            "--config",
-            greedy.to_str().unwrap(),
-            "--init-q",
-            table.to_str().unwrap(),
-            "--episodes",
-            "20",
-            "--max-steps",
-            "8",
-            "--seeds",
-            "1",
-            "--out",
-            run.to_str().unwrap(),
-        ][..],
-        &link_flags(&emu, &calibration_file),
-    ]
-    .concat();
+    let mut args = learning_on_the_robot(&run, &table, &greedy, "20", "8");
+    args.extend(["--scenario", "walk"]);
+    args.extend(link_flags(&emu, &calibration_file));
     let child = biped(&args)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

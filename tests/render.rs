@@ -284,18 +284,7 @@ fn render_errors_name_what_to_install_or_fix() {
 fn render_replays_a_trained_table_and_refuses_a_bad_start() {
     let dir = scratch("replay");
     let run = dir.join("run");
-    succeeds(&[
-        "train",
-        "--out",
-        text(&run),
-        "--episodes",
-        "2",
-        "--max-steps",
-        "3",
-        "--seeds",
-        "1",
-    ]);
-    let q = run.join("qtables").join("seed-0000.json");
+    let q = train_one_seed(&run, 2, 3, &[]);
     let gif = dir.join("replay.gif");
     let out = json(&[
         "render",

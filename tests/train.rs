@@ -637,18 +637,7 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
 fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
     let dir = scratch("probe");
     let run = dir.join("run");
-    succeeds(&[
-        "train",
-        "--out",
-        run.to_str().unwrap(),
-        "--episodes",
-        "2",
-        "--max-steps",
-        "4",
-        "--seeds",
-        "1",
-    ]);
-    let q = run.join("qtables").join("seed-0000.json");
+    let q = train_one_seed(&run, 2, 4, &[]);
     let q = q.to_str().unwrap();
     let plot = dir.join("probe.png");
     let probe = json(&[

@@ -48,6 +48,21 @@ pub(super) struct ExplorationFloor {
     pub(super) walks: Vec<FloorWalk>,
 }
 
+/// The start of a `biped eval` or `biped probe` command line for `table`
+/// walking the plain with the plain's gait.
+fn on_the_plain<'a>(command: &'a str, table: &'a Path) -> Result<Vec<&'a str>> {
+    let table = table.to_str().context("a UTF-8 path")?;
+    Ok(vec![
+        command,
+        "--q",
+        table,
+        "--terrain",
+        "plain",
+        "--shift-m",
+        shift_for("plain"),
+    ])
+}
+
 /// What an earlier invocation kept in `file`, if it is there and `fits`
 /// this one (the same number of walks or decisions); a file that is not
 /// such a record is an error naming it.
@@ -71,13 +86,12 @@ fn kept<T: serde::de::DeserializeOwned>(
 /// random actions it takes, so this is the lowest fall rate the paper's
 /// schedules allow. Kept in `exploration-floor.json` and reused.
 pub(super) fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloor, Figure)> {
-    let file = args.out.join("exploration-floor.json");
-    let episodes = args.episodes(100);
-    let table = args.qp_fast();
+    let (file, episodes) = (args.out.join("exploration-floor.json"), args.episodes(100));
     let floor = match kept(&file, |f: &ExplorationFloor| f.episodes == episodes)? {
         Some(floor) => floor,
         None => {
             eprintln!("reproduce: the exploration floor ({episodes} walks per rate)");
+            let table = args.qp_fast();
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(args.threads.unwrap_or(0))
                 .build()?;
@@ -87,20 +101,9 @@ pub(super) fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloo
                 rates
                     .par_iter()
                     .map(|(epsilon, label)| -> Result<FloorWalk> {
-                        let argv = [
-                            "eval",
-                            "--q",
-                            table.to_str().context("a UTF-8 path")?,
-                            "--terrain",
-                            "plain",
-                            "--shift-m",
-                            shift_for("plain"),
-                            "--episodes",
-                            &episodes.to_string(),
-                            "--epsilon",
-                            &epsilon.to_string(),
-                            "--json",
-                        ];
+                        let (walks, rate) = (episodes.to_string(), epsilon.to_string());
+                        let mut argv = on_the_plain("eval", &table)?;
+                        argv.extend(["--episodes", &walks, "--epsilon", &rate, "--json"]);
                         let cli =
                             EvalCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
                         let walks = train::evaluate(&cli.args)?.episodes;
@@ -181,27 +184,21 @@ struct ProbeCli {
 /// a table a run explores with must survive the random actions it takes.
 /// Kept in `probe.json` with its figure `probe.png`, and reused.
 pub(super) fn tolerance(args: &ReproduceArgs) -> Result<(Tolerance, Figure)> {
-    let file = args.out.join("probe.json");
-    let decisions = args.episodes(24);
-    let table = args.qp_fast();
+    let (file, decisions) = (args.out.join("probe.json"), args.episodes(24));
     let tolerance = match kept(&file, |k: &Tolerance| k.decisions == decisions)? {
         Some(kept) => kept,
         None => {
             eprintln!("reproduce: probing single actions ({decisions} decisions)");
+            let table = args.qp_fast();
             let plot = args.out.join("probe.png");
-            let argv = [
-                "probe",
-                "--q",
-                table.to_str().context("a UTF-8 path")?,
-                "--terrain",
-                "plain",
-                "--shift-m",
-                shift_for("plain"),
+            let decisions_text = decisions.to_string();
+            let mut argv = on_the_plain("probe", &table)?;
+            argv.extend([
                 "--decisions",
-                &decisions.to_string(),
+                &decisions_text,
                 "--plot",
                 plot.to_str().context("a UTF-8 path")?,
-            ];
+            ]);
             let cli = ProbeCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
             let (value, _) = crate::probe::measure(&cli.args)?;
             let tolerance = Tolerance {

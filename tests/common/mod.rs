@@ -95,3 +95,15 @@ pub fn scratch(name: &str) -> PathBuf {
 pub fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
+
+/// A one-seed balance training of `episodes` episodes of at most
+/// `max_steps` actions into `out`, with `extra` flags; its table's path.
+pub fn train_one_seed(out: &Path, episodes: u32, max_steps: u32, extra: &[&str]) -> PathBuf {
+    let (episodes, max_steps) = (episodes.to_string(), max_steps.to_string());
+    let out_text = out.to_str().expect("a UTF-8 path");
+    let mut args = vec!["train", "--out", out_text, "--episodes", &episodes];
+    args.extend(["--max-steps", &max_steps, "--seeds", "1"]);
+    args.extend(extra);
+    succeeds(&args);
+    out.join("qtables").join("seed-0000.json")
+}
