@@ -61,6 +61,22 @@ impl Emulate {
         }
     }
 
+    /// The flags of a hardware command against this emulator at `speed`.
+    fn link_flags<'a>(&'a self, speed: &'a str) -> [&'a str; 10] {
+        [
+            "--backend",
+            "hardware",
+            "--servo-port",
+            &self.servo_port,
+            "--bus-timeout-ms",
+            BUS_TIMEOUT_MS,
+            "--sensor-port",
+            &self.sensor_port,
+            "--emulator-speed",
+            speed,
+        ]
+    }
+
     /// Sends one command line; returns the JSON line it answers.
     fn command(&mut self, line: &str) -> Value {
         writeln!(self.stdin, "{line}").expect("the emulator reads commands");
@@ -81,15 +97,15 @@ impl Drop for Emulate {
 fn emulate_serves_the_robot_commands() {
     let mut emu = Emulate::spawn();
     let (servo, sensor) = (emu.servo_port.clone(), emu.sensor_port.clone());
-    let ping = json(&[
+    let ping_args = [
         "robot",
         "ping",
         "--servo-port",
         &servo,
         "--bus-timeout-ms",
         BUS_TIMEOUT_MS,
-        "--json",
-    ]);
+    ];
+    let ping = json(&[&ping_args[..], &["--json"]].concat());
     let servos = ping["servos"].as_array().expect("servos");
     assert_eq!(servos.len(), 18);
     for (i, s) in servos.iter().enumerate() {
@@ -174,14 +190,7 @@ fn emulate_serves_the_robot_commands() {
     assert!(emu.command("fault 7 silent")["ok"].is_string());
     assert!(emu.command("fault 11 overheating")["ok"].is_string());
     fails_naming(
-        biped(&[
-            "robot",
-            "ping",
-            "--servo-port",
-            &servo,
-            "--bus-timeout-ms",
-            BUS_TIMEOUT_MS,
-        ]),
+        biped(&ping_args),
         &[
             "2 servos failed",
             &servo,
@@ -496,24 +505,8 @@ fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
     let q = q.to_str().unwrap();
     let sim = json(&["eval", "--q", q, "--episodes", "2", "--json"]);
     let mut emu = Emulate::spawn_with(&["--speed", "2"]);
-    let hw = json(&[
-        "eval",
-        "--q",
-        q,
-        "--episodes",
-        "2",
-        "--json",
-        "--backend",
-        "hardware",
-        "--servo-port",
-        &emu.servo_port,
-        "--bus-timeout-ms",
-        BUS_TIMEOUT_MS,
-        "--sensor-port",
-        &emu.sensor_port,
-        "--emulator-speed",
-        "2",
-    ]);
+    let eval = ["eval", "--q", q, "--episodes", "2", "--json"];
+    let hw = json(&[&eval[..], &emu.link_flags("2")].concat());
     assert_eq!(hw["backend"], "hardware");
     let status = emu.command("status");
     assert!(status.is_object(), "{status}");
@@ -551,18 +544,7 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
     let explore = dir.join("explore.toml");
     std::fs::write(&explore, "exploration = \"constant\"\nepsilon = 1.0\n").unwrap();
     let mut args = learning_on_the_robot(&robot_run, &q, &explore, "2", "4");
-    args.extend([
-        "--backend",
-        "hardware",
-        "--servo-port",
-        &emu.servo_port,
-        "--bus-timeout-ms",
-        BUS_TIMEOUT_MS,
-        "--sensor-port",
-        &emu.sensor_port,
-        "--emulator-speed",
-        "4",
-    ]);
+    args.extend(emu.link_flags("4"));
     let out = run(&args);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
