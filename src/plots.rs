@@ -1,6 +1,6 @@
 //! Figures (PNG) drawn with plotters.
 
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
 use learner::episode::EpisodeRecord;
 use learner::train::GreedyCheck;
 use plotters::coord::types::RangedCoordf64;
@@ -11,6 +11,23 @@ use std::sync::OnceLock;
 
 /// Debian's DejaVu Sans (package fonts-dejavu-core), the figures' font.
 const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+
+/// Draws a PNG into a temporary file beside `path` (`draw` gets its path)
+/// and moves it into place once whole, so that an interrupted run leaves
+/// the old figure or the new one, never half of one.
+fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let temp = learner::qfile::temp_beside(path)
+        .with_context(|| path.display().to_string())?
+        .with_extension("png");
+    let drawn = draw(&temp).and_then(|()| {
+        std::fs::rename(&temp, path)
+            .with_context(|| format!("moving {} to {}", temp.display(), path.display()))
+    });
+    if drawn.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    drawn
+}
 
 /// "1 seed", "2 seeds": for titles and reports.
 pub fn seeds(n: usize) -> String {
@@ -36,45 +53,47 @@ pub fn register_font() -> Result<()> {
 /// The paper's Figure 6: each action's ZMP shift as an arrow from the sole's
 /// centre, labelled with its level.
 pub fn action_shifts(path: &Path, shifts: &[MeasuredShift]) -> Result<()> {
-    register_font()?;
-    let root = BitMapBackend::new(path, (700, 700)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let reach = shifts
-        .iter()
-        .map(|s| s.distance() * 1e3)
-        .fold(10.0, f64::max)
-        * 1.15;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "ZMP shift of the 24 joint actions (right-foot stance)",
-            ("sans-serif", 20),
-        )
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(50)
-        .build_cartesian_2d(-reach..reach, -reach..reach)?;
-    chart
-        .configure_mesh()
-        .x_desc("toward the robot's right (mm)")
-        .y_desc("toward the toe (mm)")
-        .draw()?;
-    let colours = [BLUE, RGBColor(0, 150, 0), RED];
-    for s in shifts {
-        let (x, y) = (s.zmp_shift.right * 1e3, s.zmp_shift.forward * 1e3);
-        let colour = colours[s.action.level - 1];
-        chart.draw_series(LineSeries::new(
-            [(0.0, 0.0), (x, y)],
-            colour.stroke_width(2),
-        ))?;
-        chart.draw_series([Circle::new((x, y), 4, colour.filled())])?;
-        chart.draw_series([Text::new(
-            format!("{:?}{}", s.action.direction, s.action.level),
-            (x, y),
-            ("sans-serif", 13),
-        )])?;
-    }
-    root.present()?;
-    Ok(())
+    png(path, |path| {
+        register_font()?;
+        let root = BitMapBackend::new(path, (700, 700)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let reach = shifts
+            .iter()
+            .map(|s| s.distance() * 1e3)
+            .fold(10.0, f64::max)
+            * 1.15;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "ZMP shift of the 24 joint actions (right-foot stance)",
+                ("sans-serif", 20),
+            )
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-reach..reach, -reach..reach)?;
+        chart
+            .configure_mesh()
+            .x_desc("toward the robot's right (mm)")
+            .y_desc("toward the toe (mm)")
+            .draw()?;
+        let colours = [BLUE, RGBColor(0, 150, 0), RED];
+        for s in shifts {
+            let (x, y) = (s.zmp_shift.right * 1e3, s.zmp_shift.forward * 1e3);
+            let colour = colours[s.action.level - 1];
+            chart.draw_series(LineSeries::new(
+                [(0.0, 0.0), (x, y)],
+                colour.stroke_width(2),
+            ))?;
+            chart.draw_series([Circle::new((x, y), 4, colour.filled())])?;
+            chart.draw_series([Text::new(
+                format!("{:?}{}", s.action.direction, s.action.level),
+                (x, y),
+                ("sans-serif", 13),
+            )])?;
+        }
+        root.present()?;
+        Ok(())
+    })
 }
 
 /// The sole (mm): half its length and width, and the centre region's.
@@ -118,74 +137,76 @@ pub fn zmp_scatter(
     episodes: &[EpisodeRecord],
     trajectories: bool,
 ) -> Result<()> {
-    register_font()?;
-    let root = BitMapBackend::new(path, (560, 800)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (half_l, half_w) = (robot::FOOT_LENGTH_M * 500.0, robot::FOOT_WIDTH_M * 500.0);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 15))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(50)
-        .build_cartesian_2d(-half_w - 5.0..half_w + 5.0, -half_l - 5.0..half_l + 5.0)?;
-    chart
-        .configure_mesh()
-        .x_desc("toward the robot's right (mm)")
-        .y_desc("toward the toe (mm)")
-        .draw()?;
-    sole_outline(&mut chart)?;
-    let point = |z: &robot::Zmp| (z.right * 1e3, z.forward * 1e3);
-    let colours = [
-        BLUE,
-        RGBColor(200, 120, 0),
-        RGBColor(130, 0, 160),
-        RGBColor(0, 130, 130),
-        MAGENTA,
-    ];
-    for (i, episode) in episodes.iter().enumerate() {
-        if trajectories {
-            let colour = colours[i % colours.len()];
-            chart
-                .draw_series(LineSeries::new(
-                    episode.zmp.iter().map(point),
-                    colour.stroke_width(1),
-                ))?
-                .label(format!("episode {}", i + 1))
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], colour));
-            chart.draw_series(
-                episode
-                    .zmp
-                    .iter()
-                    .map(|z| Circle::new(point(z), 2, colour.filled())),
-            )?;
-        } else {
-            chart.draw_series(
-                episode
-                    .zmp
-                    .iter()
-                    .skip(1)
-                    .map(|z| Circle::new(point(z), 1, BLUE.mix(0.15).filled())),
-            )?;
+    png(path, |path| {
+        register_font()?;
+        let root = BitMapBackend::new(path, (560, 800)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (half_l, half_w) = (robot::FOOT_LENGTH_M * 500.0, robot::FOOT_WIDTH_M * 500.0);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 15))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-half_w - 5.0..half_w + 5.0, -half_l - 5.0..half_l + 5.0)?;
+        chart
+            .configure_mesh()
+            .x_desc("toward the robot's right (mm)")
+            .y_desc("toward the toe (mm)")
+            .draw()?;
+        sole_outline(&mut chart)?;
+        let point = |z: &robot::Zmp| (z.right * 1e3, z.forward * 1e3);
+        let colours = [
+            BLUE,
+            RGBColor(200, 120, 0),
+            RGBColor(130, 0, 160),
+            RGBColor(0, 130, 130),
+            MAGENTA,
+        ];
+        for (i, episode) in episodes.iter().enumerate() {
+            if trajectories {
+                let colour = colours[i % colours.len()];
+                chart
+                    .draw_series(LineSeries::new(
+                        episode.zmp.iter().map(point),
+                        colour.stroke_width(1),
+                    ))?
+                    .label(format!("episode {}", i + 1))
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], colour));
+                chart.draw_series(
+                    episode
+                        .zmp
+                        .iter()
+                        .map(|z| Circle::new(point(z), 2, colour.filled())),
+                )?;
+            } else {
+                chart.draw_series(
+                    episode
+                        .zmp
+                        .iter()
+                        .skip(1)
+                        .map(|z| Circle::new(point(z), 1, BLUE.mix(0.15).filled())),
+                )?;
+            }
         }
-    }
-    chart
-        .draw_series(
-            episodes
-                .iter()
-                .filter_map(|e| e.zmp.first())
-                .map(|z| Cross::new(point(z), 5, RED.stroke_width(2))),
-        )?
-        .label("initial ZMP")
-        .legend(|(x, y)| Cross::new((x + 5, y), 5, RED.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
-        .label_font(("sans-serif", 12))
-        .draw()?;
-    root.present()?;
-    Ok(())
+        chart
+            .draw_series(
+                episodes
+                    .iter()
+                    .filter_map(|e| e.zmp.first())
+                    .map(|z| Cross::new(point(z), 5, RED.stroke_width(2))),
+            )?
+            .label("initial ZMP")
+            .legend(|(x, y)| Cross::new((x + 5, y), 5, RED.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font(("sans-serif", 12))
+            .draw()?;
+        root.present()?;
+        Ok(())
+    })
 }
 
 /// Episodes of the moving average in the learning curve.
@@ -225,78 +246,83 @@ pub fn learning_curve(
     max_steps: usize,
     measures: &[(&str, Measure)],
 ) -> Result<()> {
-    register_font()?;
-    let height = 350 * measures.len() as u32;
-    let root = BitMapBackend::new(path, (900, height)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let areas = root.split_evenly((measures.len(), 1));
-    let episodes = runs.iter().map(|r| r.len()).min().unwrap_or(0);
-    let smooth = |values: Vec<f64>| -> Vec<f64> {
-        (0..values.len())
-            .map(|i| {
-                let from = (i + 1).saturating_sub(SMOOTHING);
-                values[from..=i].iter().sum::<f64>() / (i + 1 - from) as f64
-            })
-            .collect()
-    };
-    for (i, (area, &(label, value))) in areas.iter().zip(measures).enumerate() {
-        let curves: Vec<Vec<f64>> = runs
-            .iter()
-            .map(|run| {
-                smooth(
-                    run[..episodes]
-                        .iter()
-                        .map(|r| value(r, max_steps))
-                        .collect(),
+    png(path, |path| {
+        register_font()?;
+        let height = 350 * measures.len() as u32;
+        let root = BitMapBackend::new(path, (900, height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let areas = root.split_evenly((measures.len(), 1));
+        let episodes = runs.iter().map(|r| r.len()).min().unwrap_or(0);
+        let smooth = |values: Vec<f64>| -> Vec<f64> {
+            (0..values.len())
+                .map(|i| {
+                    let from = (i + 1).saturating_sub(SMOOTHING);
+                    values[from..=i].iter().sum::<f64>() / (i + 1 - from) as f64
+                })
+                .collect()
+        };
+        for (i, (area, &(label, value))) in areas.iter().zip(measures).enumerate() {
+            let curves: Vec<Vec<f64>> = runs
+                .iter()
+                .map(|run| {
+                    smooth(
+                        run[..episodes]
+                            .iter()
+                            .map(|r| value(r, max_steps))
+                            .collect(),
+                    )
+                })
+                .collect();
+            let at = |e: usize, f: fn(f64, f64) -> f64, init: f64| {
+                curves.iter().map(|c| c[e]).fold(init, f)
+            };
+            let mean: Vec<(f64, f64)> = (0..episodes)
+                .map(|e| {
+                    (
+                        e as f64,
+                        curves.iter().map(|c| c[e]).sum::<f64>() / curves.len() as f64,
+                    )
+                })
+                .collect();
+            let top = curves.iter().flatten().fold(0.0f64, |m, &v| m.max(v));
+            let y_max = if top > 0.0 { top * 1.05 } else { 1.0 };
+            let y_min = curves.iter().flatten().fold(0.0f64, |m, &v| m.min(v)) * 1.05;
+            let mut chart = ChartBuilder::on(area)
+                .caption(if i == 0 { title } else { "" }, ("sans-serif", 18))
+                .margin(12)
+                .x_label_area_size(35)
+                .y_label_area_size(55)
+                .build_cartesian_2d(0.0..episodes.max(1) as f64, y_min..y_max)?;
+            chart
+                .configure_mesh()
+                .x_desc("episode")
+                .x_label_formatter(&|e| format!("{e:.0}"))
+                .y_desc(format!("{label}, {SMOOTHING}-episode mean"))
+                .y_label_formatter(&|v| axis_label(*v, y_max - y_min))
+                .draw()?;
+            let band: Vec<(f64, f64)> = (0..episodes)
+                .map(|e| (e as f64, at(e, f64::max, f64::MIN)))
+                .chain(
+                    (0..episodes)
+                        .rev()
+                        .map(|e| (e as f64, at(e, f64::min, f64::MAX))),
                 )
-            })
-            .collect();
-        let at =
-            |e: usize, f: fn(f64, f64) -> f64, init: f64| curves.iter().map(|c| c[e]).fold(init, f);
-        let mean: Vec<(f64, f64)> = (0..episodes)
-            .map(|e| {
-                (
-                    e as f64,
-                    curves.iter().map(|c| c[e]).sum::<f64>() / curves.len() as f64,
-                )
-            })
-            .collect();
-        let top = curves.iter().flatten().fold(0.0f64, |m, &v| m.max(v));
-        let y_max = if top > 0.0 { top * 1.05 } else { 1.0 };
-        let y_min = curves.iter().flatten().fold(0.0f64, |m, &v| m.min(v)) * 1.05;
-        let mut chart = ChartBuilder::on(area)
-            .caption(if i == 0 { title } else { "" }, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(35)
-            .y_label_area_size(55)
-            .build_cartesian_2d(0.0..episodes.max(1) as f64, y_min..y_max)?;
-        chart
-            .configure_mesh()
-            .x_desc("episode")
-            .x_label_formatter(&|e| format!("{e:.0}"))
-            .y_desc(format!("{label}, {SMOOTHING}-episode mean"))
-            .y_label_formatter(&|v| axis_label(*v, y_max - y_min))
-            .draw()?;
-        let band: Vec<(f64, f64)> = (0..episodes)
-            .map(|e| (e as f64, at(e, f64::max, f64::MIN)))
-            .chain(
-                (0..episodes)
-                    .rev()
-                    .map(|e| (e as f64, at(e, f64::min, f64::MAX))),
-            )
-            .collect();
-        chart
-            .draw_series([Polygon::new(band, BLUE.mix(0.15).filled())])?
-            .label("range over seeds")
-            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], BLUE.mix(0.2).filled()));
-        chart
-            .draw_series(LineSeries::new(mean, BLUE.stroke_width(2)))?
-            .label("mean over seeds")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
-        draw_legend(&mut chart)?;
-    }
-    root.present()?;
-    Ok(())
+                .collect();
+            chart
+                .draw_series([Polygon::new(band, BLUE.mix(0.15).filled())])?
+                .label("range over seeds")
+                .legend(|(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], BLUE.mix(0.2).filled())
+                });
+            chart
+                .draw_series(LineSeries::new(mean, BLUE.stroke_width(2)))?
+                .label("mean over seeds")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
+            draw_legend(&mut chart)?;
+        }
+        root.present()?;
+        Ok(())
+    })
 }
 
 /// The greedy checks of a walking run: actions walked and distance of each
@@ -307,54 +333,56 @@ pub fn greedy_curve(
     runs: &[&[GreedyCheck]],
     max_steps: usize,
 ) -> Result<()> {
-    register_font()?;
-    let root = BitMapBackend::new(path, (900, 700)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let areas = root.split_evenly((2, 1));
-    let checks = runs.iter().map(|r| r.len()).min().unwrap_or(0);
-    let last = runs
-        .iter()
-        .filter_map(|r| r.last())
-        .map(|c| c.episodes)
-        .max()
-        .unwrap_or(1);
-    for (i, (area, (label, measure))) in areas.iter().zip([SURVIVED, DISTANCE]).enumerate() {
-        let value = |r: &EpisodeRecord| measure(r, max_steps);
-        let top = runs
+    png(path, |path| {
+        register_font()?;
+        let root = BitMapBackend::new(path, (900, 700)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let areas = root.split_evenly((2, 1));
+        let checks = runs.iter().map(|r| r.len()).min().unwrap_or(0);
+        let last = runs
             .iter()
-            .flat_map(|r| r.iter().map(|c| value(&c.record)))
-            .fold(if i == 0 { max_steps as f64 } else { 0.0 }, f64::max);
-        let mut chart = ChartBuilder::on(area)
-            .caption(if i == 0 { title } else { "" }, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(35)
-            .y_label_area_size(55)
-            .build_cartesian_2d(0.0..last.max(1) as f64, 0.0..(top * 1.05).max(1e-3))?;
-        chart
-            .configure_mesh()
-            .x_desc("episodes learned")
-            .x_label_formatter(&|e| format!("{e:.0}"))
-            .y_desc(format!("greedy episode: {label}"))
-            .y_label_formatter(&|v| axis_label(*v, top))
-            .draw()?;
-        for run in runs {
-            chart.draw_series(LineSeries::new(
-                run.iter().map(|c| (c.episodes as f64, value(&c.record))),
-                BLUE.mix(0.25),
-            ))?;
+            .filter_map(|r| r.last())
+            .map(|c| c.episodes)
+            .max()
+            .unwrap_or(1);
+        for (i, (area, (label, measure))) in areas.iter().zip([SURVIVED, DISTANCE]).enumerate() {
+            let value = |r: &EpisodeRecord| measure(r, max_steps);
+            let top = runs
+                .iter()
+                .flat_map(|r| r.iter().map(|c| value(&c.record)))
+                .fold(if i == 0 { max_steps as f64 } else { 0.0 }, f64::max);
+            let mut chart = ChartBuilder::on(area)
+                .caption(if i == 0 { title } else { "" }, ("sans-serif", 18))
+                .margin(12)
+                .x_label_area_size(35)
+                .y_label_area_size(55)
+                .build_cartesian_2d(0.0..last.max(1) as f64, 0.0..(top * 1.05).max(1e-3))?;
+            chart
+                .configure_mesh()
+                .x_desc("episodes learned")
+                .x_label_formatter(&|e| format!("{e:.0}"))
+                .y_desc(format!("greedy episode: {label}"))
+                .y_label_formatter(&|v| axis_label(*v, top))
+                .draw()?;
+            for run in runs {
+                chart.draw_series(LineSeries::new(
+                    run.iter().map(|c| (c.episodes as f64, value(&c.record))),
+                    BLUE.mix(0.25),
+                ))?;
+            }
+            let mean = (0..checks).map(|k| {
+                let sum: f64 = runs.iter().map(|r| value(&r[k].record)).sum();
+                (runs[0][k].episodes as f64, sum / runs.len() as f64)
+            });
+            chart
+                .draw_series(LineSeries::new(mean, BLUE.stroke_width(2)))?
+                .label("mean over seeds (thin: each seed)")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
+            draw_legend(&mut chart)?;
         }
-        let mean = (0..checks).map(|k| {
-            let sum: f64 = runs.iter().map(|r| value(&r[k].record)).sum();
-            (runs[0][k].episodes as f64, sum / runs.len() as f64)
-        });
-        chart
-            .draw_series(LineSeries::new(mean, BLUE.stroke_width(2)))?
-            .label("mean over seeds (thin: each seed)")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
-        draw_legend(&mut chart)?;
-    }
-    root.present()?;
-    Ok(())
+        root.present()?;
+        Ok(())
+    })
 }
 
 /// A tick label with no more decimals than an axis spanning `span` needs
@@ -399,49 +427,51 @@ pub struct FloorPoint {
 /// against the exploration rate (log scale), with the stability window's
 /// 2% line.
 pub fn exploration_floor(path: &Path, title: &str, points: &[FloorPoint]) -> Result<()> {
-    register_font()?;
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (low, high) = points.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
-        (lo.min(p.epsilon), hi.max(p.epsilon))
-    });
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 18))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d((low / 2.0..high * 2.0).log_scale(), 0.0..100.0)?;
-    chart
-        .configure_mesh()
-        .x_desc("epsilon: probability of a random action")
-        .y_desc("episodes that fell (%)")
-        .y_label_formatter(&|v| format!("{v:.0}"))
-        .draw()?;
-    chart
-        .draw_series(LineSeries::new(
-            points.iter().map(|p| (p.epsilon, p.falls_percent)),
-            BLUE.stroke_width(2),
-        ))?
-        .label("the learned table, epsilon-greedy")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
-    for (k, p) in points.iter().enumerate() {
-        chart.draw_series([Circle::new((p.epsilon, p.falls_percent), 4, BLUE.filled())])?;
-        // Neighbouring points can lie close: their labels alternate above
-        // and below the curve.
-        let offset = if k % 2 == 0 { 3.0 } else { -5.0 };
-        chart.draw_series([Text::new(
-            format!("{} ({:.0}%)", p.label, p.falls_percent),
-            (p.epsilon, p.falls_percent + offset),
-            ("sans-serif", 12),
-        )])?;
-    }
-    two_percent_line(
-        &mut chart,
-        low / 2.0..high * 2.0,
-        SeriesLabelPosition::UpperLeft,
-    )?;
-    root.present()?;
-    Ok(())
+    png(path, |path| {
+        register_font()?;
+        let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (low, high) = points.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
+            (lo.min(p.epsilon), hi.max(p.epsilon))
+        });
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d((low / 2.0..high * 2.0).log_scale(), 0.0..100.0)?;
+        chart
+            .configure_mesh()
+            .x_desc("epsilon: probability of a random action")
+            .y_desc("episodes that fell (%)")
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .draw()?;
+        chart
+            .draw_series(LineSeries::new(
+                points.iter().map(|p| (p.epsilon, p.falls_percent)),
+                BLUE.stroke_width(2),
+            ))?
+            .label("the learned table, epsilon-greedy")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLUE.stroke_width(2)));
+        for (k, p) in points.iter().enumerate() {
+            chart.draw_series([Circle::new((p.epsilon, p.falls_percent), 4, BLUE.filled())])?;
+            // Neighbouring points can lie close: their labels alternate above
+            // and below the curve.
+            let offset = if k % 2 == 0 { 3.0 } else { -5.0 };
+            chart.draw_series([Text::new(
+                format!("{} ({:.0}%)", p.label, p.falls_percent),
+                (p.epsilon, p.falls_percent + offset),
+                ("sans-serif", 12),
+            )])?;
+        }
+        two_percent_line(
+            &mut chart,
+            low / 2.0..high * 2.0,
+            SeriesLabelPosition::UpperLeft,
+        )?;
+        root.present()?;
+        Ok(())
+    })
 }
 
 /// One bar of [`fatal_actions`]: a group of single-action trials.
@@ -458,48 +488,50 @@ pub struct FatalBar {
 /// other than the greedy one that led to a fall, by group, with the 2%
 /// line.
 pub fn fatal_actions(path: &Path, title: &str, bars: &[FatalBar]) -> Result<()> {
-    register_font()?;
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let n = bars.len() as f64;
-    let top = bars.iter().map(|b| b.percent).fold(10.0_f64, f64::max) * 1.15;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 18))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(-0.5..n - 0.5, 0.0..top)?;
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(bars.len())
-        .x_label_formatter(&|x| {
-            let k = x.round();
-            if (x - k).abs() < 1e-6 && k >= 0.0 {
-                bars.get(k as usize)
-                    .map_or(String::new(), |b| b.label.clone())
-            } else {
-                String::new()
-            }
-        })
-        .y_desc("single actions that led to a fall (%)")
-        .y_label_formatter(&|v| format!("{v:.0}"))
-        .draw()?;
-    for (k, bar) in bars.iter().enumerate() {
-        let x = k as f64;
-        chart.draw_series([Rectangle::new(
-            [(x - 0.35, 0.0), (x + 0.35, bar.percent)],
-            BLUE.mix(0.7).filled(),
-        )])?;
-        chart.draw_series([Text::new(
-            format!("{:.1}% of {}", bar.percent, bar.trials),
-            (x - 0.3, bar.percent + top * 0.02),
-            ("sans-serif", 12),
-        )])?;
-    }
-    two_percent_line(&mut chart, -0.5..n - 0.5, SeriesLabelPosition::UpperRight)?;
-    root.present()?;
-    Ok(())
+    png(path, |path| {
+        register_font()?;
+        let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let n = bars.len() as f64;
+        let top = bars.iter().map(|b| b.percent).fold(10.0_f64, f64::max) * 1.15;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(-0.5..n - 0.5, 0.0..top)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(bars.len())
+            .x_label_formatter(&|x| {
+                let k = x.round();
+                if (x - k).abs() < 1e-6 && k >= 0.0 {
+                    bars.get(k as usize)
+                        .map_or(String::new(), |b| b.label.clone())
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc("single actions that led to a fall (%)")
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .draw()?;
+        for (k, bar) in bars.iter().enumerate() {
+            let x = k as f64;
+            chart.draw_series([Rectangle::new(
+                [(x - 0.35, 0.0), (x + 0.35, bar.percent)],
+                BLUE.mix(0.7).filled(),
+            )])?;
+            chart.draw_series([Text::new(
+                format!("{:.1}% of {}", bar.percent, bar.trials),
+                (x - 0.3, bar.percent + top * 0.02),
+                ("sans-serif", 12),
+            )])?;
+        }
+        two_percent_line(&mut chart, -0.5..n - 0.5, SeriesLabelPosition::UpperRight)?;
+        root.present()?;
+        Ok(())
+    })
 }
 
 /// The 2% a stable run may fall, across `xs`, and the legend at `legend`.
