@@ -207,15 +207,29 @@ fn sha256(path: &Path) -> Result<String> {
 /// same flags is there; returns the directory of `libmujoco.so`.
 pub fn build() -> Result<PathBuf> {
     check_cpu(&cpuinfo_path())?;
+    let (tarball, sha) = fetch_source()?;
+    build_from(&tarball, &sha)
+}
+
+/// The build's packages and MuJoCo's source: the orig tarball and its
+/// SHA-256 (what only the network can fail).
+///
+/// # Errors
+/// A package cannot be installed, or the source fetched or verified.
+pub fn fetch_source() -> Result<(PathBuf, String)> {
     crate::setup::ensure(BUILD_PACKAGES)?;
+    fetch(&dir().join("src"))
+}
+
+/// Builds the engine from the fetched source (see [`build`]).
+pub fn build_from(tarball: &Path, sha: &str) -> Result<PathBuf> {
     let src = dir().join("src");
-    let (tarball, sha) = fetch(&src)?;
     let compiler = output("gcc", &["-dumpfullversion"], &src)?
         .trim()
         .to_string();
     let lib = lib_dir();
     let stamp_file = lib.join("build-info.json");
-    let wanted = stamp(&sha, &compiler);
+    let wanted = stamp(sha, &compiler);
     let library = lib.join(format!("libmujoco.so.{VERSION}"));
     if library.exists() && std::fs::read_to_string(&stamp_file).ok().as_deref() == Some(&wanted) {
         eprintln!("engine: {} is up to date", library.display());

@@ -32,7 +32,16 @@ fn native_engine_tests() -> Result<()> {
         eprintln!("test: the native engine's tests skipped: {why:#}");
         return Ok(());
     }
-    let lib = crate::engine::build()?;
+    // Without the network (or the mirror) there is no source: said, not a
+    // failure of the project; a source that does not build or pass is one.
+    let (tarball, sha) = match crate::engine::fetch_source() {
+        Ok(source) => source,
+        Err(why) => {
+            eprintln!("test: the native engine's tests skipped: no MuJoCo source: {why:#}");
+            return Ok(());
+        }
+    };
+    let lib = crate::engine::build_from(&tarball, &sha)?;
     let env = [("LD_LIBRARY_PATH", lib.as_os_str())];
     let info = output_with(
         "cargo",
