@@ -88,9 +88,7 @@ impl Task {
             record_zmp,
         )
     }
-}
 
-impl Task {
     /// Runs episode `episode` of `seed` on `robot`, any backend (the real
     /// robot, say), standing on both feet: it first moves to the episode's
     /// start (the same as in simulation), then `policy` acts until a fall,
@@ -139,7 +137,7 @@ impl Task {
 ///
 /// # Errors
 /// As [`run_episode`].
-pub fn run_placed<E: Environment + ?Sized>(
+fn run_placed<E: Environment + ?Sized>(
     env: &mut E,
     start: usize,
     table: &mut QTable,

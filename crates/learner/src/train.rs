@@ -9,8 +9,6 @@ use robot::RobotError;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 
-pub use crate::task::start_of;
-
 /// One seed's learning so far.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SeedRun {
