@@ -9,7 +9,7 @@
 //! changes what the robot carries, not how far off the centre it starts.
 
 use crate::episode::{Environment, Observation};
-use crate::{IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION, TRANSITION_S};
+use crate::{glide_to, rest, IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION};
 use bioloid::Backend;
 use robot::actions::{self, Direction, JointAction, ACTION_COUNT};
 use robot::posture::{one_leg_stance, weight_over, Posture};
@@ -262,7 +262,7 @@ impl Balance {
 
     /// Brings a robot standing on both feet (the real one, or the emulator's)
     /// into start posture `index`: weight over the stance foot in
-    /// [`TRANSITION_S`], the other foot lifted in as long again, the start
+    /// [`crate::TRANSITION_S`], the other foot lifted in as long again, the start
     /// posture in as long again, each by goals interpolated per control
     /// interval; then [`START_SETTLE_S`] of rest. (The simulation places its
     /// starts directly instead.)
@@ -270,22 +270,10 @@ impl Balance {
     /// # Errors
     /// As [`Backend::step_control`].
     pub fn move_to_start<B: Backend>(&self, robot: &mut B, index: usize) -> Result<(), B::Error> {
-        let steps = (TRANSITION_S / robot.control_interval_s()).ceil().max(1.0) as usize;
-        let waypoints = [weight_over(STANCE), self.stance, self.start_posture(index)];
-        for target in waypoints {
-            let from = *robot.goal();
-            for k in 1..=steps {
-                let t = k as f64 / steps as f64;
-                let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
-                robot.set_goal(&goal);
-                robot.step_control()?;
-            }
+        for target in [weight_over(STANCE), self.stance, self.start_posture(index)] {
+            glide_to(robot, &target)?;
         }
-        let rest = (START_SETTLE_S / robot.control_interval_s()).ceil() as usize;
-        for _ in 0..rest {
-            robot.step_control()?;
-        }
-        Ok(())
+        rest(robot, START_SETTLE_S)
     }
 }
 

@@ -41,6 +41,39 @@ pub const FREE_FOOT_LOAD_FRACTION: f64 = 0.1;
 /// robot lurch (at 1.5 s the heel-side balance start fell in the emulator).
 pub const TRANSITION_S: f64 = 3.0;
 
+/// Moves `robot`'s goal to `target` over [`TRANSITION_S`], a step of the
+/// goal each control interval: a stage of a real robot's move to an
+/// episode's start.
+///
+/// # Errors
+/// As [`bioloid::Backend::step_control`].
+pub fn glide_to<B: bioloid::Backend>(
+    robot: &mut B,
+    target: &robot::posture::Posture,
+) -> Result<(), B::Error> {
+    let steps = (TRANSITION_S / robot.control_interval_s()).ceil().max(1.0) as usize;
+    let from = *robot.goal();
+    for k in 1..=steps {
+        let t = k as f64 / steps as f64;
+        let goal: robot::posture::Posture =
+            std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
+        robot.set_goal(&goal);
+        robot.step_control()?;
+    }
+    Ok(())
+}
+
+/// Holds `robot`'s goal for `seconds` (whole control intervals, rounded up).
+///
+/// # Errors
+/// As [`bioloid::Backend::step_control`].
+pub fn rest<B: bioloid::Backend>(robot: &mut B, seconds: f64) -> Result<(), B::Error> {
+    for _ in 0..(seconds / robot.control_interval_s()).ceil() as usize {
+        robot.step_control()?;
+    }
+    Ok(())
+}
+
 use ndarray::Array2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

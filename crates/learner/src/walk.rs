@@ -24,7 +24,7 @@
 
 use crate::episode::{Environment, Observation};
 pub use crate::record::WalkRecord;
-use crate::{IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION, TRANSITION_S};
+use crate::{glide_to, rest, IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION};
 use bioloid::Backend;
 use robot::actions::{self, ActionAngles, JointAction, ACTION_COUNT};
 use robot::gait::{Gait, Phase};
@@ -126,7 +126,7 @@ impl Walk {
     /// Brings a robot standing on both feet (the real one, or the
     /// emulator's) to where every episode starts: into the gait's phase 1
     /// stance by goals interpolated per control interval over
-    /// [`TRANSITION_S`], a second's rest as in simulation,
+    /// [`crate::TRANSITION_S`], a second's rest as in simulation,
     /// then the paradigm motion into phase 2. (The simulation places its
     /// start directly instead.) Whether the robot still stands shows in
     /// the episode's first observation.
@@ -134,17 +134,8 @@ impl Walk {
     /// # Errors
     /// As [`Backend::step_control`].
     pub fn move_to_start<B: Backend>(&self, robot: &mut B) -> Result<(), B::Error> {
-        let steps = (TRANSITION_S / robot.control_interval_s()).ceil().max(1.0) as usize;
-        let (from, target) = (*robot.goal(), self.gait.stance());
-        for k in 1..=steps {
-            let t = k as f64 / steps as f64;
-            let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
-            robot.set_goal(&goal);
-            robot.step_control()?;
-        }
-        for _ in 0..(1.0 / robot.control_interval_s()).ceil() as usize {
-            robot.step_control()?;
-        }
+        glide_to(robot, &self.gait.stance())?;
+        rest(robot, 1.0)?;
         let mut episode = self.episode_on(robot, false);
         episode.phase = Phase::Start;
         episode.enter(Phase::RightLift)
