@@ -8,6 +8,7 @@ mod plots;
 mod probe;
 mod render;
 mod reproduce;
+mod study;
 mod summary;
 mod train;
 mod verdicts;
@@ -51,6 +52,10 @@ enum Command {
     Probe(probe::ProbeArgs),
     /// Run every simulation experiment of the paper and write a report against its numbers.
     Reproduce(reproduce::ReproduceArgs),
+    /// Walking trainings over many terrains, from scratch and from one
+    /// terrain's tables, on this machine or as Slurm job arrays; a report
+    /// comparing them.
+    Study(Box<study::StudyArgs>),
     /// The real robot: ping, read or turn off its servos, calibrate its foot sensors, hold a posture.
     Robot(hardware_cli::RobotArgs),
     /// Serve the simulated robot on two pseudo-terminals (servo bus and foot sensors) for the hardware path.
@@ -68,6 +73,7 @@ fn main() {
         Command::Eval(args) => train::eval(&args),
         Command::Probe(args) => probe::probe(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
+        Command::Study(args) => study::study(&args),
         Command::Robot(args) => hardware_cli::robot(&args),
         Command::Emulate(args) => hardware_cli::emulate(&args),
         Command::Render(args) => render::render(&args),

@@ -15,7 +15,7 @@ const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 /// Draws a PNG into a temporary file beside `path` (`draw` gets its path)
 /// and moves it into place once whole, so that an interrupted run leaves
 /// the old figure or the new one, never half of one.
-fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+pub(crate) fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let temp = learner::qfile::temp_beside(path)
         .with_context(|| path.display().to_string())?
         .with_extension("png");

@@ -9,8 +9,10 @@
 mod floor;
 mod report;
 
+pub(crate) use report::machine;
+
 use floor::{exploration_floor, tolerance};
-use report::{comparison, headline, machine, report_text, training_figures, Row};
+use report::{comparison, headline, report_text, training_figures, Row};
 
 use crate::commands::model_files;
 use crate::summary::RunSummary;
@@ -43,12 +45,6 @@ pub struct ReproduceArgs {
     /// (MP4, 640 x 480); 0 films none.
     #[arg(long, default_value_t = 24)]
     clip_actions: usize,
-}
-
-#[derive(Parser)]
-struct TrainCli {
-    #[command(flatten)]
-    args: train::TrainArgs,
 }
 
 #[derive(Parser)]
@@ -245,17 +241,12 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
             training.name,
             training.flags.join(" ")
         );
-        let argv = [
-            "train",
-            "--resume",
-            "--out",
-            dir.to_str().context("a UTF-8 --out")?,
-        ]
-        .into_iter()
-        .map(String::from)
-        .chain(training.flags);
-        let cli = TrainCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
-        train::train(&cli.args)?;
+        let argv = ["--resume", "--out", dir.to_str().context("a UTF-8 --out")?]
+            .into_iter()
+            .map(String::from)
+            .chain(training.flags)
+            .collect();
+        train::train_argv(argv)?;
         runs.insert(training.name, RunSummary::read(&dir.join("summary.json"))?);
     }
     let walks = [

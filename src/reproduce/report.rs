@@ -299,7 +299,8 @@ pub(super) fn comparison(
 }
 
 /// The CPU and core count of this machine.
-pub(super) fn machine() -> String {
+/// The CPU's model and the cores: the machine a measurement was made on.
+pub(crate) fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|text| {

@@ -1,7 +1,7 @@
 //! `biped train`'s flags and their layering over `--config` and the
 //! defaults.
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use learner::config::{RewardKind, Scenario, TrainConfig};
 use learner::qfile::QFile;
 use std::path::PathBuf;
@@ -12,58 +12,21 @@ pub struct TrainArgs {
     /// Output directory (created; refused if it holds another run unless --resume).
     #[arg(long)]
     pub(super) out: PathBuf,
-    /// TOML file with any parameters of config.toml (see README).
-    #[arg(long)]
-    pub(super) config: Option<PathBuf>,
     /// Continue the run in --out from its checkpoints.
     #[arg(long)]
     pub(super) resume: bool,
     /// Worker threads (default: every core). Results do not depend on it.
     #[arg(long)]
     pub(super) threads: Option<usize>,
-    /// Task: balance (one leg) or walk (the gait).
+    /// Learn only this seed of the run (one of --first-seed ..
+    /// --first-seed + --seeds - 1) and save its table; the summary and
+    /// figures are written by a `--resume` once every seed is done. Lets
+    /// the seeds of one run be learned by separate processes or jobs.
     #[arg(long)]
-    pub(super) scenario: Option<String>,
-    /// Reward: discrete (eq. 3) or continuous (eq. 4).
-    #[arg(long)]
-    pub(super) reward: Option<String>,
-    /// Episodes per seed.
-    #[arg(long)]
-    pub(super) episodes: Option<usize>,
-    /// Actions per episode at most.
-    #[arg(long)]
-    pub(super) max_steps: Option<usize>,
-    /// Independent runs.
-    #[arg(long)]
-    pub(super) seeds: Option<usize>,
-    /// First seed.
-    #[arg(long)]
-    pub(super) first_seed: Option<u64>,
-    /// Learning rate, in (0, 1].
-    #[arg(long, allow_negative_numbers = true)]
-    pub(super) alpha: Option<f64>,
-    /// Discount, in [0, 1).
-    #[arg(long, allow_negative_numbers = true)]
-    pub(super) gamma: Option<f64>,
-    /// Temperature T of eq. (5), in episodes (with `exploration = "logistic"`).
-    #[arg(long, allow_negative_numbers = true)]
-    pub(super) temperature: Option<f64>,
-    /// The value every Q-table entry starts from (without --init-q).
-    #[arg(long, allow_negative_numbers = true)]
-    pub(super) initial_q: Option<f64>,
-    /// Terrain: plain, seesaw, slope:DEG or an MJCF file.
-    #[arg(long)]
-    pub(super) terrain: Option<String>,
-    /// Walking: how far the hips lead the stance foot while the free foot
-    /// swings (m; the gait's `shift_m`). 0.01 makes the seesaw learnable.
-    #[arg(long, allow_negative_numbers = true)]
-    pub(super) shift_m: Option<f64>,
-    /// Mass carried on the torso's back (kg): the paper's item is 0.2.
-    #[arg(long, allow_negative_numbers = true)]
-    pub(super) payload_kg: Option<f64>,
-    /// Start every seed from this Q-table (qtables/seed-NNNN.json) instead of a table filled with --initial-q.
-    #[arg(long)]
-    pub(super) init_q: Option<PathBuf>,
+    pub(super) only_seed: Option<u64>,
+    /// The learning parameters.
+    #[command(flatten)]
+    pub(super) params: ParamArgs,
     /// Where to learn: the simulation, or the real robot (or `biped
     /// emulate`) through --servo-port and --sensor-port, one seed, one
     /// episode after another (see docs/HARDWARE.md).
@@ -74,9 +37,80 @@ pub struct TrainArgs {
 }
 
 impl TrainArgs {
+    /// The run's configuration (see [`ParamArgs::resolve`]), and `--only-seed` checked against it.
+    pub(super) fn resolve(&self) -> Result<TrainConfig> {
+        let config = self.params.resolve()?;
+        if let Some(seed) = self.only_seed {
+            if !config.seed_list().any(|s| s == seed) {
+                bail!(
+                    "--only-seed {seed}: not a seed of the run (seeds {} to {})",
+                    config.first_seed,
+                    config.first_seed + config.seeds as u64 - 1
+                );
+            }
+        }
+        Ok(config)
+    }
+}
+
+/// The learning parameters of `biped train` (and of every run of `biped
+/// study`): flags override `--config`, which overrides the defaults.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct ParamArgs {
+    /// TOML file with any parameters of config.toml (see README).
+    #[arg(long)]
+    pub(crate) config: Option<PathBuf>,
+    /// Task: balance (one leg) or walk (the gait).
+    #[arg(long)]
+    pub(crate) scenario: Option<String>,
+    /// Reward: discrete (eq. 3) or continuous (eq. 4).
+    #[arg(long)]
+    pub(crate) reward: Option<String>,
+    /// Episodes per seed.
+    #[arg(long)]
+    pub(crate) episodes: Option<usize>,
+    /// Actions per episode at most.
+    #[arg(long)]
+    pub(crate) max_steps: Option<usize>,
+    /// Independent runs.
+    #[arg(long)]
+    pub(crate) seeds: Option<usize>,
+    /// First seed.
+    #[arg(long)]
+    pub(crate) first_seed: Option<u64>,
+    /// Learning rate, in (0, 1].
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) alpha: Option<f64>,
+    /// Discount, in [0, 1).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) gamma: Option<f64>,
+    /// Temperature T of eq. (5), in episodes (with `exploration = "logistic"`).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) temperature: Option<f64>,
+    /// The value every Q-table entry starts from (without --init-q).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) initial_q: Option<f64>,
+    /// Terrain: plain, seesaw, slope:DEG or an MJCF file.
+    #[arg(long)]
+    pub(crate) terrain: Option<String>,
+    /// Walking: how far the hips lead the stance foot while the free foot
+    /// swings (m; the gait's `shift_m`). 0.01 makes the seesaw learnable.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) shift_m: Option<f64>,
+    /// Mass carried on the torso's back (kg): the paper's item is 0.2.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) payload_kg: Option<f64>,
+    /// Start every seed from this Q-table (qtables/seed-NNNN.json) instead
+    /// of a table filled with --initial-q; or, given a run directory of
+    /// `biped train`, start each seed from that run's table of the same seed.
+    #[arg(long)]
+    pub(crate) init_q: Option<PathBuf>,
+}
+
+impl ParamArgs {
     /// The scenario's and reward's defaults, then the file, then the
     /// flags; validated.
-    pub(super) fn resolve(&self) -> Result<TrainConfig> {
+    pub(crate) fn resolve(&self) -> Result<TrainConfig> {
         let file: toml::Table = match &self.config {
             Some(path) => {
                 let text = std::fs::read_to_string(path)
@@ -119,9 +153,22 @@ impl TrainArgs {
             config.init_q = Some(path.clone());
         }
         config.validate()?;
-        if let Some(path) = &config.init_q {
+        match &config.init_q {
+            Some(dir) if dir.is_dir() => {
+                // Its tables may be still to come (a study's transfer
+                // waits for them); each is checked when its seed starts.
+                if !dir.join("config.toml").exists() {
+                    bail!(
+                        "--init-q {}: a directory, but not a run directory of `biped train` (no config.toml)",
+                        dir.display()
+                    );
+                }
+            }
             // Refused before anything is written.
-            QFile::load(path, &config.encoder()).context("--init-q")?;
+            Some(path) => {
+                QFile::load(path, &config.encoder()).context("--init-q")?;
+            }
+            None => {}
         }
         Ok(config)
     }

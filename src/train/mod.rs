@@ -8,9 +8,10 @@ mod outputs;
 mod run_dir;
 
 use args::BackendArg;
-pub use args::TrainArgs;
+pub use args::{ParamArgs, TrainArgs};
 pub use eval::{eval, evaluate, EvalArgs, Evaluation};
 use outputs::write_outputs;
+pub(crate) use run_dir::differing_fields;
 use run_dir::{Checkpoint, RunDir};
 
 use crate::commands::model_files;
@@ -86,9 +87,9 @@ fn open_loop_baseline(
 /// A seed's run before its first episode: every value `initial_q`, or the `init_q` table.
 fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Task) -> Result<SeedRun> {
     let mut run = SeedRun::new(seed, scenario, config.initial_q);
-    if let Some(path) = &config.init_q {
-        run.table = QFile::load(path, &scenario.encoder())
-            .context("--init-q")?
+    if let Some(path) = config.init_table_for(seed) {
+        run.table = QFile::load(&path, &scenario.encoder())
+            .with_context(|| format!("--init-q: seed {seed}'s starting table"))?
             .table();
     }
     Ok(run)
@@ -242,6 +243,26 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
     Ok(())
 }
 
+/// Runs `biped train` with `argv` (its arguments after `train`) in this
+/// process.
+pub(crate) fn train_argv(argv: Vec<String>) -> Result<()> {
+    #[derive(clap::Parser)]
+    struct TrainCli {
+        #[command(flatten)]
+        args: TrainArgs,
+    }
+    let argv = std::iter::once("train".to_string()).chain(argv);
+    let cli =
+        <TrainCli as clap::Parser>::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
+    train(&cli.args)
+}
+
+/// Creates a run directory for `config`, or checks the one there, as
+/// `biped train --resume` does.
+pub(crate) fn prepare_run(dir: &std::path::Path, config: &TrainConfig) -> Result<()> {
+    RunDir(dir.to_path_buf()).prepare(config, true)
+}
+
 /// `biped train`.
 pub fn train(args: &TrainArgs) -> Result<()> {
     let config = args.resolve()?;
@@ -266,19 +287,23 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         .num_threads(threads)
         .build()
         .context("starting the worker threads")?;
+    let seed_list: Vec<u64> = match args.only_seed {
+        Some(seed) => vec![seed],
+        None => config.seed_list().collect(),
+    };
     let per_seed = config.episodes + last_window(config.episodes).len();
-    let bar = ProgressBar::new((per_seed * config.seeds) as u64).with_style(
+    let bar = ProgressBar::new((per_seed * seed_list.len()) as u64).with_style(
         ProgressStyle::with_template(
             "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes (eta {eta})",
         )
         .expect("a valid template"),
     );
-    bar.set_message(format!("{} seeds", config.seeds));
+    bar.set_message(format!("{} seeds", seed_list.len()));
     let started = Instant::now();
     // One model and one set of settled starts for the run, a copy for
     // each seed (MuJoCo loads one model at a time, under a lock).
     let task = scenario_for(&config)?;
-    let seeds: Vec<(u64, Task)> = config.seed_list().map(|s| (s, task.clone())).collect();
+    let seeds: Vec<(u64, Task)> = seed_list.iter().map(|&s| (s, task.clone())).collect();
     let results: Vec<(Checkpoint, usize)> = pool.install(|| {
         seeds
             .into_par_iter()
@@ -291,6 +316,14 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     let elapsed = started.elapsed().as_secs_f64();
     let actions: usize = results.iter().map(|(_, a)| a).sum();
     let runs: Vec<Checkpoint> = results.into_iter().map(|(c, _)| c).collect();
+    if let Some(seed) = args.only_seed {
+        println!(
+            "trained seed {seed} x {} episodes in {elapsed:.0} s; its table: {}",
+            config.episodes,
+            dir.qtable(seed).display()
+        );
+        return Ok(());
+    }
     write_outputs(
         &dir,
         &config,

@@ -88,6 +88,12 @@ impl RunDir {
             std::fs::create_dir_all(self.0.join(dir))
                 .with_context(|| format!("creating {}", self.0.join(dir).display()))?;
         }
+        if stored.exists() {
+            // The same parameters: left alone, so that the processes
+            // learning a run's seeds apart (`--only-seed`) never write it
+            // at once.
+            return Ok(());
+        }
         let text = toml::to_string(config).context("serialising the configuration")?;
         write_atomic(&stored, text.as_bytes())
             .with_context(|| format!("writing {}", stored.display()))
@@ -138,7 +144,9 @@ impl RunDir {
     }
 }
 
-pub(super) fn differing_fields(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
+/// The fields in which two configurations (or any two values of one
+/// serialisable type) differ, each as `path: then, now`.
+pub(crate) fn differing_fields<T: Serialize>(a: &T, b: &T) -> Vec<String> {
     let (a, b) = (
         serde_json::to_value(a).unwrap_or_default(),
         serde_json::to_value(b).unwrap_or_default(),

@@ -115,8 +115,10 @@ pub struct TrainConfig {
     pub terrain: String,
     /// Episodes between two checkpoints of a seed (resume granularity).
     pub checkpoint_every: usize,
-    /// A Q-table file every seed starts from instead of one filled with `initial_q` (the paper's
-    /// transfer: a table learned in simulation, or on another terrain).
+    /// A Q-table file every seed starts from instead of one filled with
+    /// `initial_q` (the paper's transfer: a table learned in simulation, or
+    /// on another terrain); or a run directory of `biped train`, whose seed
+    /// k's table starts seed k (transfer compared seed for seed).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub init_q: Option<std::path::PathBuf>,
     /// The simulated robot.
@@ -405,6 +407,18 @@ impl TrainConfig {
                 Scenario::Walk => robot::gait::Phase::LEARNED.len(),
             },
         }
+    }
+
+    /// The table seed `seed` starts from, if not one filled with
+    /// `initial_q`: the `init_q` file, or seed `seed`'s table in the
+    /// `init_q` run directory.
+    pub fn init_table_for(&self, seed: u64) -> Option<std::path::PathBuf> {
+        let path = self.init_q.as_ref()?;
+        Some(if path.is_dir() {
+            path.join("qtables").join(format!("seed-{seed:04}.json"))
+        } else {
+            path.clone()
+        })
     }
 
     /// The seeds of the runs.

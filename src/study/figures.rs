@@ -1,0 +1,226 @@
+//! The study's figures: episodes to stable and walking speed against the
+//! slope (median and quartiles over the seeds, scratch beside transfer),
+//! and the greedy walk of every run's tables on every terrain.
+
+use super::report::{HeatRow, Spread, TerrainResult, HEAT_MAP_ACTIONS};
+use super::Start;
+use crate::plots::{png, register_font};
+use anyhow::Result;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// The terrains in axis order: slopes by angle (the plain at 0), then the
+/// seesaw and MJCF files, each at a position of its own.
+fn axis_order(results: &[TerrainResult]) -> Vec<&TerrainResult> {
+    let mut ordered: Vec<&TerrainResult> = results.iter().collect();
+    ordered.sort_by(|a, b| match (a.angle_deg, b.angle_deg) {
+        (Some(x), Some(y)) => x.total_cmp(&y),
+        (Some(_), None) => std::cmp::Ordering::Less,
+        (None, Some(_)) => std::cmp::Ordering::Greater,
+        (None, None) => std::cmp::Ordering::Equal,
+    });
+    ordered
+}
+
+fn colour(start: Start) -> RGBColor {
+    match start {
+        Start::Scratch => BLUE,
+        Start::Transfer => RED,
+    }
+}
+
+/// Median and quartiles of one measure per terrain and start; a quantile
+/// that is "never" is drawn at `never_at`.
+fn spread_chart(
+    path: &Path,
+    title: &str,
+    y_desc: &str,
+    results: &[TerrainResult],
+    measure: impl Fn(&super::report::RunResult) -> Spread,
+    top: f64,
+    never_at: Option<f64>,
+) -> Result<()> {
+    png(path, |path| {
+        register_font()?;
+        let ordered = axis_order(results);
+        let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let n = ordered.len() as f64;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(-0.5..n - 0.5, 0.0..top)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(ordered.len())
+            .x_label_formatter(&|x| {
+                let k = x.round();
+                if (x - k).abs() < 1e-6 && k >= 0.0 {
+                    ordered
+                        .get(k as usize)
+                        .map_or(String::new(), |t| t.label.clone())
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc(y_desc)
+            .draw()?;
+        if let Some(never) = never_at {
+            chart.draw_series([Text::new(
+                "never",
+                (-0.45, never + top * 0.01),
+                ("sans-serif", 12),
+            )])?;
+            chart.draw_series(LineSeries::new(
+                [(-0.5, never), (n - 0.5, never)],
+                BLACK.mix(0.3),
+            ))?;
+        }
+        for start in [Start::Scratch, Start::Transfer] {
+            let offset = match start {
+                Start::Scratch => -0.12,
+                Start::Transfer => 0.12,
+            };
+            let mut labelled = false;
+            for (k, terrain) in ordered.iter().enumerate() {
+                let Some(run) = terrain.runs.iter().find(|r| r.start == start) else {
+                    continue;
+                };
+                let s = measure(run);
+                let place = |v: Option<f64>| v.or(never_at).unwrap_or(top);
+                let x = k as f64 + offset;
+                chart.draw_series([PathElement::new(
+                    [(x, place(s.q1)), (x, place(s.q3))],
+                    colour(start).stroke_width(2),
+                )])?;
+                let point = chart.draw_series([Circle::new(
+                    (x, place(s.median)),
+                    5,
+                    colour(start).filled(),
+                )])?;
+                if !labelled {
+                    labelled = true;
+                    let c = colour(start);
+                    point
+                        .label(format!("from {}", start.name()))
+                        .legend(move |(x, y)| Circle::new((x + 7, y), 5, c.filled()));
+                }
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()?;
+        root.present()?;
+        Ok(())
+    })
+}
+
+/// Episodes to stable walking against the slope, from scratch and from
+/// the transfer table.
+pub(super) fn episodes_to_stable(
+    path: &Path,
+    results: &[TerrainResult],
+    episodes: usize,
+) -> Result<()> {
+    let never = episodes as f64 * 1.05;
+    spread_chart(
+        path,
+        "Episodes to stable walking (median, quartiles over seeds)",
+        "episodes to stable walking",
+        results,
+        |r| r.episodes_to_stable,
+        episodes as f64 * 1.12,
+        Some(never),
+    )
+}
+
+/// Walking speed of the last 100 episodes' walks without a fall.
+pub(super) fn walking_speed(path: &Path, results: &[TerrainResult]) -> Result<()> {
+    let top = results
+        .iter()
+        .flat_map(|t| &t.runs)
+        .filter_map(|r| r.walking_speed_m_per_min.q3)
+        .fold(1.0_f64, f64::max)
+        * 1.2;
+    spread_chart(
+        path,
+        "Walking speed after learning (median, quartiles over seeds)",
+        "m/min, last 100 episodes' walks without a fall",
+        results,
+        |r| r.walking_speed_m_per_min,
+        top,
+        None,
+    )
+}
+
+/// Rows the runs' tables, columns the terrains, cells the actions survived
+/// of 100 in a greedy walk (median over the seeds).
+pub(super) fn heat_map(path: &Path, rows: &[HeatRow], terrains: &[String]) -> Result<()> {
+    png(path, |path| {
+        register_font()?;
+        let height = 120 + 40 * rows.len().max(1) as u32;
+        let root = BitMapBackend::new(path, (900, height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (w, h) = (terrains.len().max(1) as f64, rows.len().max(1) as f64);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("Greedy walk of each run's tables on each terrain: actions survived of {HEAT_MAP_ACTIONS}"),
+                ("sans-serif", 16),
+            )
+            .margin(15)
+            .x_label_area_size(30)
+            .y_label_area_size(150)
+            .build_cartesian_2d(0.0..w, 0.0..h)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels(terrains.len())
+            .y_labels(rows.len())
+            .x_label_formatter(&|x| {
+                let k = (x - 0.5).round();
+                if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 {
+                    terrains.get(k as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_label_formatter(&|y| {
+                let k = (y - 0.5).round();
+                if (y - 0.5 - k).abs() < 1e-6 && k >= 0.0 {
+                    rows.get(rows.len().saturating_sub(1 + k as usize))
+                        .map_or(String::new(), |r| r.tables.clone())
+                } else {
+                    String::new()
+                }
+            })
+            .draw()?;
+        for (r, row) in rows.iter().enumerate() {
+            let y = h - 1.0 - r as f64;
+            for (c, &value) in row.median_actions.iter().enumerate() {
+                let x = c as f64;
+                let share = value / HEAT_MAP_ACTIONS as f64;
+                // Red (falls at once) to green (survives every action).
+                let fill = RGBColor(
+                    (220.0 * (1.0 - share)) as u8,
+                    (180.0 * share + 40.0) as u8,
+                    60,
+                );
+                chart.draw_series([Rectangle::new([(x, y), (x + 1.0, y + 1.0)], fill.filled())])?;
+                chart.draw_series([Text::new(
+                    format!("{value:.0}"),
+                    (x + 0.42, y + 0.62),
+                    ("sans-serif", 14).into_font().color(&WHITE),
+                )])?;
+            }
+        }
+        root.present()?;
+        Ok(())
+    })
+}
