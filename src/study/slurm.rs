@@ -151,6 +151,11 @@ fn queued(jobs: &[Job]) -> Result<Vec<String>> {
     Ok(ours)
 }
 
+/// "1 task", "2 tasks".
+fn tasks_count(n: usize) -> String {
+    format!("{n} task{}", if n == 1 { "" } else { "s" })
+}
+
 /// A string quoted for bash.
 fn quoted(text: &str) -> String {
     format!("'{}'", text.replace('\'', r"'\''"))
@@ -246,8 +251,8 @@ pub(super) fn run(study: &Study, slurm: &Slurm, wait: bool) -> Result<()> {
         }
         let id = slurm.submit(&options, &script)?;
         eprintln!(
-            "study: submitted {name} as job {id} ({} tasks)",
-            tasks.len()
+            "study: submitted {name} as job {id} ({})",
+            tasks_count(tasks.len())
         );
         jobs.push(Job {
             id: id.clone(),
@@ -306,8 +311,8 @@ pub(super) fn run(study: &Study, slurm: &Slurm, wait: bool) -> Result<()> {
         serde_json::to_string_pretty(&jobs)?.as_bytes(),
     )?;
     println!(
-        "submitted {} tasks of the study to Slurm (jobs {}, report {report_id}); its report will be {}",
-        todo.len(),
+        "submitted {} of the study to Slurm (jobs {}, report {report_id}); its report will be {}",
+        tasks_count(todo.len()),
         submitted.join(", "),
         study.dir.join("report.md").display()
     );

@@ -154,16 +154,15 @@ impl ParamArgs {
         }
         config.validate()?;
         match &config.init_q {
-            Some(dir) if dir.is_dir() => {
-                // Its tables may be still to come (a study's transfer
-                // waits for them); each is checked when its seed starts.
-                if !dir.join("config.toml").exists() {
-                    bail!(
-                        "--init-q {}: a directory, but not a run directory of `biped train` (no config.toml)",
-                        dir.display()
-                    );
-                }
+            // Its tables may be still to come (a study's transfer waits
+            // for them); each is checked when its seed starts.
+            Some(dir) if dir.is_dir() && !dir.join("config.toml").exists() => {
+                bail!(
+                    "--init-q {}: a directory, but not a run directory of `biped train` (no config.toml)",
+                    dir.display()
+                );
             }
+            Some(dir) if dir.is_dir() => {}
             // Refused before anything is written.
             Some(path) => {
                 QFile::load(path, &config.encoder()).context("--init-q")?;

@@ -28,6 +28,11 @@ const PACKAGES: &[(&str, &str)] = &[
         "ffmpeg",
         "MP4 output of `biped render`, and ffprobe for its tests",
     ),
+    (
+        "slurm-wlm",
+        "Slurm, for `biped study --executor slurm` and the single-node cluster its test starts",
+    ),
+    ("munge", "Slurm's authentication"),
 ];
 
 fn installed(package: &str) -> bool {

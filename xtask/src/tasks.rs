@@ -156,6 +156,8 @@ fn run_tests() -> Result<()> {
     eprintln!("$ cargo test --workspace");
     let mut child = std::process::Command::new("cargo")
         .args(["test", "--workspace"])
+        // Setup installed Slurm: its test must not skip for want of it.
+        .env("BIPED_REQUIRE_SLURM", "1")
         .current_dir(crate::project_root())
         .stdout(std::process::Stdio::piped())
         .spawn()?;
