@@ -8,6 +8,7 @@ mod plots;
 mod probe;
 mod render;
 mod reproduce;
+mod slurm;
 mod study;
 mod summary;
 mod train;

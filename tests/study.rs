@@ -413,7 +413,7 @@ fn slurm_gives_the_local_tables_and_a_cancelled_task_resumes() {
         .expect("runs");
     let stderr = String::from_utf8_lossy(&ran.stderr);
     assert!(ran.status.success(), "{stderr}");
-    assert!(stderr.contains("(1 task)"), "{stderr}");
+    assert!(stderr.contains("submitted 1 task as job"), "{stderr}");
     assert_same_tables(&reference, &study);
     assert_eq!(results(&reference), results(&study));
 }

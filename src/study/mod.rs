@@ -11,9 +11,9 @@
 mod figures;
 mod local;
 mod report;
-mod slurm;
 
 use crate::commands::model_files;
+use crate::slurm::{Slurm, SlurmTask};
 use crate::train::{differing_fields, ParamArgs};
 use anyhow::{bail, Context, Result};
 use learner::config::TrainConfig;
@@ -426,9 +426,7 @@ pub fn study(args: &StudyArgs) -> Result<()> {
         bail!("--jobs 0: expected at least one task at once");
     }
     let sbatch = match args.executor {
-        Executor::Slurm if !args.report_only => {
-            Some(slurm::Slurm::find(args.slurm_args.as_deref())?)
-        }
+        Executor::Slurm if !args.report_only => Some(Slurm::find(args.slurm_args.as_deref())?),
         _ => None,
     };
     let study = Study::of(args)?;
@@ -437,7 +435,7 @@ pub fn study(args: &StudyArgs) -> Result<()> {
     }
     study.prepare()?;
     match sbatch {
-        Some(slurm) => slurm::run(&study, &slurm, args.wait),
+        Some(slurm) => run_on_slurm(&study, &slurm, args.wait),
         None => {
             let jobs = args
                 .jobs
@@ -446,4 +444,43 @@ pub fn study(args: &StudyArgs) -> Result<()> {
             report::finish(&study)
         }
     }
+}
+
+/// Submits the unfinished tasks and the report's job; with `wait`, waits
+/// for them and says how the study ended.
+fn run_on_slurm(study: &Study, slurm: &Slurm, wait: bool) -> Result<()> {
+    let todo: Vec<Task> = study.tasks().into_iter().filter(|t| !t.done()).collect();
+    if todo.is_empty() {
+        eprintln!("study: every task is done; writing the report");
+        return report::finish(study);
+    }
+    let tasks: Vec<SlurmTask> = todo
+        .iter()
+        .map(|task| SlurmTask {
+            id: task.id(study),
+            args: task.train_args(),
+            after: study.prerequisite(task).map(|p| p.id(study)),
+        })
+        .collect();
+    let last = [
+        "study",
+        "--out",
+        &study.dir.display().to_string(),
+        "--report-only",
+    ]
+    .map(String::from);
+    let ids = crate::slurm::submit(slurm, &study.dir, "biped-study", &tasks, &last)?;
+    println!(
+        "submitted the study's {} unfinished tasks to Slurm (jobs {}); its report will be {}",
+        todo.len(),
+        ids.join(", "),
+        study.dir.join("report.md").display()
+    );
+    if !wait {
+        return Ok(());
+    }
+    crate::slurm::wait(&study.dir, &ids, todo.len(), || {
+        todo.iter().filter(|t| t.done()).count()
+    })?;
+    report::check_finished(study)
 }

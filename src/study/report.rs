@@ -2,7 +2,8 @@
 //! every table on every terrain, the transfer verdict per terrain, and
 //! `study.json`, `report.md` and the figures.
 
-use super::{figures, local, slurm, Start, Study, Task};
+use super::{figures, local, Start, Study, Task};
+use crate::slurm::Jobs;
 use crate::summary::RunSummary;
 use crate::verdicts::{mann_whitney_less, SIGNIFICANCE};
 use anyhow::{bail, Context, Result};
@@ -223,21 +224,18 @@ fn tail(path: &Path, n: usize) -> Vec<String> {
 
 /// The unfinished tasks, each with the job and log that last ran it.
 fn unfinished(study: &Study) -> Result<Vec<Unfinished>> {
-    let jobs = slurm::recorded_jobs(study)?;
+    let jobs = Jobs::of(&study.dir)?;
     Ok(study
         .tasks()
         .into_iter()
         .filter(|t| !t.done())
         .map(|task| {
             let id = task.id(study);
-            let (slurm_job, log) = match slurm::last_job_of(&jobs, &id) {
-                Some((job, index)) => (
-                    Some(format!("{job}_{index}")),
-                    Some(slurm::log_path(study, &job, index)),
-                ),
-                None => (None, Some(local::log_path(study, &task))),
+            let (slurm_job, log) = match jobs.last_run_of(&id) {
+                Some((job, log)) => (Some(job), log),
+                None => (None, local::log_path(study, &task)),
             };
-            let log = log.filter(|l| l.exists());
+            let log = Some(log).filter(|l| l.exists());
             Unfinished {
                 log_tail: log.as_deref().map_or(Vec::new(), |l| tail(l, 5)),
                 task: id,
