@@ -20,6 +20,15 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
+/// Where the tasks of a study or a reproduction run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Executor {
+    /// This machine.
+    Local,
+    /// `sbatch --array` jobs.
+    Slurm,
+}
+
 /// `sbatch` and the options every submission passes it.
 pub struct Slurm {
     sbatch: PathBuf,
@@ -346,4 +355,18 @@ pub fn wait(dir: &Path, ids: &[String], total: usize, done: impl Fn() -> usize) 
     }
     bar.finish_and_clear();
     Ok(())
+}
+
+/// The last `n` lines of a log, the progress bars' carriage returns
+/// resolved (empty if there is no log).
+pub fn log_tail(path: &Path, n: usize) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Vec::new();
+    };
+    let lines: Vec<String> = text
+        .lines()
+        .map(|l| l.rsplit('\r').next().unwrap_or(l).trim_end().to_string())
+        .filter(|l| !l.is_empty())
+        .collect();
+    lines[lines.len().saturating_sub(n)..].to_vec()
 }

@@ -416,4 +416,39 @@ fn slurm_gives_the_local_tables_and_a_cancelled_task_resumes() {
     assert!(stderr.contains("submitted 1 task as job"), "{stderr}");
     assert_same_tables(&reference, &study);
     assert_eq!(results(&reference), results(&study));
+
+    // The reproduction's trainings as Slurm tasks: the same tables and
+    // verdicts as on this machine.
+    let paper = dir.join("paper");
+    let paper_text = paper.to_str().expect("a UTF-8 path");
+    let tiny = [
+        "reproduce",
+        "--out",
+        paper_text,
+        "--seeds",
+        "1",
+        "--episodes-scale",
+        "0.002",
+        "--clip-actions",
+        "0",
+    ];
+    succeeds(&tiny);
+    let local = dir.join("paper-local");
+    std::fs::rename(&paper, &local).expect("moved");
+    let mut on_slurm = tiny.to_vec();
+    on_slurm.extend(["--executor", "slurm", "--wait"]);
+    let ran = biped_with_env(&on_slurm, &cluster.env())
+        .output()
+        .expect("runs");
+    assert!(
+        ran.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ran.stderr)
+    );
+    assert_same_tables(&local, &paper);
+    let verdicts = |dir: &Path| -> (Value, Value) {
+        let summary: Value = serde_json::from_str(&read(&dir.join("summary.json"))).expect("JSON");
+        (summary["headline"].clone(), summary["comparison"].clone())
+    };
+    assert_eq!(verdicts(&local), verdicts(&paper));
 }

@@ -13,7 +13,7 @@ mod local;
 mod report;
 
 use crate::commands::model_files;
-use crate::slurm::{Slurm, SlurmTask};
+use crate::slurm::{Executor, Slurm, SlurmTask};
 use crate::train::{differing_fields, ParamArgs};
 use anyhow::{bail, Context, Result};
 use learner::config::TrainConfig;
@@ -56,15 +56,6 @@ pub struct StudyArgs {
     /// The learning parameters of every run (a study's runs all walk).
     #[command(flatten)]
     params: ParamArgs,
-}
-
-/// Where a study's tasks run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum Executor {
-    /// Subprocesses on this machine.
-    Local,
-    /// `sbatch --array` jobs.
-    Slurm,
 }
 
 /// How a run's tables start.

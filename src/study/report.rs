@@ -3,7 +3,7 @@
 //! `study.json`, `report.md` and the figures.
 
 use super::{figures, local, Start, Study, Task};
-use crate::slurm::Jobs;
+use crate::slurm::{log_tail, Jobs};
 use crate::summary::RunSummary;
 use crate::verdicts::{mann_whitney_less, SIGNIFICANCE};
 use anyhow::{bail, Context, Result};
@@ -209,19 +209,6 @@ struct StudyJson<'a> {
     machine: String,
 }
 
-/// The last `n` lines of a log, the progress bars' carriage returns resolved.
-fn tail(path: &Path, n: usize) -> Vec<String> {
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return Vec::new();
-    };
-    let lines: Vec<String> = text
-        .lines()
-        .map(|l| l.rsplit('\r').next().unwrap_or(l).trim_end().to_string())
-        .filter(|l| !l.is_empty())
-        .collect();
-    lines[lines.len().saturating_sub(n)..].to_vec()
-}
-
 /// The unfinished tasks, each with the job and log that last ran it.
 fn unfinished(study: &Study) -> Result<Vec<Unfinished>> {
     let jobs = Jobs::of(&study.dir)?;
@@ -237,7 +224,7 @@ fn unfinished(study: &Study) -> Result<Vec<Unfinished>> {
             };
             let log = Some(log).filter(|l| l.exists());
             Unfinished {
-                log_tail: log.as_deref().map_or(Vec::new(), |l| tail(l, 5)),
+                log_tail: log.as_deref().map_or(Vec::new(), |l| log_tail(l, 5)),
                 task: id,
                 slurm_job,
                 log,

@@ -246,6 +246,19 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
 /// Runs `biped train` with `argv` (its arguments after `train`) in this
 /// process.
 pub(crate) fn train_argv(argv: Vec<String>) -> Result<()> {
+    train(&parse_train(argv)?)
+}
+
+/// Creates the run directory `biped train ARGV` would learn in (or checks
+/// the one there) without learning: the processes that then learn its
+/// seeds apart find its configuration written.
+pub(crate) fn prepare_argv(argv: Vec<String>) -> Result<()> {
+    let cli = parse_train(argv)?;
+    let config = cli.resolve()?;
+    prepare_run(&cli.out, &config)
+}
+
+fn parse_train(argv: Vec<String>) -> Result<TrainArgs> {
     #[derive(clap::Parser)]
     struct TrainCli {
         #[command(flatten)]
@@ -254,7 +267,7 @@ pub(crate) fn train_argv(argv: Vec<String>) -> Result<()> {
     let argv = std::iter::once("train".to_string()).chain(argv);
     let cli =
         <TrainCli as clap::Parser>::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
-    train(&cli.args)
+    Ok(cli.args)
 }
 
 /// Creates a run directory for `config`, or checks the one there, as
