@@ -51,6 +51,14 @@ fn bad_study_input_is_refused_by_name_before_anything_runs() {
         &["--terrains", "plain,/nonexistent/mine.xml"],
         &["/nonexistent/mine.xml"],
     );
+    let broken = dir.join("broken.xml");
+    std::fs::write(
+        &broken,
+        "<mujoco><worldbody><geom type=\"nonsense\"/></worldbody></mujoco>",
+    )
+    .expect("written");
+    let broken_list = format!("plain,{}", broken.display());
+    refused(&["--terrains", &broken_list], &["broken.xml"]);
     refused(
         &["--terrains", "plain,slope:2,slope:2.0"],
         &["slope:2.0", "twice"],

@@ -66,6 +66,7 @@ fn spread_chart(
                     String::new()
                 }
             })
+            .x_desc("terrain: slopes by their angle, then the others")
             .y_desc(y_desc)
             .draw()?;
         if let Some(never) = never_at {
@@ -160,52 +161,58 @@ pub(super) fn walking_speed(path: &Path, results: &[TerrainResult]) -> Result<()
     )
 }
 
-/// Rows the runs' tables, columns the terrains, cells the actions survived
-/// of 100 in a greedy walk (median over the seeds).
-pub(super) fn heat_map(path: &Path, rows: &[HeatRow], terrains: &[String]) -> Result<()> {
+/// Rows every table (each seed of each run), columns the terrains, cells
+/// the actions survived of 100 in a greedy walk.
+pub(super) fn heat_map(path: &Path, runs: &[HeatRow], terrains: &[String]) -> Result<()> {
+    let rows: Vec<(String, &Vec<usize>)> = runs
+        .iter()
+        .flat_map(|run| {
+            run.per_seed_actions
+                .iter()
+                .zip(&run.seeds)
+                .map(move |(cells, seed)| (format!("{} seed {seed}", run.tables), cells))
+        })
+        .collect();
     png(path, |path| {
         register_font()?;
-        let height = 120 + 40 * rows.len().max(1) as u32;
-        let root = BitMapBackend::new(path, (900, height)).into_drawing_area();
+        let height = 120 + 24 * rows.len().max(1) as u32;
+        let root = BitMapBackend::new(path, (1000, height)).into_drawing_area();
         root.fill(&WHITE)?;
         let (w, h) = (terrains.len().max(1) as f64, rows.len().max(1) as f64);
         let mut chart = ChartBuilder::on(&root)
             .caption(
-                format!("Greedy walk of each run's tables on each terrain: actions survived of {HEAT_MAP_ACTIONS}"),
+                format!("Each table walked greedily on each terrain: actions survived of {HEAT_MAP_ACTIONS}"),
                 ("sans-serif", 16),
             )
             .margin(15)
             .x_label_area_size(30)
-            .y_label_area_size(150)
+            .y_label_area_size(190)
             .build_cartesian_2d(0.0..w, 0.0..h)?;
+        let centre = |v: f64| {
+            let k = (v - 0.5).round();
+            ((v - 0.5 - k).abs() < 1e-6 && k >= 0.0).then_some(k as usize)
+        };
         chart
             .configure_mesh()
             .disable_mesh()
-            .x_labels(terrains.len())
-            .y_labels(rows.len())
+            .x_labels(terrains.len() * 2 + 1)
+            .y_labels(rows.len() * 2 + 1)
             .x_label_formatter(&|x| {
-                let k = (x - 0.5).round();
-                if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 {
-                    terrains.get(k as usize).cloned().unwrap_or_default()
-                } else {
-                    String::new()
-                }
+                centre(*x)
+                    .and_then(|k| terrains.get(k).cloned())
+                    .unwrap_or_default()
             })
             .y_label_formatter(&|y| {
-                let k = (y - 0.5).round();
-                if (y - 0.5 - k).abs() < 1e-6 && k >= 0.0 {
-                    rows.get(rows.len().saturating_sub(1 + k as usize))
-                        .map_or(String::new(), |r| r.tables.clone())
-                } else {
-                    String::new()
-                }
+                centre(*y)
+                    .and_then(|k| rows.get(rows.len().checked_sub(1 + k)?))
+                    .map_or(String::new(), |(name, _)| name.clone())
             })
             .draw()?;
-        for (r, row) in rows.iter().enumerate() {
+        for (r, (_, cells)) in rows.iter().enumerate() {
             let y = h - 1.0 - r as f64;
-            for (c, &value) in row.median_actions.iter().enumerate() {
+            for (c, &value) in cells.iter().enumerate() {
                 let x = c as f64;
-                let share = value / HEAT_MAP_ACTIONS as f64;
+                let share = value as f64 / HEAT_MAP_ACTIONS as f64;
                 // Red (falls at once) to green (survives every action).
                 let fill = RGBColor(
                     (220.0 * (1.0 - share)) as u8,
@@ -214,9 +221,9 @@ pub(super) fn heat_map(path: &Path, rows: &[HeatRow], terrains: &[String]) -> Re
                 );
                 chart.draw_series([Rectangle::new([(x, y), (x + 1.0, y + 1.0)], fill.filled())])?;
                 chart.draw_series([Text::new(
-                    format!("{value:.0}"),
-                    (x + 0.42, y + 0.62),
-                    ("sans-serif", 14).into_font().color(&WHITE),
+                    value.to_string(),
+                    (x + 0.45, y + 0.7),
+                    ("sans-serif", 13).into_font().color(&WHITE),
                 )])?;
             }
         }

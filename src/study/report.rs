@@ -181,6 +181,8 @@ pub(super) struct HeatRow {
     pub(super) tables: String,
     /// Median over the seeds' tables of the actions survived, per terrain.
     pub(super) median_actions: Vec<f64>,
+    /// The seeds of the tables.
+    pub(super) seeds: Vec<u64>,
     /// Per seed (rows), per terrain (columns).
     pub(super) per_seed_actions: Vec<Vec<usize>>,
 }
@@ -317,6 +319,7 @@ fn heat_map(study: &Study, finished: &[(usize, Start)]) -> Result<Vec<HeatRow>> 
         rows.push(HeatRow {
             tables: format!("{}/{}", study.terrains[terrain].dir, start.name()),
             median_actions,
+            seeds,
             per_seed_actions: per_seed,
         });
     }
