@@ -62,6 +62,36 @@ fn one_thread_and_two_threads_write_identical_tables() {
 }
 
 #[test]
+fn seeds_learned_apart_then_summarised_equal_one_run_of_them_all() {
+    let (whole, apart) = (scratch("whole"), scratch("apart"));
+    train(&whole, &["--threads", "2"]);
+    for seed in ["1", "0"] {
+        let out = train(&apart, &["--only-seed", seed, "--resume"]);
+        assert!(String::from_utf8_lossy(&out.stdout).contains(&format!("trained seed {seed}")));
+        assert!(
+            !apart.join("summary.json").exists(),
+            "one seed wrote the run's summary"
+        );
+    }
+    train(&apart, &["--resume"]);
+    for seed in ["seed-0000.json", "seed-0001.json"] {
+        assert_eq!(
+            read(&whole.join("qtables").join(seed)),
+            read(&apart.join("qtables").join(seed)),
+            "{seed}"
+        );
+    }
+    assert_eq!(
+        read(&whole.join("episodes.csv")),
+        read(&apart.join("episodes.csv"))
+    );
+    assert_eq!(
+        summary_without_timings(&whole),
+        summary_without_timings(&apart)
+    );
+}
+
+#[test]
 fn a_run_killed_and_resumed_equals_an_uninterrupted_one() {
     let dir = scratch("resume");
     let config = dir.join("often.toml");
@@ -170,6 +200,23 @@ fn bad_parameters_are_refused_by_name() {
     fails_naming(
         biped(&["train", "--out", out, "--config", "/nonexistent/x.toml"]),
         "/nonexistent/x.toml",
+    );
+    fails_naming(
+        biped(&["train", "--out", out, "--seeds", "2", "--only-seed", "2"]),
+        &["--only-seed 2", "seeds 0 to 1"],
+    );
+    // A directory as --init-q must be a run directory.
+    let not_a_run = dir.join("empty");
+    std::fs::create_dir_all(&not_a_run).unwrap();
+    fails_naming(
+        biped(&[
+            "train",
+            "--out",
+            out,
+            "--init-q",
+            not_a_run.to_str().unwrap(),
+        ]),
+        &["empty", "not a run directory"],
     );
     assert!(!Path::new(out).exists(), "a refused run left files");
 }
