@@ -39,6 +39,7 @@ fn spread_chart(
     measure: impl Fn(&super::report::RunResult) -> Spread,
     top: f64,
     never_at: Option<f64>,
+    legend: SeriesLabelPosition,
 ) -> Result<()> {
     png(path, |path| {
         register_font()?;
@@ -113,7 +114,7 @@ fn spread_chart(
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .label_font(("sans-serif", 13))
@@ -139,6 +140,8 @@ pub(super) fn episodes_to_stable(
         |r| r.episodes_to_stable,
         episodes as f64 * 1.12,
         Some(never),
+        // Below the points: a run is rarely stable in its first episodes.
+        SeriesLabelPosition::LowerRight,
     )
 }
 
@@ -158,6 +161,7 @@ pub(super) fn walking_speed(path: &Path, results: &[TerrainResult]) -> Result<()
         |r| r.walking_speed_m_per_min,
         top,
         None,
+        SeriesLabelPosition::UpperRight,
     )
 }
 
