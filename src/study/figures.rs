@@ -29,18 +29,31 @@ fn colour(start: Start) -> RGBColor {
     }
 }
 
-/// Median and quartiles of one measure per terrain and start; a quantile
-/// that is "never" is drawn at `never_at`.
-fn spread_chart(
-    path: &Path,
-    title: &str,
-    y_desc: &str,
-    results: &[TerrainResult],
-    measure: impl Fn(&super::report::RunResult) -> Spread,
+/// How [`spread_chart`] draws its measure.
+struct Axes {
+    title: &'static str,
+    y_desc: &'static str,
+    /// The y axis' top.
     top: f64,
+    /// Where a quantile that is "never" is drawn (`None`: none is).
     never_at: Option<f64>,
     legend: SeriesLabelPosition,
+}
+
+/// Median and quartiles of one measure per terrain and start.
+fn spread_chart(
+    path: &Path,
+    results: &[TerrainResult],
+    measure: impl Fn(&super::report::RunResult) -> Spread,
+    axes: Axes,
 ) -> Result<()> {
+    let Axes {
+        title,
+        y_desc,
+        top,
+        never_at,
+        legend,
+    } = axes;
     png(path, |path| {
         register_font()?;
         let ordered = axis_order(results);
@@ -131,17 +144,18 @@ pub(super) fn episodes_to_stable(
     results: &[TerrainResult],
     episodes: usize,
 ) -> Result<()> {
-    let never = episodes as f64 * 1.05;
     spread_chart(
         path,
-        "Episodes to stable walking (median, quartiles over seeds)",
-        "episodes to stable walking",
         results,
         |r| r.episodes_to_stable,
-        episodes as f64 * 1.12,
-        Some(never),
-        // Below the points: a run is rarely stable in its first episodes.
-        SeriesLabelPosition::LowerRight,
+        Axes {
+            title: "Episodes to stable walking (median, quartiles over seeds)",
+            y_desc: "episodes to stable walking",
+            top: episodes as f64 * 1.12,
+            never_at: Some(episodes as f64 * 1.05),
+            // Below the points: a run is rarely stable in its first episodes.
+            legend: SeriesLabelPosition::LowerRight,
+        },
     )
 }
 
@@ -155,13 +169,15 @@ pub(super) fn walking_speed(path: &Path, results: &[TerrainResult]) -> Result<()
         * 1.2;
     spread_chart(
         path,
-        "Walking speed after learning (median, quartiles over seeds)",
-        "m/min, last 100 episodes' walks without a fall",
         results,
         |r| r.walking_speed_m_per_min,
-        top,
-        None,
-        SeriesLabelPosition::UpperRight,
+        Axes {
+            title: "Walking speed after learning (median, quartiles over seeds)",
+            y_desc: "m/min, last 100 episodes' walks without a fall",
+            top,
+            never_at: None,
+            legend: SeriesLabelPosition::UpperRight,
+        },
     )
 }
 
