@@ -102,12 +102,12 @@ fn sole_outline<DB: DrawingBackend>(
         DB,
         Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
     >,
+    region: &learner::IdealRegion,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     let (half_l, half_w) = (robot::FOOT_LENGTH_M * 500.0, robot::FOOT_WIDTH_M * 500.0);
-    let region = learner::IdealRegion::sole_center();
     let (rl, rw) = (region.half_length_m * 1e3, region.half_width_m * 1e3);
     chart.draw_series([Rectangle::new(
         [(-half_w, -half_l), (half_w, half_l)],
@@ -130,12 +130,14 @@ where
 
 /// The ZMP on the stance sole over `episodes`: every sample as a dot (or,
 /// with `trajectories`, each episode as a line), each episode's initial ZMP
-/// as a red cross (the paper's Figures 15 to 18).
+/// as a red cross (the paper's Figures 15 to 18), over the sole and its
+/// centre `region`.
 pub fn zmp_scatter(
     path: &Path,
     title: &str,
     episodes: &[EpisodeRecord],
     trajectories: bool,
+    region: &learner::IdealRegion,
 ) -> Result<()> {
     png(path, |path| {
         register_font()?;
@@ -153,7 +155,7 @@ pub fn zmp_scatter(
             .x_desc("toward the robot's right (mm)")
             .y_desc("toward the toe (mm)")
             .draw()?;
-        sole_outline(&mut chart)?;
+        sole_outline(&mut chart, region)?;
         let point = |z: &robot::Zmp| (z.right * 1e3, z.forward * 1e3);
         let colours = [
             BLUE,

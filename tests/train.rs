@@ -715,3 +715,54 @@ fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
         "/nonexistent/table.json",
     );
 }
+
+#[test]
+fn the_grain_of_a_table_goes_with_it_and_another_is_refused() {
+    let dir = scratch("grain");
+    let config = dir.join("fine.toml");
+    std::fs::write(
+        &config,
+        "[grain]\nlevel_scale = [0.4, 0.6, 0.8]\nregion_labels = 2\n",
+    )
+    .unwrap();
+    let fine = train_one_seed(
+        &dir.join("fine"),
+        2,
+        5,
+        &["--config", config.to_str().unwrap()],
+    );
+    let file: Value = serde_json::from_str(&read(&fine)).unwrap();
+    // The smallest south-east action at 0.4 of the paper's example.
+    let se1 = &file["action_space"]["angles_deg"][3];
+    let expected = [-4.2, -5.2, 0.0, 8.0, 0.0, 10.0, 0.0];
+    for (k, e) in expected.iter().enumerate() {
+        assert!((se1[k].as_f64().unwrap() - e).abs() < 1e-9, "{se1}");
+    }
+    assert_eq!(file["config"]["grain"]["region_labels"], 2);
+    // Its table evaluates with its own actions; a run at the default
+    // grain refuses to start from it.
+    json(&[
+        "eval",
+        "--q",
+        fine.to_str().unwrap(),
+        "--episodes",
+        "2",
+        "--json",
+    ]);
+    let out = dir.join("default");
+    fails_naming(
+        biped(&[
+            "train",
+            "--out",
+            out.to_str().unwrap(),
+            "--episodes",
+            "1",
+            "--seeds",
+            "1",
+            "--init-q",
+            fine.to_str().unwrap(),
+        ]),
+        &["grain.level_scale", "[0.4, 0.6, 0.8]"],
+    );
+    assert!(!out.exists(), "a refused run left files");
+}

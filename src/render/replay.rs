@@ -15,7 +15,7 @@ pub(super) fn replay(q: &Path, args: &RenderArgs, options: &RecordOptions) -> Re
     if file.config.scenario == learner::config::Scenario::Walk {
         return replay_walk(&file, robot, args.steps, &args.out, options);
     }
-    let balance = learner::balance::Balance::new(&robot)?;
+    let balance = learner::balance::Balance::with_grain(&robot, file.config.grain)?;
     if args.start >= balance.start_count() {
         bail!(
             "--start {}: expected a start posture from 0 to {}",
@@ -25,6 +25,10 @@ pub(super) fn replay(q: &Path, args: &RenderArgs, options: &RecordOptions) -> Re
     }
     let table = file.table();
     let mut robot = balance.start(args.start);
+    let options = &RecordOptions {
+        ideal: balance.region(),
+        ..options.clone()
+    };
     record_to(&args.out, &mut robot, args.steps, options, |robot, _| {
         let seen = balance.observe(robot);
         if seen.zmp.is_none() {
@@ -57,7 +61,7 @@ pub fn replay_walk(
     };
     options.validate()?;
     let started = Instant::now();
-    let walk = learner::walk::Walk::new(&robot, file.config.gait)?;
+    let walk = learner::walk::Walk::with_grain(&robot, file.config.gait, file.config.grain)?;
     let table = file.table();
     let mut episode = walk.episode(false);
     let per_frame = frame_steps(&episode.robot, options);
@@ -73,7 +77,7 @@ pub fn replay_walk(
         if reached.zmp.is_some() {
             let motion_starts = episode.robot.trace_len();
             seen = episode.advance(&reached)?;
-            regions.push((motion_starts, learner::walk::ideal_region(episode.phase())));
+            regions.push((motion_starts, walk.ideal_region(episode.phase())));
         } else {
             seen = reached;
         }

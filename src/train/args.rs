@@ -165,7 +165,8 @@ impl ParamArgs {
             Some(dir) if dir.is_dir() => {}
             // Refused before anything is written.
             Some(path) => {
-                QFile::load(path, &config.encoder()).context("--init-q")?;
+                let file = QFile::load(path, &config.encoder()).context("--init-q")?;
+                crate::train::same_actions(path, &file, &config)?;
             }
             None => {}
         }

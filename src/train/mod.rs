@@ -88,11 +88,29 @@ fn open_loop_baseline(
 fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Task) -> Result<SeedRun> {
     let mut run = SeedRun::new(seed, scenario, config.initial_q);
     if let Some(path) = config.init_table_for(seed) {
-        run.table = QFile::load(&path, &scenario.encoder())
-            .with_context(|| format!("--init-q: seed {seed}'s starting table"))?
-            .table();
+        let file = QFile::load(&path, &scenario.encoder())
+            .with_context(|| format!("--init-q: seed {seed}'s starting table"))?;
+        same_actions(&path, &file, config)?;
+        run.table = file.table();
     }
     Ok(run)
+}
+
+/// Refuses a starting table learned with other actions than `config`'s.
+pub(crate) fn same_actions(
+    path: &std::path::Path,
+    file: &QFile,
+    config: &TrainConfig,
+) -> Result<()> {
+    if file.config.grain.level_scale != config.grain.level_scale {
+        bail!(
+            "--init-q {}: learned with actions at grain.level_scale {:?}, this run's are {:?}",
+            path.display(),
+            file.config.grain.level_scale,
+            config.grain.level_scale
+        );
+    }
+    Ok(())
 }
 
 /// One seed: resume or start, learn with checkpoints, then the baseline.

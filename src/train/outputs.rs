@@ -247,6 +247,7 @@ pub(super) fn write_outputs(
         ),
         episodes,
         false,
+        &config.grain.center_region(),
     )?;
     let tail = &episodes[episodes.len().saturating_sub(5)..];
     plots::zmp_scatter(
@@ -258,6 +259,7 @@ pub(super) fn write_outputs(
         ),
         tail,
         true,
+        &config.grain.center_region(),
     )?;
     plots::learning_curve(
         &dir.file("learning_curve.png"),

@@ -8,6 +8,7 @@
 //! centre on the scene and payload at hand. A payload (or a slope) then
 //! changes what the robot carries, not how far off the centre it starts.
 
+use crate::config::Grain;
 use crate::episode::{Environment, Observation};
 use crate::{glide_to, rest, IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION};
 use bioloid::Backend;
@@ -162,6 +163,15 @@ impl Balance {
     /// The simulation fails, or a start posture does not stand: the robot
     /// falls, or the stance foot does not carry it.
     pub fn new(robot: &Robot) -> Result<Balance, RobotError> {
+        Balance::with_grain(robot, Grain::default())
+    }
+
+    /// As [`Balance::new`], with the actions and centre region of `grain`
+    /// (the start postures stay those of the default actions).
+    ///
+    /// # Errors
+    /// As [`Balance::new`].
+    pub fn with_grain(robot: &Robot, grain: Grain) -> Result<Balance, RobotError> {
         let stance = centred_stance(robot)?;
         let (starts, start_postures) = (0..START_POSTURES.len())
             .map(|index| find_start(robot, &stance, index))
@@ -174,8 +184,8 @@ impl Balance {
             starts,
             weight_n: robot.weight(),
             encoder: StateEncoder { phases: 1 },
-            region: IdealRegion::sole_center(),
-            actions: actions::table(),
+            region: grain.center_region(),
+            actions: grain.actions(),
         };
         for (index, start) in scenario.starts.iter().enumerate() {
             if scenario.observe(start).zmp.is_none() {

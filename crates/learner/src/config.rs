@@ -125,6 +125,49 @@ pub struct TrainConfig {
     pub robot: RobotConfig,
     /// The walking gait's key postures (the walk scenario).
     pub gait: Gait,
+    /// How far an action moves the ZMP and how large a region it must
+    /// reach: the grain of a decision.
+    pub grain: Grain,
+}
+
+/// What sets the grain of a decision: the actions' magnitudes and the ideal
+/// regions' size. The defaults are the actions of Figure 6 (6 to 19 mm of
+/// ZMP shift from a one-leg stance) and regions of the central 4 x 4 of the
+/// sole's 10 x 10 labels (+-20 x +-12 mm).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Grain {
+    /// Each level's multiple of its direction's joint angles, levels 1 to 3.
+    pub level_scale: [f64; 3],
+    /// The side of every ideal region, in ZMP labels of the 10 along and
+    /// the 10 across the sole.
+    pub region_labels: usize,
+}
+
+impl Default for Grain {
+    fn default() -> Self {
+        Grain {
+            level_scale: robot::actions::LEVEL_SCALE,
+            region_labels: 4,
+        }
+    }
+}
+
+impl Grain {
+    /// The 24 joint actions at these levels.
+    pub fn actions(&self) -> [robot::actions::JointAction; robot::actions::ACTION_COUNT] {
+        robot::actions::table_scaled(self.level_scale)
+    }
+
+    /// The ideal region at the sole's centre.
+    pub fn center_region(&self) -> crate::IdealRegion {
+        crate::IdealRegion::centred(self.region_labels)
+    }
+
+    /// The ideal region halfway from the centre to the toe.
+    pub fn front_region(&self) -> crate::IdealRegion {
+        crate::IdealRegion::front(self.region_labels)
+    }
 }
 
 impl Default for TrainConfig {
@@ -149,6 +192,7 @@ impl Default for TrainConfig {
             init_q: None,
             robot: RobotConfig::default(),
             gait: Gait::default(),
+            grain: Grain::default(),
         }
     }
 }
@@ -340,6 +384,19 @@ impl TrainConfig {
             gait.shift_m,
             "a lead of the hips in [-0.05, 0.05] m",
         )?;
+        let [l1, l2, l3] = self.grain.level_scale;
+        check(
+            l1 > 0.0 && l1 < l2 && l2 < l3 && l3 <= 4.0,
+            "grain.level_scale",
+            format!("{:?}", self.grain.level_scale),
+            "three multiples of the actions' angles, growing with the level, in (0, 4]",
+        )?;
+        check(
+            (1..=10).contains(&self.grain.region_labels),
+            "grain.region_labels",
+            self.grain.region_labels,
+            "a region side of 1 to 10 labels",
+        )?;
         if let Err(message) = self.terrain.parse::<Terrain>() {
             return Err(ConfigError {
                 field: "terrain",
@@ -440,6 +497,26 @@ mod tests {
     }
 
     #[test]
+    fn the_grain_sets_the_regions_and_defaults_to_the_central_4_by_4_labels() {
+        let grain = Grain::default();
+        assert_eq!(grain.center_region(), crate::IdealRegion::sole_center());
+        assert_eq!(grain.actions(), robot::actions::table());
+        let fine = Grain {
+            region_labels: 2,
+            ..grain
+        };
+        let (centre, front) = (fine.center_region(), fine.front_region());
+        assert!((centre.half_length_m - 0.1 * robot::FOOT_LENGTH_M).abs() < 1e-15);
+        assert!((centre.half_width_m - 0.1 * robot::FOOT_WIDTH_M).abs() < 1e-15);
+        assert_eq!(front.half_length_m, centre.half_length_m);
+        assert!((front.center.forward - 0.25 * robot::FOOT_LENGTH_M).abs() < 1e-15);
+        // A configuration without a [grain] table (an older run's) reads
+        // as the defaults.
+        let config: TrainConfig = toml::from_str("alpha = 0.5\n").unwrap();
+        assert_eq!(config.grain, grain);
+    }
+
+    #[test]
     fn walking_defaults_are_the_papers_table_2() {
         let discrete = TrainConfig::defaults_for(Scenario::Walk, RewardKind::Discrete);
         assert_eq!(discrete.episodes, 3000);
@@ -487,6 +564,16 @@ mod tests {
         assert_eq!(field(|c| c.terrain = "moon".into()), "terrain");
         assert_eq!(field(|c| c.robot.payload_kg = -1.0), "payload_kg");
         assert_eq!(field(|c| c.seeds = 0), "seeds");
+        assert_eq!(
+            field(|c| c.grain.level_scale = [1.0, 0.5, 2.0]),
+            "grain.level_scale"
+        );
+        assert_eq!(
+            field(|c| c.grain.level_scale = [0.0, 0.5, 1.0]),
+            "grain.level_scale"
+        );
+        assert_eq!(field(|c| c.grain.region_labels = 0), "grain.region_labels");
+        assert_eq!(field(|c| c.grain.region_labels = 11), "grain.region_labels");
         assert!("sparse"
             .parse::<RewardKind>()
             .unwrap_err()

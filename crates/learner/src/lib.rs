@@ -134,23 +134,30 @@ pub struct IdealRegion {
 impl IdealRegion {
     /// The centre of the sole: the central 4 x 4 labels.
     pub fn sole_center() -> IdealRegion {
+        IdealRegion::centred(4)
+    }
+
+    /// The central `labels` x `labels` of the sole's 10 x 10 ZMP labels.
+    pub fn centred(labels: usize) -> IdealRegion {
+        // labels / 20 of the sole each way (4: exactly 0.2).
+        let half = labels as f64 / 20.0;
         IdealRegion {
             center: Zmp::default(),
-            half_length_m: 0.2 * FOOT_LENGTH_M,
-            half_width_m: 0.2 * FOOT_WIDTH_M,
+            half_length_m: half * FOOT_LENGTH_M,
+            half_width_m: half * FOOT_WIDTH_M,
         }
     }
 
-    /// The front end of the sole: the same size as [`IdealRegion::sole_center`],
-    /// centred halfway from the centre to the toe (the paper's "centre of the
-    /// upper rectangular region of the sole").
-    pub fn sole_front() -> IdealRegion {
+    /// The front end of the sole: a region of `labels` x `labels` labels
+    /// centred halfway from the centre to the toe (the paper's "centre of
+    /// the upper rectangular region of the sole").
+    pub fn front(labels: usize) -> IdealRegion {
         IdealRegion {
             center: Zmp {
                 forward: 0.25 * FOOT_LENGTH_M,
                 right: 0.0,
             },
-            ..IdealRegion::sole_center()
+            ..IdealRegion::centred(labels)
         }
     }
 

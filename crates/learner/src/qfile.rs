@@ -59,9 +59,9 @@ pub struct ActionSpace {
 }
 
 impl ActionSpace {
-    /// The 24 joint actions of `robot::actions`.
-    pub fn joint_actions() -> ActionSpace {
-        let table = actions::table();
+    /// The 24 joint actions at `grain`'s levels.
+    pub fn of(grain: &crate::config::Grain) -> ActionSpace {
+        let table = grain.actions();
         ActionSpace {
             actions: table.len(),
             angles_deg: table.iter().map(|a| a.angles_deg).collect(),
@@ -153,7 +153,7 @@ impl QFile {
             version: VERSION,
             scenario: config.scenario,
             state_space: StateSpace::of(encoder),
-            action_space: ActionSpace::joint_actions(),
+            action_space: ActionSpace::of(&config.grain),
             seed,
             episodes,
             config: config.clone(),
@@ -213,11 +213,12 @@ impl QFile {
                 file.state_space
             )));
         }
-        if file.action_space != ActionSpace::joint_actions() {
+        if file.action_space != ActionSpace::of(&file.config.grain) {
             return Err(incompatible(format!(
-                "action space of {} actions with other angles than this build's {} joint actions",
+                "action space of {} actions with other angles than this build's {} joint actions at the file's grain.level_scale {:?}",
                 file.action_space.actions,
-                actions::ACTION_COUNT
+                actions::ACTION_COUNT,
+                file.config.grain.level_scale
             )));
         }
         if file.values.len() != states.states

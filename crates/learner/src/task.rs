@@ -26,8 +26,12 @@ impl Task {
     /// As [`Balance::new`] or [`Walk::new`].
     pub fn new(config: &TrainConfig, robot: &Robot) -> Result<Task, RobotError> {
         Ok(match config.scenario {
-            Scenario::Balance => Task::Balance(Box::new(Balance::new(robot)?)),
-            Scenario::Walk => Task::Walk(Box::new(Walk::new(robot, config.gait)?)),
+            Scenario::Balance => Task::Balance(Box::new(Balance::with_grain(robot, config.grain)?)),
+            Scenario::Walk => Task::Walk(Box::new(Walk::with_grain(
+                robot,
+                config.gait,
+                config.grain,
+            )?)),
         })
     }
 

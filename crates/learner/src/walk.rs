@@ -22,6 +22,7 @@
 //! toward the free foot, and the balance actions must finish the weight
 //! shift before the gait goes on.
 
+use crate::config::Grain;
 use crate::episode::{Environment, Observation};
 pub use crate::record::WalkRecord;
 use crate::{glide_to, rest, IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION};
@@ -43,16 +44,7 @@ pub struct Walk {
     weight_n: f64,
     encoder: StateEncoder,
     actions: [JointAction; ACTION_COUNT],
-}
-
-/// The ideal region of a learned phase: the centre of the sole, or its
-/// front end once the free foot has swung ahead.
-pub fn ideal_region(phase: Phase) -> IdealRegion {
-    if phase.swung() {
-        IdealRegion::sole_front()
-    } else {
-        IdealRegion::sole_center()
-    }
+    grain: Grain,
 }
 
 impl Walk {
@@ -61,6 +53,14 @@ impl Walk {
     /// # Errors
     /// The simulation fails, or the robot falls before the first action.
     pub fn new(robot: &Robot, gait: Gait) -> Result<Walk, RobotError> {
+        Walk::with_grain(robot, gait, Grain::default())
+    }
+
+    /// As [`Walk::new`], with the actions and ideal regions of `grain`.
+    ///
+    /// # Errors
+    /// As [`Walk::new`].
+    pub fn with_grain(robot: &Robot, gait: Gait, grain: Grain) -> Result<Walk, RobotError> {
         let mut start = robot.clone();
         start.reset_to(&gait.stance(), None)?;
         start.wait(1.0)?;
@@ -75,7 +75,8 @@ impl Walk {
             encoder: StateEncoder {
                 phases: Phase::LEARNED.len(),
             },
-            actions: actions::table(),
+            actions: grain.actions(),
+            grain,
         };
         let mut episode = scenario.episode_on(start, false);
         episode.phase = Phase::Start;
@@ -87,6 +88,16 @@ impl Walk {
         }
         let start = episode.robot;
         Ok(Walk { start, ..scenario })
+    }
+
+    /// The ideal region of a learned phase: the centre of the sole, or its
+    /// front end once the free foot has swung ahead.
+    pub fn ideal_region(&self, phase: Phase) -> IdealRegion {
+        if phase.swung() {
+            self.grain.front_region()
+        } else {
+            self.grain.center_region()
+        }
     }
 
     /// The state encoder: one grid per learned phase.
@@ -294,7 +305,7 @@ impl<B: Backend> Environment for WalkEpisode<'_, B> {
 
     fn observe(&self) -> Observation {
         let learned = self.phase.learned_index().unwrap_or(0);
-        let region = ideal_region(self.phase);
+        let region = self.scenario.ideal_region(self.phase);
         let stance = self.phase.stance().unwrap_or(robot::Foot::Right);
         let zmp = if self.fell {
             None

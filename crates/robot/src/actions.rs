@@ -96,6 +96,8 @@ pub struct JointAction {
     pub direction: Direction,
     /// Magnitude 1 (smallest) to 3.
     pub level: usize,
+    /// The multiple of its direction's components it is.
+    pub scale: f64,
     /// The relative angles for a right-foot stance (degrees).
     pub angles_deg: ActionAngles,
 }
@@ -122,31 +124,45 @@ const WEST: ActionAngles = [10.5, 0.0, 0.0, 0.0, 0.0, -25.0, 0.0];
 /// How much each level scales its direction's components.
 pub const LEVEL_SCALE: [f64; 3] = [1.0, 1.5, 2.0];
 
-/// The 24 joint actions, for a right-foot stance.
+/// The 24 joint actions, for a right-foot stance, at the levels of
+/// [`LEVEL_SCALE`] (Figure 6's).
 pub fn table() -> [JointAction; ACTION_COUNT] {
+    table_scaled(LEVEL_SCALE)
+}
+
+/// The 24 joint actions, for a right-foot stance, level L scaling its
+/// direction's components by `level_scale[L - 1]`.
+pub fn table_scaled(level_scale: [f64; 3]) -> [JointAction; ACTION_COUNT] {
     std::array::from_fn(|index| {
         let direction = Direction::ALL[index % 8];
         let level = index / 8 + 1;
-        let (north, east) = direction.unit();
-        let mut angles = [0.0; 7];
-        let parts = [
-            (north > 0.1, NORTH),
-            (north < -0.1, SOUTH),
-            (east > 0.1, EAST),
-            (east < -0.1, WEST),
-        ];
-        for (_, part) in parts.iter().filter(|(used, _)| *used) {
-            for (a, p) in angles.iter_mut().zip(part) {
-                *a += LEVEL_SCALE[level - 1] * p;
-            }
-        }
+        let scale = level_scale[level - 1];
         JointAction {
             index,
             direction,
             level,
-            angles_deg: angles,
+            scale,
+            angles_deg: scaled_angles(direction, scale),
         }
     })
+}
+
+/// A direction's angles for a right-foot stance: its parts, each times `scale`.
+fn scaled_angles(direction: Direction, scale: f64) -> ActionAngles {
+    let (north, east) = direction.unit();
+    let mut angles = [0.0; 7];
+    let parts = [
+        (north > 0.1, NORTH),
+        (north < -0.1, SOUTH),
+        (east > 0.1, EAST),
+        (east < -0.1, WEST),
+    ];
+    for (_, part) in parts.iter().filter(|(used, _)| *used) {
+        for (a, p) in angles.iter_mut().zip(part) {
+            *a += scale * p;
+        }
+    }
+    angles
 }
 
 /// The angles of an action for a given stance foot: the table's for a
@@ -155,8 +171,7 @@ pub fn angles_for(action: &JointAction, stance: Foot) -> ActionAngles {
     match stance {
         Foot::Right => action.angles_deg,
         Foot::Left => {
-            let mirror =
-                table()[8 * (action.level - 1) + action.direction.mirrored() as usize].angles_deg;
+            let mirror = scaled_angles(action.direction.mirrored(), action.scale);
             let [hip, leg_r, leg_l, arm_r, arm_l, shoulder_r, shoulder_l] = mirror;
             [-hip, leg_l, leg_r, arm_l, arm_r, shoulder_l, shoulder_r]
         }
@@ -265,6 +280,24 @@ mod tests {
         let se1 = table()[Direction::SE as usize];
         assert_eq!((se1.direction, se1.level), (Direction::SE, 1));
         assert_eq!(se1.angles_deg, [-10.5, -13.0, 0.0, 20.0, 0.0, 25.0, 0.0]);
+    }
+
+    #[test]
+    fn a_scaled_table_scales_every_action_and_its_mirror() {
+        let (full, half) = (table(), table_scaled(LEVEL_SCALE.map(|s| s / 2.0)));
+        for (f, h) in full.iter().zip(&half) {
+            assert_eq!((f.direction, f.level), (h.direction, h.level));
+            for stance in [Foot::Right, Foot::Left] {
+                let (a, b) = (angles_for(f, stance), angles_for(h, stance));
+                for (x, y) in a.iter().zip(b) {
+                    assert!(
+                        (x / 2.0 - y).abs() < 1e-12,
+                        "{:?} {stance:?}: {a:?} against {b:?}",
+                        f.direction
+                    );
+                }
+            }
+        }
     }
 
     #[test]
