@@ -499,7 +499,13 @@ fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let config = dir.join("quick.toml");
-    std::fs::write(&config, "temperature = 30.0\n").unwrap();
+    // Figure 6's actions and regions, which 150 short episodes learn (the
+    // test is of the hardware path, not of the grain).
+    std::fs::write(
+        &config,
+        "temperature = 30.0\n[grain]\nlevel_scale = [1.0, 1.5, 2.0]\nregion_labels = 4\n",
+    )
+    .unwrap();
     let run_dir = dir.join("run");
     let q = train_one_seed(&run_dir, 150, 12, &["--config", config.to_str().unwrap()]);
     let q = q.to_str().unwrap();

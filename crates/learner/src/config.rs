@@ -126,7 +126,9 @@ pub struct TrainConfig {
     /// The walking gait's key postures (the walk scenario).
     pub gait: Gait,
     /// How far an action moves the ZMP and how large a region it must
-    /// reach: the grain of a decision.
+    /// reach: the grain of a decision. A configuration without it (a run
+    /// from before it existed) has [`Grain::default`].
+    #[serde(default)]
     pub grain: Grain,
 }
 
@@ -154,6 +156,19 @@ impl Default for Grain {
 }
 
 impl Grain {
+    /// One-leg balance's: the actions at 0.4, 0.6 and 0.8 of Figure 6's
+    /// angles (2 to 8 mm of ZMP shift) and regions of the central 2 x 2
+    /// labels (+-10 x +-6 mm). The starts lie 25 mm along or 15 mm across
+    /// from the centre, so no single action reaches the region and a
+    /// balance takes several decisions, as in the paper's Figures 15 and
+    /// 16; with [`Grain::default`]'s every start is one action from it.
+    pub fn balance() -> Grain {
+        Grain {
+            level_scale: [0.4, 0.6, 0.8],
+            region_labels: 2,
+        }
+    }
+
     /// The 24 joint actions at these levels.
     pub fn actions(&self) -> [robot::actions::JointAction; robot::actions::ACTION_COUNT] {
         robot::actions::table_scaled(self.level_scale)
@@ -209,7 +224,10 @@ impl TrainConfig {
             ..TrainConfig::default()
         };
         match scenario {
-            Scenario::Balance => balance,
+            Scenario::Balance => TrainConfig {
+                grain: Grain::balance(),
+                ..balance
+            },
             Scenario::Walk => TrainConfig {
                 episodes: 3000,
                 exploration: match reward {
@@ -218,6 +236,7 @@ impl TrainConfig {
                 },
                 epsilon: 0.05,
                 temperature: 500.0,
+                grain: Grain::default(),
                 ..balance
             },
         }

@@ -2,7 +2,7 @@
 //! postures, the episode runner and the Q-table file.
 
 use learner::balance::{Balance, CENTRING_TOLERANCE_M, STANCE, START_POSTURES, START_SETTLE_S};
-use learner::config::TrainConfig;
+use learner::config::{Grain, RewardKind, Scenario, TrainConfig};
 use learner::episode::{Environment, Metrics, Policy};
 use learner::qfile::{QFile, QFileError};
 use learner::task::Task;
@@ -43,6 +43,29 @@ fn each_start_puts_the_zmp_off_centre_in_its_own_direction_and_holds() {
         );
     }
     assert_ne!(balance.start_posture(0), balance.start_posture(4));
+}
+
+#[test]
+fn from_no_start_does_one_action_of_balances_grain_reach_the_centre() {
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("loads");
+    let balance = TrainConfig::defaults_for(Scenario::Balance, RewardKind::Continuous).grain;
+    // The starts each of the 24 actions, applied once, brings into the
+    // centre region.
+    let reached_in_one = |grain: Grain| -> Vec<usize> {
+        let scenario = Balance::with_grain(&robot, grain).expect("the starts stand");
+        (0..scenario.start_count())
+            .filter(|&start| {
+                (0..24).any(|action| {
+                    let mut episode = scenario.episode(start);
+                    episode.act(action).expect("steps").in_region()
+                })
+            })
+            .collect()
+    };
+    assert_eq!(reached_in_one(balance), Vec::<usize>::new());
+    // Figure 6's actions and regions reach it in one from every start.
+    assert_eq!(reached_in_one(Grain::default()), (0..8).collect::<Vec<_>>());
 }
 
 #[test]
@@ -133,4 +156,60 @@ fn a_table_file_reads_back_bit_for_bit_and_refuses_damage() {
         QFile::parse(&text[..text.len() - 10], "t.json", &encoder),
         Err(QFileError::Malformed { .. })
     ));
+}
+
+/// A table that, from every label, moves the ZMP toward the sole's centre
+/// by a level-1 action: a hand-made balance that holds the centre.
+fn centring_table() -> learner::QTable {
+    use robot::actions::{Direction, ACTION_COUNT};
+    let encoder = learner::StateEncoder { phases: 1 };
+    let mut table = learner::QTable::zeros(encoder.state_count(), ACTION_COUNT);
+    for row in 0..10 {
+        for column in 0..10 {
+            // From the label's centre toward the sole's (forward, right).
+            let (toward_toe, toward_right) = (4.5 - row as f64, 4.5 - column as f64);
+            let best = Direction::ALL
+                .iter()
+                .max_by(|a, b| {
+                    let score = |d: &&Direction| {
+                        let (n, e) = d.unit();
+                        n * toward_toe + e * toward_right
+                    };
+                    score(a).total_cmp(&score(b))
+                })
+                .expect("eight directions");
+            table.values[[row * 10 + column, *best as usize]] = 1.0;
+        }
+    }
+    table
+}
+
+#[test]
+fn one_action_from_a_centred_stance_is_fatal_only_in_a_coarse_action_set() {
+    use learner::probe::{fatal_fraction, single_actions};
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("loads");
+    let table = centring_table();
+    // Each of the 24 actions in place of the table's at each of the first
+    // 3 decisions from the centred stance, then 20 of the table's.
+    let fatal = |grain: Grain| -> f64 {
+        let balance = Balance::with_grain(&robot, grain).expect("the starts stand");
+        let mut stance = robot.clone();
+        stance.reset_to(balance.stance(), Some(STANCE)).unwrap();
+        stance.wait(START_SETTLE_S).unwrap();
+        let trials = single_actions(balance.episode_on(stance), &table, 3, 20).unwrap();
+        assert!(
+            trials.iter().any(|t| t.greedy && !t.fell),
+            "the table holds the centre"
+        );
+        fatal_fraction(&trials).expect("actions other than the table's")
+    };
+    let balance = TrainConfig::defaults_for(Scenario::Balance, RewardKind::Continuous).grain;
+    assert_eq!(fatal(balance), 0.0);
+    let coarse = Grain {
+        level_scale: [2.0, 3.0, 4.0],
+        ..balance
+    };
+    let coarse_fatal = fatal(coarse);
+    assert!(coarse_fatal > 0.05, "{:.1}% fatal", coarse_fatal * 100.0);
 }
