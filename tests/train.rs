@@ -722,7 +722,7 @@ fn the_grain_of_a_table_goes_with_it_and_another_is_refused() {
     let config = dir.join("fine.toml");
     std::fs::write(
         &config,
-        "[grain]\nlevel_scale = [0.4, 0.6, 0.8]\nregion_labels = 2\n",
+        "[grain]\nlevel_scale = [0.3, 0.5, 0.7]\nregion_labels = 2\n",
     )
     .unwrap();
     let fine = train_one_seed(
@@ -732,15 +732,15 @@ fn the_grain_of_a_table_goes_with_it_and_another_is_refused() {
         &["--config", config.to_str().unwrap()],
     );
     let file: Value = serde_json::from_str(&read(&fine)).unwrap();
-    // The smallest south-east action at 0.4 of the paper's example.
+    // The smallest south-east action at 0.3 of the paper's example.
     let se1 = &file["action_space"]["angles_deg"][3];
-    let expected = [-4.2, -5.2, 0.0, 8.0, 0.0, 10.0, 0.0];
+    let expected = [-3.15, -3.9, 0.0, 6.0, 0.0, 7.5, 0.0];
     for (k, e) in expected.iter().enumerate() {
         assert!((se1[k].as_f64().unwrap() - e).abs() < 1e-9, "{se1}");
     }
     assert_eq!(file["config"]["grain"]["region_labels"], 2);
-    // Its table evaluates with its own actions; a run at the default
-    // grain refuses to start from it.
+    // Its table evaluates with its own actions; a run at balance's grain
+    // refuses to start from it.
     json(&[
         "eval",
         "--q",
@@ -762,7 +762,7 @@ fn the_grain_of_a_table_goes_with_it_and_another_is_refused() {
             "--init-q",
             fine.to_str().unwrap(),
         ]),
-        &["grain.level_scale", "[0.4, 0.6, 0.8]"],
+        &["grain.level_scale", "[0.3, 0.5, 0.7]"],
     );
     assert!(!out.exists(), "a refused run left files");
 }
