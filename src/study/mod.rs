@@ -36,8 +36,9 @@ pub struct StudyArgs {
     /// this one (seed k's table starts seed k's run).
     #[arg(long)]
     transfer_from: Option<String>,
-    /// Where the tasks run: this machine, or a Slurm cluster (one job
-    /// array; the study directory must be on storage every node sees).
+    /// Where the tasks run: this machine, or a Slurm cluster (job arrays,
+    /// one CPU a task; the study directory must be on storage every node
+    /// sees).
     #[arg(long, value_enum, default_value_t = Executor::Local)]
     executor: Executor,
     /// Local: tasks at once (default: every core).
