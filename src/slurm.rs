@@ -29,6 +29,23 @@ pub enum Executor {
     Slurm,
 }
 
+/// Where the tasks of a study or a reproduction run, and how Slurm takes
+/// them (the flags both commands share).
+#[derive(clap::Args, Clone, Debug)]
+pub struct ExecutorArgs {
+    /// Where the tasks run: this machine, or a Slurm cluster (job arrays,
+    /// one CPU a task, the report a last job; --out must be on storage
+    /// every node sees).
+    #[arg(long, value_enum, default_value_t = Executor::Local)]
+    pub executor: Executor,
+    /// Slurm: more options for every `sbatch` (partition, time, account...).
+    #[arg(long, allow_hyphen_values = true)]
+    pub slurm_args: Option<String>,
+    /// Slurm: wait for the jobs to finish, then say how they ended.
+    #[arg(long)]
+    pub wait: bool,
+}
+
 /// `sbatch` and the options every submission passes it.
 pub struct Slurm {
     sbatch: PathBuf,

@@ -256,6 +256,14 @@ impl Cluster {
         cluster
     }
 
+    /// Runs `biped ARGS` against this cluster, which must succeed; its stderr.
+    fn succeeds(&self, args: &[&str]) -> String {
+        let ran = biped_with_env(args, &self.env()).output().expect("runs");
+        let stderr = String::from_utf8_lossy(&ran.stderr).into_owned();
+        assert!(ran.status.success(), "biped {args:?}: {stderr}");
+        stderr
+    }
+
     fn env(&self) -> [(&str, &str); 1] {
         [("SLURM_CONF", self.conf.to_str().expect("a UTF-8 path"))]
     }
@@ -349,14 +357,7 @@ fn slurm_gives_the_local_tables_and_a_cancelled_task_resumes() {
     std::fs::rename(&study, &local).expect("moved");
     let mut slurm = study_args(out, TINY);
     slurm.extend(["--executor", "slurm", "--wait"]);
-    let ran = biped_with_env(&slurm, &cluster.env())
-        .output()
-        .expect("runs");
-    assert!(
-        ran.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ran.stderr)
-    );
+    cluster.succeeds(&slurm);
     assert_same_tables(&local, &study);
     assert_eq!(results(&local), results(&study));
     let report = read(&study.join("report.md"));
@@ -383,14 +384,7 @@ fn slurm_gives_the_local_tables_and_a_cancelled_task_resumes() {
     std::fs::rename(&study, &reference).expect("moved");
     let mut submit = study_args(out, &long);
     submit.extend(["--executor", "slurm"]);
-    let ran = biped_with_env(&submit, &cluster.env())
-        .output()
-        .expect("runs");
-    assert!(
-        ran.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ran.stderr)
-    );
+    cluster.succeeds(&submit);
     let checkpoint = study.join("runs/plain/scratch/checkpoints/seed-0001.json");
     let table = study.join("runs/plain/scratch/qtables/seed-0001.json");
     wait_for("seed 1's first checkpoint", || checkpoint.exists());
@@ -416,11 +410,7 @@ fn slurm_gives_the_local_tables_and_a_cancelled_task_resumes() {
     );
     // Run again: only the cancelled task is submitted, and it resumes.
     submit.push("--wait");
-    let ran = biped_with_env(&submit, &cluster.env())
-        .output()
-        .expect("runs");
-    let stderr = String::from_utf8_lossy(&ran.stderr);
-    assert!(ran.status.success(), "{stderr}");
+    let stderr = cluster.succeeds(&submit);
     assert!(stderr.contains("submitted 1 task as job"), "{stderr}");
     assert_same_tables(&reference, &study);
     assert_eq!(results(&reference), results(&study));
@@ -445,14 +435,7 @@ fn slurm_gives_the_local_tables_and_a_cancelled_task_resumes() {
     std::fs::rename(&paper, &local).expect("moved");
     let mut on_slurm = tiny.to_vec();
     on_slurm.extend(["--executor", "slurm", "--wait"]);
-    let ran = biped_with_env(&on_slurm, &cluster.env())
-        .output()
-        .expect("runs");
-    assert!(
-        ran.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ran.stderr)
-    );
+    cluster.succeeds(&on_slurm);
     assert_same_tables(&local, &paper);
     let verdicts = |dir: &Path| -> (Value, Value) {
         let summary: Value = serde_json::from_str(&read(&dir.join("summary.json"))).expect("JSON");

@@ -16,7 +16,7 @@ use floor::{exploration_floor, tolerance};
 use report::{comparison, headline, report_text, training_figures, Row};
 
 use crate::commands::model_files;
-use crate::slurm::Executor;
+use crate::slurm::{Executor, ExecutorArgs};
 use crate::summary::RunSummary;
 use crate::{plots, render, train};
 use anyhow::{bail, Context, Result};
@@ -47,17 +47,9 @@ pub struct ReproduceArgs {
     /// (MP4, 640 x 480); 0 films none.
     #[arg(long, default_value_t = 24)]
     clip_actions: usize,
-    /// Where the trainings run: this machine, or a Slurm cluster (each
-    /// seed of each training a task, the report a last job; --out must be
-    /// on storage every node sees).
-    #[arg(long, value_enum, default_value_t = Executor::Local)]
-    executor: Executor,
-    /// Slurm: more options for every `sbatch` (partition, time, account...).
-    #[arg(long, allow_hyphen_values = true)]
-    slurm_args: Option<String>,
-    /// Slurm: wait for the jobs to finish, then print the headline.
-    #[arg(long)]
-    wait: bool,
+    /// Where the trainings run (on Slurm each seed of each training a task).
+    #[command(flatten)]
+    run: ExecutorArgs,
     /// Write the report from finished trainings only: an unfinished one
     /// is an error naming it (the Slurm executor's last job does this).
     #[arg(long)]
@@ -241,7 +233,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    if args.executor == Executor::Slurm && !args.report_only {
+    if args.run.executor == Executor::Slurm && !args.report_only {
         return on_slurm::submit(args);
     }
     if args.report_only {

@@ -47,7 +47,7 @@ fn unfinished(args: &ReproduceArgs) -> Vec<(String, PathBuf)> {
 /// Submits the unfinished seeds and the report's job; with `--wait`,
 /// waits and prints the headline.
 pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
-    let slurm = Slurm::find(args.slurm_args.as_deref())?;
+    let slurm = Slurm::find(args.run.slurm_args.as_deref())?;
     // The tasks run elsewhere: every path absolute.
     let mut args = args.clone();
     args.out =
@@ -128,7 +128,7 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
         ids.join(", "),
         args.out.join("report.md").display()
     );
-    if !args.wait {
+    if !args.run.wait {
         return Ok(());
     }
     let total = count;

@@ -13,7 +13,7 @@ mod local;
 mod report;
 
 use crate::commands::model_files;
-use crate::slurm::{Executor, Slurm, SlurmTask};
+use crate::slurm::{Executor, ExecutorArgs, Slurm, SlurmTask};
 use crate::train::{differing_fields, ParamArgs};
 use anyhow::{bail, Context, Result};
 use learner::config::TrainConfig;
@@ -36,20 +36,12 @@ pub struct StudyArgs {
     /// this one (seed k's table starts seed k's run).
     #[arg(long)]
     transfer_from: Option<String>,
-    /// Where the tasks run: this machine, or a Slurm cluster (job arrays,
-    /// one CPU a task; the study directory must be on storage every node
-    /// sees).
-    #[arg(long, value_enum, default_value_t = Executor::Local)]
-    executor: Executor,
+    /// Where the tasks run.
+    #[command(flatten)]
+    run: ExecutorArgs,
     /// Local: tasks at once (default: every core).
     #[arg(long)]
     jobs: Option<usize>,
-    /// Slurm: more options for every `sbatch` (partition, time, account...).
-    #[arg(long, allow_hyphen_values = true)]
-    slurm_args: Option<String>,
-    /// Slurm: wait for the jobs to finish, then print the report.
-    #[arg(long)]
-    wait: bool,
     /// Write study.json and report.md from the runs as they are, without
     /// running a task (the Slurm executor's last job does this).
     #[arg(long)]
@@ -417,8 +409,8 @@ pub fn study(args: &StudyArgs) -> Result<()> {
     if args.jobs == Some(0) {
         bail!("--jobs 0: expected at least one task at once");
     }
-    let sbatch = match args.executor {
-        Executor::Slurm if !args.report_only => Some(Slurm::find(args.slurm_args.as_deref())?),
+    let sbatch = match args.run.executor {
+        Executor::Slurm if !args.report_only => Some(Slurm::find(args.run.slurm_args.as_deref())?),
         _ => None,
     };
     let study = Study::of(args)?;
@@ -427,7 +419,7 @@ pub fn study(args: &StudyArgs) -> Result<()> {
     }
     study.prepare()?;
     match sbatch {
-        Some(slurm) => run_on_slurm(&study, &slurm, args.wait),
+        Some(slurm) => run_on_slurm(&study, &slurm, args.run.wait),
         None => {
             let jobs = args
                 .jobs
