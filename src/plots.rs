@@ -29,6 +29,13 @@ pub(crate) fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result
     drawn
 }
 
+/// The category whose tick is at `x` on an axis of categories at 0, 1,
+/// 2, ... (`None` between ticks).
+pub(crate) fn category_at(x: f64) -> Option<usize> {
+    let k = x.round();
+    ((x - k).abs() < 1e-6 && k >= 0.0).then_some(k as usize)
+}
+
 /// "1 seed", "2 seeds": for titles and reports.
 pub fn seeds(n: usize) -> String {
     format!("{n} seed{}", if n == 1 { "" } else { "s" })
@@ -507,13 +514,9 @@ pub fn fatal_actions(path: &Path, title: &str, bars: &[FatalBar]) -> Result<()> 
             .disable_x_mesh()
             .x_labels(bars.len())
             .x_label_formatter(&|x| {
-                let k = x.round();
-                if (x - k).abs() < 1e-6 && k >= 0.0 {
-                    bars.get(k as usize)
-                        .map_or(String::new(), |b| b.label.clone())
-                } else {
-                    String::new()
-                }
+                category_at(*x)
+                    .and_then(|k| bars.get(k))
+                    .map_or(String::new(), |b| b.label.clone())
             })
             .y_desc("single actions that led to a fall (%)")
             .y_label_formatter(&|v| format!("{v:.0}"))

@@ -4,7 +4,7 @@
 
 use super::report::{HeatRow, Spread, TerrainResult, HEAT_MAP_ACTIONS};
 use super::Start;
-use crate::plots::{png, register_font};
+use crate::plots::{category_at, png, register_font};
 use anyhow::Result;
 use plotters::prelude::*;
 use std::path::Path;
@@ -71,14 +71,9 @@ fn spread_chart(
             .disable_x_mesh()
             .x_labels(ordered.len())
             .x_label_formatter(&|x| {
-                let k = x.round();
-                if (x - k).abs() < 1e-6 && k >= 0.0 {
-                    ordered
-                        .get(k as usize)
-                        .map_or(String::new(), |t| t.label.clone())
-                } else {
-                    String::new()
-                }
+                category_at(*x)
+                    .and_then(|k| ordered.get(k))
+                    .map_or(String::new(), |t| t.label.clone())
             })
             .x_desc("terrain: slopes by their angle, then the others")
             .y_desc(y_desc)
@@ -208,10 +203,8 @@ pub(super) fn heat_map(path: &Path, runs: &[HeatRow], terrains: &[String]) -> Re
             .x_label_area_size(30)
             .y_label_area_size(190)
             .build_cartesian_2d(0.0..w, 0.0..h)?;
-        let centre = |v: f64| {
-            let k = (v - 0.5).round();
-            ((v - 0.5 - k).abs() < 1e-6 && k >= 0.0).then_some(k as usize)
-        };
+        // Cells span [k, k + 1): their labels sit at the middles.
+        let centre = |v: f64| category_at(v - 0.5);
         chart
             .configure_mesh()
             .disable_mesh()
