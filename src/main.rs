@@ -2,6 +2,7 @@
 //! balance by Q-learning on its ZMP, in MuJoCo.
 #![forbid(unsafe_code)]
 
+mod centring;
 mod commands;
 mod hardware_cli;
 mod plots;
@@ -51,6 +52,8 @@ enum Command {
     Eval(train::EvalArgs),
     /// How often one action other than a table's own leads to a fall (the single-action tolerance test).
     Probe(probe::ProbeArgs),
+    /// Write a hand-made table that steers the ZMP straight at each ideal point, for judging a design by `probe` and `eval`.
+    CentringTable(centring::CentringArgs),
     /// Run every simulation experiment of the paper and write a report against its numbers.
     Reproduce(reproduce::ReproduceArgs),
     /// Walking trainings over many terrains, from scratch and from one
@@ -73,6 +76,7 @@ fn main() {
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => train::eval(&args),
         Command::Probe(args) => probe::probe(&args),
+        Command::CentringTable(args) => centring::centring(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
         Command::Study(args) => study::study(&args),
         Command::Robot(args) => hardware_cli::robot(&args),

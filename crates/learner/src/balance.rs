@@ -259,6 +259,7 @@ impl Balance {
             zmp,
             region: self.region,
             stage: 0,
+            free_foot_loaded: false,
         }
     }
 

@@ -18,12 +18,29 @@ pub struct Observation {
     pub region: IdealRegion,
     /// The task's stage: which learned gait phase (always 0 in balance).
     pub stage: usize,
+    /// Whether the free foot still carries weight, so that the robot does
+    /// not yet stand on the stance foot alone and its ideal region counts
+    /// as not reached, wherever the ZMP lies (walking; a balance that
+    /// loads its free foot has fallen instead).
+    pub free_foot_loaded: bool,
 }
 
 impl Observation {
-    /// Whether the ZMP lies in the ideal region (never after a fall).
+    /// Whether the robot stands on the stance foot alone with its ZMP in
+    /// the ideal region (never after a fall).
     pub fn in_region(&self) -> bool {
-        self.zmp.is_some_and(|zmp| self.region.contains(&zmp))
+        !self.free_foot_loaded && self.zmp.is_some_and(|zmp| self.region.contains(&zmp))
+    }
+
+    /// The reward of having reached this: eq. (3) or (4) of the ZMP, or
+    /// the fall reward. A ZMP inside the region while the free foot is
+    /// loaded earns what any ZMP outside it does.
+    pub fn reward(&self, reward: &Reward) -> f64 {
+        match self.zmp {
+            None => FALL_REWARD,
+            Some(_) if self.in_region() => 0.0,
+            Some(zmp) => reward.outside(&zmp, &self.region),
+        }
     }
 }
 
@@ -139,7 +156,7 @@ pub fn run_episode<E: Environment + ?Sized>(
         };
         // A fall in the motion the action's outcome set off is the action's.
         let r = match next.zmp {
-            Some(_) => reward.of(reached.zmp.as_ref(), &reached.region),
+            Some(_) => reached.reward(reward),
             None => FALL_REWARD,
         };
         if let Policy::Learn {
@@ -175,4 +192,39 @@ pub fn run_episode<E: Environment + ?Sized>(
     }
     record.walk = env.walk_record();
     Ok(record)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_loaded_free_foot_keeps_a_centred_zmp_out_of_the_region() {
+        let centred = Observation {
+            state: 0,
+            zmp: Some(Zmp::default()),
+            region: IdealRegion::sole_center(),
+            stage: 0,
+            free_foot_loaded: false,
+        };
+        let continuous = Reward::Continuous { psi: 0.35 };
+        assert!(centred.in_region());
+        assert_eq!(centred.reward(&Reward::Discrete), 0.0);
+        let leaning = Observation {
+            free_foot_loaded: true,
+            zmp: Some(Zmp {
+                forward: 0.01,
+                right: 0.0,
+            }),
+            ..centred
+        };
+        assert!(!leaning.in_region());
+        assert_eq!(leaning.reward(&Reward::Discrete), -1.0);
+        assert!((leaning.reward(&continuous) + 0.35).abs() < 1e-12);
+        let fallen = Observation {
+            zmp: None,
+            ..centred
+        };
+        assert_eq!(fallen.reward(&continuous), FALL_REWARD);
+    }
 }

@@ -12,6 +12,8 @@
 //!   to a step limit, ending at a fall) and the paper's metrics.
 //! - [`balance`]: the one-leg balance scenario and its 8 start postures.
 //! - [`walk`]: the walking scenario: the gait's learned phases and its paradigm motion.
+//! - [`centring`]: a hand-made table that steers the ZMP straight at each
+//!   stage's ideal point, the reference a design is judged by.
 //! - [`config`]: every parameter of a run, with validation.
 //! - [`task`]: the scenario of a run (balance or walking) behind one interface.
 //! - [`train`]: learning one seed, the random baseline, greedy evaluation.
@@ -20,6 +22,7 @@
 #![forbid(unsafe_code)]
 
 pub mod balance;
+pub mod centring;
 pub mod config;
 pub mod episode;
 pub mod probe;
@@ -31,7 +34,9 @@ pub mod walk;
 
 /// Share of the robot's weight on the free foot that means it has touched
 /// down: the one-leg stance is lost (balance), or a phase would carry a
-/// loaded foot (walking); either ends the episode as a fall.
+/// loaded foot (walking); either ends the episode as a fall, unless the
+/// gait's phases end only on an unloaded free foot
+/// ([`robot::gait::PhaseEnd::Unloaded`]).
 pub const FREE_FOOT_LOAD_FRACTION: f64 = 0.1;
 
 /// Seconds of each stage of a robot's move to an episode's start
@@ -190,10 +195,15 @@ impl Reward {
         match next {
             None => FALL_REWARD,
             Some(zmp) if region.contains(zmp) => 0.0,
-            Some(zmp) => match self {
-                Reward::Discrete => -1.0,
-                Reward::Continuous { psi } => -psi * zmp.distance(&region.center) * 100.0,
-            },
+            Some(zmp) => self.outside(zmp, region),
+        }
+    }
+
+    /// The reward of a ZMP that has not reached `region`.
+    pub fn outside(&self, zmp: &Zmp, region: &IdealRegion) -> f64 {
+        match self {
+            Reward::Discrete => -1.0,
+            Reward::Continuous { psi } => -psi * zmp.distance(&region.center) * 100.0,
         }
     }
 }

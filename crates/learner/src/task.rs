@@ -43,6 +43,18 @@ impl Task {
         }
     }
 
+    /// The ideal region of each stage: balance's one, or each learned
+    /// gait phase's, in [`robot::gait::Phase::LEARNED`] order.
+    pub fn ideal_regions(&self) -> Vec<crate::IdealRegion> {
+        match self {
+            Task::Balance(balance) => vec![balance.region()],
+            Task::Walk(walk) => robot::gait::Phase::LEARNED
+                .iter()
+                .map(|&phase| walk.ideal_region(phase))
+                .collect(),
+        }
+    }
+
     /// Number of start states (walking always starts the same way).
     pub fn start_count(&self) -> usize {
         match self {

@@ -6,7 +6,10 @@
 //! until the stance foot's ZMP lies in the phase's ideal region: the centre
 //! of the sole once the free foot is lifted (phases 2 and 5), the front end
 //! once it has swung ahead (phases 3 and 6), so that the weight is already
-//! moving toward the foot about to land. Then the paradigm motion carries
+//! moving toward the foot about to land. With [`PhaseEnd::Unloaded`] the
+//! ZMP is the robot's, the centre of pressure of both feet (the free foot
+//! counted where the gait put it), and the phase ends only once the free
+//! foot is unloaded as well. Then the paradigm motion carries
 //! the gait to the next learned phase, through the scripted weight transfer
 //! when the next phase stands on the other foot. The actions' posture
 //! changes add up within a stance and are kept while the free foot swings;
@@ -16,7 +19,8 @@
 //! A fall is the robot falling, or a stumble: a learned phase ending (its
 //! ideal region reached, or at once in the open-loop gait) while the free
 //! foot still carries [`FREE_FOOT_LOAD_FRACTION`] of the weight, so that
-//! the paradigm motion would drag or swing a loaded foot. The key postures
+//! the paradigm motion would drag or swing a loaded foot. (With
+//! [`PhaseEnd::Unloaded`] only the open-loop gait can stumble.) The key postures
 //! lean the legs only part of the way toward the stance foot
 //! ([`Gait::lean_rad`]), so on one foot the ZMP starts off the ideal region,
 //! toward the free foot, and the balance actions must finish the weight
@@ -28,9 +32,9 @@ pub use crate::record::WalkRecord;
 use crate::{glide_to, rest, IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION};
 use bioloid::Backend;
 use robot::actions::{self, ActionAngles, JointAction, ACTION_COUNT};
-use robot::gait::{Gait, Phase};
+use robot::gait::{Gait, Phase, PhaseEnd, HIP_HALF_SPACING_M};
 use robot::posture::Posture;
-use robot::{Robot, RobotError};
+use robot::{Foot, Robot, RobotError, Zmp};
 use serde::{Deserialize, Serialize};
 
 /// The scenario: the robot at rest in phase 2 of the first cycle, built
@@ -219,6 +223,50 @@ impl<B: Backend> WalkEpisode<'_, B> {
             > FREE_FOOT_LOAD_FRACTION * self.scenario.weight_n
     }
 
+    /// Where the gait put the free foot's centre in a single-support
+    /// phase, in the stance sole's frame (m toward the toe, m toward the
+    /// robot's right): beside the stance foot in the first cycle's phase 2,
+    /// a step behind in later lifts, a step ahead once swung.
+    fn free_foot_place(&self, stance: Foot) -> Zmp {
+        let step = self.scenario.gait.step_m;
+        let forward = if self.phase.swung() {
+            step
+        } else if self.first_cycle {
+            0.0
+        } else {
+            -step
+        };
+        let across = 2.0 * HIP_HALF_SPACING_M;
+        Zmp {
+            forward,
+            right: match stance {
+                Foot::Right => -across,
+                Foot::Left => across,
+            },
+        }
+    }
+
+    /// The robot's ZMP in the stance sole's frame: the stance foot's by
+    /// eq. (2), drawn toward the free foot's place by the share of the
+    /// weight that foot carries, as the centre of pressure of both feet
+    /// is. Leaning on the free foot thus reads as a ZMP off the stance
+    /// sole, not as a centred one.
+    fn robot_zmp(&self, stance: Foot) -> Option<Zmp> {
+        let own = self.robot.zmp(stance)?;
+        let forces = self.robot.forces();
+        let load = |foot: Foot| {
+            let first = foot.sensor_offset();
+            forces[first..first + 4].iter().sum::<f64>()
+        };
+        let (on_stance, on_free) = (load(stance), load(stance.other()));
+        let share = on_free / (on_stance + on_free);
+        let free = self.free_foot_place(stance);
+        Some(Zmp {
+            forward: own.forward + share * (free.forward - own.forward),
+            right: own.right + share * (free.right - own.right),
+        })
+    }
+
     /// One control interval, watching for a fall.
     fn interval(&mut self) -> Result<(), B::Error> {
         self.robot.step_control()?;
@@ -306,9 +354,12 @@ impl<B: Backend> Environment for WalkEpisode<'_, B> {
     fn observe(&self) -> Observation {
         let learned = self.phase.learned_index().unwrap_or(0);
         let region = self.scenario.ideal_region(self.phase);
-        let stance = self.phase.stance().unwrap_or(robot::Foot::Right);
+        let stance = self.phase.stance().unwrap_or(Foot::Right);
+        let unloaded_ends = self.scenario.gait.phase_end == PhaseEnd::Unloaded;
         let zmp = if self.fell {
             None
+        } else if unloaded_ends {
+            self.robot_zmp(stance)
         } else {
             self.robot.zmp(stance)
         };
@@ -319,6 +370,7 @@ impl<B: Backend> Environment for WalkEpisode<'_, B> {
             zmp,
             region,
             stage: learned,
+            free_foot_loaded: unloaded_ends && !self.fell && self.free_foot_loaded(),
         }
     }
 

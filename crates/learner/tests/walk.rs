@@ -6,7 +6,7 @@ use learner::train::{greedy_stable_from, walked, GreedyCheck};
 use learner::walk::{episodes_to_stable, Walk, WalkRecord};
 use learner::{episode_rng, QTable, Reward, Stream};
 use robot::actions::{self, Direction};
-use robot::gait::{Gait, Phase};
+use robot::gait::{Gait, Phase, PhaseEnd};
 use robot::{Foot, ModelFiles, Robot, RobotConfig, Terrain};
 
 fn walk(terrain: Terrain) -> Walk {
@@ -365,4 +365,93 @@ fn the_probe_finds_the_single_actions_that_topple_a_walk() {
     // in place of the policy's are fatal, though not all.
     let fatal = fatal_fraction(&trials).unwrap();
     assert!(fatal > 0.1 && fatal < 1.0, "{fatal}");
+}
+
+#[test]
+fn leaning_onto_the_free_foot_reads_off_the_stance_sole_and_holds_the_phase() {
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("loads");
+    let gait = Gait {
+        phase_end: PhaseEnd::Unloaded,
+        ..Gait::default()
+    };
+    let walk = Walk::new(&robot, gait).expect("the gait reaches phase 2");
+    let mut episode = walk.episode(false);
+    let smallest_west = actions::table()
+        .iter()
+        .position(|a| a.direction == Direction::W && a.level == 1)
+        .unwrap();
+    let reached = episode.act(smallest_west).unwrap();
+    let free: f64 = episode.robot.foot_forces(Foot::Left).iter().sum();
+    let weight = episode.robot.weight();
+    assert!(
+        free > learner::FREE_FOOT_LOAD_FRACTION * weight,
+        "the free foot carries only {free} N of {weight} N"
+    );
+    assert!(reached.free_foot_loaded && !reached.in_region());
+    // The ZMP lies between the feet, past the stance sole's inner edge, by
+    // about the free foot's share of the weight times the feet's spacing.
+    let zmp = reached.zmp.expect("standing, on both feet");
+    let share = free / (free + episode.robot.foot_forces(Foot::Right).iter().sum::<f64>());
+    assert!(zmp.right < -robot::FOOT_WIDTH_M / 2.0, "{zmp:?}");
+    assert!(
+        zmp.right < -share * 2.0 * robot::gait::HIP_HALF_SPACING_M + 0.03,
+        "{zmp:?} with {share} of the weight on the free foot"
+    );
+    // The phase goes on.
+    let held = episode.advance(&reached).unwrap();
+    assert_eq!(episode.phase(), Phase::RightLift);
+    assert!(held.zmp.is_some());
+    // By default the same lean reads on the stance sole alone.
+    let default = Walk::new(&robot, Gait::default()).expect("the gait reaches phase 2");
+    let own = default.episode(false).act(smallest_west).unwrap();
+    let zmp = own.zmp.expect("standing");
+    assert!(
+        !own.free_foot_loaded && zmp.right >= -robot::FOOT_WIDTH_M / 2.0,
+        "{zmp:?}"
+    );
+}
+
+/// The finer walking design of `docs/designs/fine-walk.toml`, its actions
+/// scaled to `level_scale` if given.
+fn fine_design(level_scale: Option<[f64; 3]>) -> learner::task::Task {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/designs/fine-walk.toml"
+    );
+    let text = std::fs::read_to_string(path).expect("the design file is readable");
+    let mut config: learner::config::TrainConfig = toml::from_str(&text).expect("it parses");
+    if let Some(scale) = level_scale {
+        config.grain.level_scale = scale;
+    }
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let robot = Robot::load(&files, &Terrain::Plain, config.robot.clone()).expect("loads");
+    learner::task::Task::new(&config, &robot).expect("the gait reaches phase 2")
+}
+
+#[test]
+fn on_the_fine_design_few_single_actions_topple_the_centring_table_unless_the_actions_are_coarse() {
+    use learner::centring::centring_table;
+    use learner::probe::{fatal_fraction, single_actions};
+    // Each of the 24 actions in place of the table's at each of the first
+    // 12 decisions (a gait cycle), then 20 of the table's.
+    let fatal = |level_scale: Option<[f64; 3]>| -> f64 {
+        let task = fine_design(level_scale);
+        let learner::task::Task::Walk(walk) = &task else {
+            unreachable!("a walking design")
+        };
+        let table = centring_table(&task);
+        let trials = single_actions(walk.episode(false), &table, 12, 20).unwrap();
+        assert_eq!(
+            trials.len(),
+            12 * actions::ACTION_COUNT,
+            "the table walks on"
+        );
+        fatal_fraction(&trials).expect("actions other than the table's")
+    };
+    // The bar for a learned table: at most 2% fatal.
+    let fine = fatal(None);
+    assert!(fine <= 0.02, "{:.1}% fatal", fine * 100.0);
+    let coarse = fatal(Some(robot::actions::LEVEL_SCALE));
+    assert!(coarse > 0.05, "{:.1}% fatal", coarse * 100.0);
 }

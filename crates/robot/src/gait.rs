@@ -77,6 +77,23 @@ pub struct Gait {
     /// off the plain's, and only with 0.01 were they learned (issue 4; on
     /// the plain 0.01 walks at 0.48 m/min against 0.80).
     pub shift_m: f64,
+    /// What ends a learned phase.
+    pub phase_end: PhaseEnd,
+}
+
+/// What ends a learned phase (the walk scenario of the learner crate).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PhaseEnd {
+    /// The stance foot's ZMP reaching the phase's ideal region; if the
+    /// free foot then still carries weight, the phase ends in a stumble,
+    /// a fall.
+    Zmp,
+    /// The robot standing on the stance foot alone, its ZMP (the centre of
+    /// pressure of both feet, so a lean onto the free foot reads as a ZMP
+    /// off the stance sole toward it) in the region. Leaning onto the free
+    /// foot costs decisions rather than ending the episode.
+    Unloaded,
 }
 
 impl Default for Gait {
@@ -108,6 +125,7 @@ impl Default for Gait {
             transfer_speed_rad_s: 2.0,
             transfer_settle_s: 0.25,
             shift_m: 0.0,
+            phase_end: PhaseEnd::Zmp,
         }
     }
 }
