@@ -2,12 +2,13 @@
 
 use crate::{embedded, plots};
 use anyhow::{bail, Context, Result};
+use learner::task::Task;
 use robot::{
     actions, posture, Foot, ModelFiles, Robot, RobotConfig, Terrain, FOOT_LENGTH_M, FOOT_WIDTH_M,
     FORCE_SENSORS,
 };
 use serde_json::json;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The model files embedded in the binary.
@@ -255,6 +256,11 @@ pub struct BenchArgs {
     /// Physics steps to time in each loop.
     #[arg(long, default_value_t = 20_000)]
     steps: usize,
+    /// Time the walk of this walking table, greedily on its own design
+    /// (a `biped train` table, or one from `biped centring-table`), instead
+    /// of the default gait under a fixed policy.
+    #[arg(long)]
+    q: Option<PathBuf>,
     /// Machine-readable output (JSON on stdout).
     #[arg(long)]
     json: bool,
@@ -318,7 +324,10 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         "ours_over_bare": bare_s / ours_s,
         "timestep_s": ours.timestep(),
         "physics_steps_per_control_interval": per_control,
-        "walk": bench_walk(&ours)?,
+        "walk": match &args.q {
+            None => bench_default_walk(&ours)?,
+            Some(path) => bench_table_walk(path)?,
+        },
     }));
     print(args.json, &value, || {
         serde_json::to_string_pretty(&value).unwrap_or_default()
@@ -330,11 +339,9 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
 /// default gait on `robot`'s scene under a fixed balance policy (the
 /// middle east action on the right foot, the middle west one on the left,
 /// which walks it), timed as a whole.
-fn bench_walk(robot: &Robot) -> Result<serde_json::Value> {
-    use learner::episode::Environment;
+fn bench_default_walk(robot: &Robot) -> Result<serde_json::Value> {
     use robot::actions::{self, Direction};
-    let gait = robot::gait::Gait::default();
-    let walk = learner::walk::Walk::new(robot, gait)?;
+    let walk = learner::walk::Walk::new(robot, robot::gait::Gait::default())?;
     let table = actions::table();
     let middle = |direction| {
         table
@@ -343,16 +350,51 @@ fn bench_walk(robot: &Robot) -> Result<serde_json::Value> {
             .context("the action table has level-2 actions")
     };
     let (east, west) = (middle(Direction::E)?, middle(Direction::W)?);
-    let mut episode = walk.episode(false);
-    let mut seen = episode.observe();
-    let (mut actions, mut phases) = (0usize, 0usize);
-    let start = Instant::now();
-    while actions < 100 && seen.zmp.is_some() {
-        let action = match episode.phase().stance() {
+    bench_walk(
+        &walk,
+        robot.config().control_interval_s,
+        "E2 standing on the right foot, W2 on the left",
+        |phase, _| match phase.stance() {
             Some(robot::Foot::Right) => east,
             _ => west,
-        };
-        let reached = episode.act(action)?;
+        },
+    )
+}
+
+/// As [`bench_default_walk`], for a saved walking table on its own design.
+fn bench_table_walk(path: &Path) -> Result<serde_json::Value> {
+    let file = learner::qfile::QFile::load_any(path)?;
+    let Task::Walk(walk) = crate::train::scenario_for(&file.config)? else {
+        bail!(
+            "{}: a balance table; --q takes a walking table",
+            path.display()
+        );
+    };
+    let table = file.table();
+    bench_walk(
+        &walk,
+        file.config.robot.control_interval_s,
+        &format!("{} greedily", path.display()),
+        |_, state| table.greedy(state),
+    )
+}
+
+/// One 100-action episode of `walk` under `policy` (of the phase and the
+/// state), timed as a whole: where its simulated time goes.
+fn bench_walk(
+    walk: &learner::walk::Walk,
+    control_interval_s: f64,
+    policy_name: &str,
+    policy: impl Fn(robot::gait::Phase, usize) -> usize,
+) -> Result<serde_json::Value> {
+    use learner::episode::Environment;
+    let gait = walk.gait();
+    let mut episode = walk.episode(false);
+    let mut seen = episode.observe();
+    let (mut actions, mut entries, mut transfers) = (0usize, 0usize, 0usize);
+    let start = Instant::now();
+    while actions < 100 && seen.zmp.is_some() {
+        let reached = episode.act(policy(episode.phase(), seen.state))?;
         actions += 1;
         let phase = episode.phase();
         seen = if reached.zmp.is_some() {
@@ -362,28 +404,26 @@ fn bench_walk(robot: &Robot) -> Result<serde_json::Value> {
         };
         if episode.phase() != phase {
             // Into the next learned phase, through a transfer on a change of foot.
-            phases += if phase.stance() == episode.phase().stance() {
-                1
-            } else {
-                2
-            };
+            entries += 1;
+            transfers += usize::from(phase.stance() != episode.phase().stance());
         }
     }
     let cpu_s = start.elapsed().as_secs_f64();
     let record = episode.record();
-    let control_s = actions as f64 * robot.config().control_interval_s;
-    let settle_s = phases as f64 * gait.settle_s;
+    let control_s = actions as f64 * control_interval_s;
+    let settle_s = entries as f64 * gait.settle_s + transfers as f64 * gait.transfer_settle_s;
     let n = actions.max(1) as f64;
     Ok(json!({
-        "policy": "E2 standing on the right foot, W2 on the left",
+        "policy": policy_name,
         "actions": actions,
         "fell": seen.zmp.is_none(),
         "cycles": record.cycles,
         "distance_m": record.distance_m,
+        "actions_per_m": n / record.distance_m,
         "speed_m_per_min": record.distance_m / record.seconds * 60.0,
         "simulated_s": record.seconds,
         "simulated_s_per_action": record.seconds / n,
-        "physics_steps_per_action": record.seconds / robot.timestep() / n,
+        "physics_steps_per_action": record.seconds / episode.robot.timestep() / n,
         "share_control_intervals": control_s / record.seconds,
         "share_paradigm_rests": settle_s / record.seconds,
         "share_paradigm_motion": 1.0 - (control_s + settle_s) / record.seconds,

@@ -95,3 +95,38 @@ fn bad_input_is_named_and_exits_non_zero() {
         broken.file_name().unwrap().to_str().unwrap(),
     );
 }
+
+#[test]
+fn a_centring_table_measures_a_designs_grain_and_cost() {
+    let dir = scratch("centring");
+    let fine = dir.join("fine.json");
+    let design = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/designs/fine-walk.toml");
+    succeeds(&[
+        "centring-table",
+        "--config",
+        design,
+        "--out",
+        fine.to_str().unwrap(),
+    ]);
+    let cost = |extra: &[&str]| -> serde_json::Value {
+        let args = [&["bench", "--steps", "200", "--json"][..], extra].concat();
+        json(&args)["walk"].clone()
+    };
+    let (walk, default) = (cost(&["--q", fine.to_str().unwrap()]), cost(&[]));
+    assert_eq!(walk["fell"], false, "{walk}");
+    assert_eq!(walk["actions"], 100, "{walk}");
+    // Several decisions per phase: within the 150 to 600 actions a
+    // metre, against the default design's one per phase.
+    let per_metre = |w: &serde_json::Value| w["actions_per_m"].as_f64().unwrap();
+    assert!((150.0..=600.0).contains(&per_metre(&walk)), "{walk}");
+    assert!(per_metre(&default) < 100.0, "{default}");
+    let steps = |w: &serde_json::Value| w["physics_steps_per_action"].as_f64().unwrap();
+    assert!(steps(&walk) < 0.4 * steps(&default), "{walk} vs {default}");
+    // A balance table has no walk to time.
+    let balance = dir.join("balance.json");
+    succeeds(&["centring-table", "--out", balance.to_str().unwrap()]);
+    fails_naming(
+        biped(&["bench", "--steps", "200", "--q", balance.to_str().unwrap()]),
+        "a balance table",
+    );
+}

@@ -104,6 +104,11 @@ impl Walk {
         }
     }
 
+    /// The gait.
+    pub fn gait(&self) -> &Gait {
+        &self.gait
+    }
+
     /// The state encoder: one grid per learned phase.
     pub fn encoder(&self) -> StateEncoder {
         self.encoder
