@@ -352,7 +352,6 @@ fn bench_default_walk(robot: &Robot) -> Result<serde_json::Value> {
     let (east, west) = (middle(Direction::E)?, middle(Direction::W)?);
     bench_walk(
         &walk,
-        robot.config().control_interval_s,
         "E2 standing on the right foot, W2 on the left",
         |phase, _| match phase.stance() {
             Some(robot::Foot::Right) => east,
@@ -373,7 +372,6 @@ fn bench_table_walk(path: &Path) -> Result<serde_json::Value> {
     let table = file.table();
     bench_walk(
         &walk,
-        file.config.robot.control_interval_s,
         &format!("{} greedily", path.display()),
         |_, state| table.greedy(state),
     )
@@ -383,7 +381,6 @@ fn bench_table_walk(path: &Path) -> Result<serde_json::Value> {
 /// state), timed as a whole: where its simulated time goes.
 fn bench_walk(
     walk: &learner::walk::Walk,
-    control_interval_s: f64,
     policy_name: &str,
     policy: impl Fn(robot::gait::Phase, usize) -> usize,
 ) -> Result<serde_json::Value> {
@@ -410,7 +407,7 @@ fn bench_walk(
     }
     let cpu_s = start.elapsed().as_secs_f64();
     let record = episode.record();
-    let control_s = actions as f64 * control_interval_s;
+    let control_s = actions as f64 * episode.robot.config().control_interval_s;
     let settle_s = entries as f64 * gait.settle_s + transfers as f64 * gait.transfer_settle_s;
     let n = actions.max(1) as f64;
     Ok(json!({
