@@ -57,6 +57,12 @@ pub trait Backend {
     /// its last 8 samples, in [`crate::FORCE_SENSORS`] order.
     fn forces(&self) -> [f64; 8];
 
+    /// The force on one foot's four sensors together (N).
+    fn foot_load_n(&self, foot: Foot) -> f64 {
+        let first = foot.sensor_offset();
+        self.forces()[first..first + 4].iter().sum()
+    }
+
     /// The ZMP of one foot by the paper's eq. (2) from [`Backend::forces`],
     /// `None` when the foot carries less than [`crate::MIN_FOOT_FORCE_N`].
     fn zmp(&self, foot: Foot) -> Option<Zmp> {

@@ -249,9 +249,7 @@ impl Balance {
     /// the fallen state once the one-leg stance is lost (a fall, or the
     /// free foot carrying [`FREE_FOOT_LOAD_FRACTION`] of the weight).
     pub fn observe(&self, robot: &impl Backend) -> Observation {
-        let forces = robot.forces();
-        let free = STANCE.other().sensor_offset();
-        let free_load: f64 = forces[free..free + 4].iter().sum();
+        let free_load = robot.foot_load_n(STANCE.other());
         let lost = robot.fallen() || free_load > FREE_FOOT_LOAD_FRACTION * self.weight_n;
         let zmp = if lost { None } else { robot.zmp(STANCE) };
         Observation {

@@ -37,9 +37,8 @@ impl Observation {
     /// loaded earns what any ZMP outside it does.
     pub fn reward(&self, reward: &Reward) -> f64 {
         match self.zmp {
-            None => FALL_REWARD,
-            Some(_) if self.in_region() => 0.0,
-            Some(zmp) => reward.outside(&zmp, &self.region),
+            Some(zmp) if self.free_foot_loaded => reward.outside(&zmp, &self.region),
+            zmp => reward.of(zmp.as_ref(), &self.region),
         }
     }
 }

@@ -222,10 +222,7 @@ impl<B: Backend> WalkEpisode<'_, B> {
         let Some(stance) = self.phase.stance() else {
             return false;
         };
-        let forces = self.robot.forces();
-        let free = stance.other().sensor_offset();
-        forces[free..free + 4].iter().sum::<f64>()
-            > FREE_FOOT_LOAD_FRACTION * self.scenario.weight_n
+        self.robot.foot_load_n(stance.other()) > FREE_FOOT_LOAD_FRACTION * self.scenario.weight_n
     }
 
     /// Where the gait put the free foot's centre in a single-support
@@ -258,12 +255,10 @@ impl<B: Backend> WalkEpisode<'_, B> {
     /// sole, not as a centred one.
     fn robot_zmp(&self, stance: Foot) -> Option<Zmp> {
         let own = self.robot.zmp(stance)?;
-        let forces = self.robot.forces();
-        let load = |foot: Foot| {
-            let first = foot.sensor_offset();
-            forces[first..first + 4].iter().sum::<f64>()
-        };
-        let (on_stance, on_free) = (load(stance), load(stance.other()));
+        let (on_stance, on_free) = (
+            self.robot.foot_load_n(stance),
+            self.robot.foot_load_n(stance.other()),
+        );
         let share = on_free / (on_stance + on_free);
         let free = self.free_foot_place(stance);
         Some(Zmp {
