@@ -412,18 +412,15 @@ fn leaning_onto_the_free_foot_reads_off_the_stance_sole_and_holds_the_phase() {
     );
 }
 
-/// The finer walking design of `docs/designs/fine-walk.toml`, its actions
-/// scaled to `level_scale` if given.
-fn fine_design(level_scale: Option<[f64; 3]>) -> learner::task::Task {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../docs/designs/fine-walk.toml"
-    );
-    let text = std::fs::read_to_string(path).expect("the design file is readable");
+/// A walking design of `docs/designs/`, changed by `change`.
+fn design(
+    file: &str,
+    change: impl FnOnce(&mut learner::config::TrainConfig),
+) -> learner::task::Task {
+    let path = format!("{}/../../docs/designs/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("the design file is readable");
     let mut config: learner::config::TrainConfig = toml::from_str(&text).expect("it parses");
-    if let Some(scale) = level_scale {
-        config.grain.level_scale = scale;
-    }
+    change(&mut config);
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
     let robot = Robot::load(&files, &Terrain::Plain, config.robot.clone()).expect("loads");
     learner::task::Task::new(&config, &robot).expect("the gait reaches phase 2")
@@ -436,7 +433,11 @@ fn on_the_fine_design_few_single_actions_topple_the_centring_table_unless_the_ac
     // Each of the 24 actions in place of the table's at each of the first
     // 12 decisions (a gait cycle), then 20 of the table's.
     let fatal = |level_scale: Option<[f64; 3]>| -> f64 {
-        let task = fine_design(level_scale);
+        let task = design("fine-walk.toml", |config| {
+            if let Some(scale) = level_scale {
+                config.grain.level_scale = scale;
+            }
+        });
         let learner::task::Task::Walk(walk) = &task else {
             unreachable!("a walking design")
         };
@@ -454,4 +455,61 @@ fn on_the_fine_design_few_single_actions_topple_the_centring_table_unless_the_ac
     assert!(fine <= 0.02, "{:.1}% fatal", fine * 100.0);
     let coarse = fatal(Some(robot::actions::LEVEL_SCALE));
     assert!(coarse > 0.05, "{:.1}% fatal", coarse * 100.0);
+}
+
+#[test]
+fn on_the_settled_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_lean_is_short() {
+    use learner::centring::centring_table;
+    // How far across the stance sole the ZMP reads as each lift after the
+    // first one hands over to its learned phase, over the centring
+    // table's first 40 decisions.
+    let lift_starts = |task: &learner::task::Task| -> Vec<f64> {
+        let learner::task::Task::Walk(walk) = task else {
+            unreachable!("a walking design")
+        };
+        let table = centring_table(task);
+        let mut episode = walk.episode(false);
+        let mut now = episode.observe();
+        let mut starts = Vec::new();
+        for _ in 0..40 {
+            let reached = episode.act(table.greedy(now.state)).unwrap();
+            assert!(reached.zmp.is_some(), "the centring table walks on");
+            let next = episode.advance(&reached).unwrap();
+            let zmp = next.zmp.expect("the centring table walks on");
+            if next.stage != now.stage && !episode.phase().swung() {
+                starts.push(zmp.right.abs());
+            }
+            now = next;
+        }
+        starts
+    };
+    let edge = robot::FOOT_WIDTH_M / 2.0;
+    let settled = lift_starts(&design("settled-walk.toml", |_| {}));
+    assert!(settled.len() >= 2, "{settled:?}");
+    assert!(settled.iter().all(|&r| r < edge - 0.003), "{settled:?}");
+    // With a lean of 0.12 rad the robot tips onto the
+    // sole's inner edge, where the ZMP reads the same however far it tips.
+    let short = lift_starts(&design("settled-walk.toml", |config| {
+        config.gait.lean_rad = 0.12;
+    }));
+    assert!(short.iter().any(|&r| r > edge - 0.0005), "{short:?}");
+    // Balance is still needed: the scripted gait alone falls.
+    let task = design("settled-walk.toml", |_| {});
+    let learner::task::Task::Walk(walk) = &task else {
+        unreachable!("a walking design")
+    };
+    let mut episode = walk.episode(true);
+    let mut table = QTable::zeros(walk.encoder().state_count(), actions::ACTION_COUNT);
+    let mut rng = episode_rng(0, 0, Stream::Actions);
+    let record = run_episode(
+        &mut episode,
+        &mut table,
+        Policy::Greedy,
+        &Reward::Discrete,
+        100,
+        &mut rng,
+        false,
+    )
+    .unwrap();
+    assert!(record.fell, "{record:?}");
 }
