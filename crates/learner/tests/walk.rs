@@ -487,8 +487,8 @@ fn on_the_settled_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_le
     let settled = lift_starts(&design("settled-walk.toml", |_| {}));
     assert!(settled.len() >= 2, "{settled:?}");
     assert!(settled.iter().all(|&r| r < edge - 0.003), "{settled:?}");
-    // With a lean of 0.12 rad the robot tips onto the
-    // sole's inner edge, where the ZMP reads the same however far it tips.
+    // With a lean of 0.12 rad the robot tips onto the sole's inner edge,
+    // where the ZMP reads the same however far it tips.
     let short = lift_starts(&design("settled-walk.toml", |config| {
         config.gait.lean_rad = 0.12;
     }));
