@@ -274,11 +274,13 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     if args.steps == 0 {
         bail!("--steps 0: expected at least one step");
     }
-    // Write the scene MuJoCo's own tools can load (e.g. mujoco-testspeed).
+    // Write the scene MuJoCo's own tools can load (e.g. mujoco-testspeed),
+    // each file whole, so that a bench running beside this one never loads
+    // a file half written.
     let dir = std::env::temp_dir().join("biped-bench");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     for (name, text) in model_files().iter() {
-        std::fs::write(dir.join(name), text)
+        learner::qfile::write_atomic(&dir.join(name), text.as_bytes())
             .with_context(|| format!("writing {}", dir.join(name).display()))?;
     }
     let scene = dir.join("plain.xml");
