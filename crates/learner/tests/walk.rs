@@ -484,7 +484,8 @@ fn on_the_settled_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_le
         starts
     };
     let edge = robot::FOOT_WIDTH_M / 2.0;
-    let settled = lift_starts(&design("settled-walk.toml", |_| {}));
+    let task = design("settled-walk.toml", |_| {});
+    let settled = lift_starts(&task);
     assert!(settled.len() >= 2, "{settled:?}");
     assert!(settled.iter().all(|&r| r < edge - 0.003), "{settled:?}");
     // With a lean of 0.12 rad the robot tips onto the sole's inner edge,
@@ -494,7 +495,6 @@ fn on_the_settled_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_le
     }));
     assert!(short.iter().any(|&r| r > edge - 0.0005), "{short:?}");
     // Balance is still needed: the scripted gait alone falls.
-    let task = design("settled-walk.toml", |_| {});
     let learner::task::Task::Walk(walk) = &task else {
         unreachable!("a walking design")
     };
