@@ -412,14 +412,19 @@ fn leaning_onto_the_free_foot_reads_off_the_stance_sole_and_holds_the_phase() {
     );
 }
 
+/// The parameters of a walking design of `docs/designs/`.
+fn design_config(file: &str) -> learner::config::TrainConfig {
+    let path = format!("{}/../../docs/designs/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("the design file is readable");
+    toml::from_str(&text).expect("it parses")
+}
+
 /// A walking design of `docs/designs/`, changed by `change`.
 fn design(
     file: &str,
     change: impl FnOnce(&mut learner::config::TrainConfig),
 ) -> learner::task::Task {
-    let path = format!("{}/../../docs/designs/{file}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).expect("the design file is readable");
-    let mut config: learner::config::TrainConfig = toml::from_str(&text).expect("it parses");
+    let mut config = design_config(file);
     change(&mut config);
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
     let robot = Robot::load(&files, &Terrain::Plain, config.robot.clone()).expect("loads");
@@ -512,4 +517,14 @@ fn on_the_settled_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_le
     )
     .unwrap();
     assert!(record.fell, "{record:?}");
+}
+
+#[test]
+fn the_goal_design_is_the_settled_design_with_each_phase_its_own_goal() {
+    // docs/MEASUREMENTS.md compares the two over the same seeds.
+    let goal = design_config("goal-walk.toml");
+    let mut settled = design_config("settled-walk.toml");
+    assert!(settled.chain_phases && !goal.chain_phases);
+    settled.chain_phases = false;
+    assert_eq!(settled, goal);
 }
