@@ -93,7 +93,8 @@ pub struct TrainConfig {
     /// reward gives, makes every untried action look best, so a table
     /// keeps trying the untried actions of the states it falls from; -2
     /// puts them below the actions seen to walk and above those seen to
-    /// fall; the fall reward, -10, makes standing still look best.
+    /// fall; the fall reward, -10, makes standing still look best. The
+    /// defaults: 0 for walking, [`BALANCE_INITIAL_Q`] for balance.
     pub initial_q: f64,
     /// Episodes per seed.
     pub episodes: usize,
@@ -212,6 +213,14 @@ impl Default for TrainConfig {
     }
 }
 
+/// One-leg balance's fresh value, just above the fall's -10: an untried
+/// action is chosen before one seen to fall and after any seen not to.
+/// With 0 every untried action looks best, and the discrete reward's seed
+/// 14 kept falling in 11 of its last 100 episodes; at -10 a fatal action
+/// ties with the untried ones and, ties going to the lowest action, is
+/// chosen again (see the README).
+pub const BALANCE_INITIAL_Q: f64 = -9.9;
+
 impl TrainConfig {
     /// The defaults for a scenario and reward: the paper's Table 1 for
     /// balance; for walking its Table 2: 3000 episodes, a constant epsilon
@@ -226,6 +235,7 @@ impl TrainConfig {
         match scenario {
             Scenario::Balance => TrainConfig {
                 grain: Grain::balance(),
+                initial_q: BALANCE_INITIAL_Q,
                 ..balance
             },
             Scenario::Walk => TrainConfig {
