@@ -68,15 +68,22 @@ pub struct WalkRecord {
     pub crossed_pivot: bool,
 }
 
+/// The most actions a walk may take per metre: the coarsest the paper's
+/// grain allows (its learned walk takes about 300). Fewer metres per
+/// action is standing in a phase, not walking.
+pub const MOST_ACTIONS_PER_METRE: f64 = 600.0;
+
 impl WalkRecord {
-    /// Whether the `steps` actions this record took walked: a gait cycle
-    /// per 8 actions at least (at most 2 actions per learned phase on
-    /// average, so standing in a phase does not count), each cycle
-    /// advancing half a step of `step_m` at least (a cycle is two steps, so
-    /// walking in place, the feet stepping without moving on, does not
-    /// count either).
+    /// Whether the `steps` actions this record took walked: at least a
+    /// metre per [`MOST_ACTIONS_PER_METRE`] actions, so that standing in a
+    /// phase does not count whatever the grain, over at least one gait
+    /// cycle, each cycle advancing half a step of `step_m` at least (a
+    /// cycle is two steps, so walking in place, the feet stepping without
+    /// moving on, does not count either).
     pub fn walks(&self, steps: usize, step_m: f64) -> bool {
-        self.cycles * 8 >= steps && self.distance_m >= self.cycles as f64 * step_m / 2.0
+        self.cycles >= 1
+            && self.distance_m * MOST_ACTIONS_PER_METRE >= steps as f64
+            && self.distance_m >= self.cycles as f64 * step_m / 2.0
     }
 }
 
@@ -129,5 +136,35 @@ impl Metrics {
                 .then(|| stays.iter().sum::<f64>() / stays.len() as f64),
             mean_return: records.iter().map(|r| r.total_reward).sum::<f64>() / n,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The gait's step (m).
+    const STEP_M: f64 = 0.035;
+
+    fn walk(cycles: usize, distance_m: f64) -> WalkRecord {
+        WalkRecord {
+            cycles,
+            distance_m,
+            ..WalkRecord::default()
+        }
+    }
+
+    #[test]
+    fn a_walk_at_any_grain_counts_and_standing_or_stepping_in_place_does_not() {
+        // Coarse, one decision a phase: 1.8 m in 100 actions, 25 cycles.
+        assert!(walk(25, 1.8).walks(100, STEP_M));
+        // The paper's grain: 0.42 m in 100 actions (238 a metre), 6 cycles.
+        assert!(walk(6, 0.42).walks(100, STEP_M));
+        // Hovering in a phase: 2 cycles, 0.12 m in 100 actions (833 a metre).
+        assert!(!walk(2, 0.12).walks(100, STEP_M));
+        // Stepping in place: 12 cycles that moved 0.2 m, under half a step each.
+        assert!(!walk(12, 0.2).walks(100, STEP_M));
+        // Leaning forward without ending a cycle.
+        assert!(!walk(0, 0.05).walks(10, STEP_M));
     }
 }
