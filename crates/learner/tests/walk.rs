@@ -164,7 +164,8 @@ fn greedy_stability_needs_every_later_check_to_walk_on_through_its_cycles() {
     };
     let step_m = 0.035;
     let walking = check(0, 100, false, 25, 1.8);
-    let standing_still = check(0, 100, false, 3, 0.2);
+    // One cycle and 0.05 m in 100 actions, 2000 a metre: standing in a phase.
+    let standing_still = check(0, 100, false, 1, 0.05);
     // Every cycle gone through, the feet stepping in place: 0.18 m in 20
     // cycles is what two seeds learned.
     let in_place = check(0, 100, false, 20, 0.18);
