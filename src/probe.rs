@@ -7,9 +7,12 @@ use crate::commands::print;
 use crate::plots::{self, FatalBar};
 use crate::train::scenario_for;
 use anyhow::{bail, Result};
-use learner::probe::{fatal_fraction, single_actions, Trial};
+use learner::probe::{
+    fatal_fraction, outcome_determinism, single_actions, Determinism, Trial, MIN_VISITS,
+};
 use learner::qfile::QFile;
 use learner::task::Task;
+use learner::QTable;
 use robot::gait::Phase;
 use serde_json::{json, Value};
 use std::path::PathBuf;
@@ -33,6 +36,19 @@ pub struct ProbeArgs {
     /// Greedy decisions after the action tried, within which a fall counts.
     #[arg(long, default_value_t = 20)]
     after: usize,
+    /// Also measure how far a label and an action decide the next label
+    /// (`outcomes` in the report): this many walks (balance: episodes,
+    /// over the starts in turn) at `--epsilon`, the table held fixed; 0
+    /// measures nothing.
+    #[arg(long, default_value_t = 0)]
+    outcome_walks: usize,
+    /// The probability of a random action in those walks (eq. (5) at
+    /// episode 2200 by default).
+    #[arg(long, default_value_t = 0.012)]
+    epsilon: f64,
+    /// Seed of those walks' random actions.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
     /// Draw the fatal shares by level and phase into this PNG.
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -63,6 +79,12 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
     if decisions == 0 {
         bail!("--decisions 0: expected at least one decision");
     }
+    if !(0.0..=1.0).contains(&args.epsilon) {
+        bail!(
+            "--epsilon {}: expected a probability in [0, 1]",
+            args.epsilon
+        );
+    }
     let table = file.table();
     let task = scenario_for(&config)?;
     let trials: Vec<Trial> = match &task {
@@ -80,6 +102,9 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
             all
         }
     };
+    let outcomes = (args.outcome_walks > 0)
+        .then(|| outcomes(&task, &table, args, config.max_steps))
+        .transpose()?;
     let walking = matches!(task, Task::Walk(_));
     let group = |label: String, keep: &dyn Fn(&Trial) -> bool| {
         let of: Vec<&Trial> = trials.iter().filter(|t| !t.greedy && keep(t)).collect();
@@ -116,7 +141,7 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
         .iter()
         .map(|b| json!({"group": b.label, "trials": b.trials, "fatal_percent": b.percent}))
         .collect();
-    let value = json!({
+    let mut value = json!({
         "q": args.q,
         "scenario": config.scenario.to_string(),
         "terrain": config.terrain,
@@ -138,5 +163,54 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
             bar.label, bar.percent, bar.trials
         );
     }
+    if let Some(o) = outcomes {
+        value["outcomes"] = json!({
+            "walks": args.outcome_walks,
+            "epsilon": args.epsilon,
+            "seed": args.seed,
+            "min_visits": MIN_VISITS,
+            "decisions": o.decisions,
+            "falls": o.falls,
+            "pairs": o.pairs,
+            "visits": o.visits,
+            "modal_share": o.modal_share,
+        });
+        text += &format!(
+            "\n{} walks at epsilon {}, the table fixed ({} fell): {} of the {} visits of the {} (state, action) pairs taken at least {MIN_VISITS} times led to the pair's commonest next state",
+            args.outcome_walks,
+            args.epsilon,
+            o.falls,
+            o.modal_share.map_or("none".to_string(), |s| format!("{:.1}%", 100.0 * s)),
+            o.visits,
+            o.pairs,
+        );
+    }
     Ok((value, text))
+}
+
+/// [`outcome_determinism`] over `args.outcome_walks` walks (balance:
+/// episodes from each start in turn).
+fn outcomes(
+    task: &Task,
+    table: &QTable,
+    args: &ProbeArgs,
+    max_steps: usize,
+) -> Result<Determinism> {
+    let measured = match task {
+        Task::Walk(walk) => outcome_determinism(
+            (0..args.outcome_walks).map(|_| walk.episode(false)),
+            table,
+            args.epsilon,
+            max_steps,
+            args.seed,
+        )?,
+        Task::Balance(balance) => outcome_determinism(
+            (0..args.outcome_walks).map(|k| balance.episode(k % balance.start_count())),
+            table,
+            args.epsilon,
+            max_steps,
+            args.seed,
+        )?,
+    };
+    Ok(measured)
 }

@@ -697,6 +697,8 @@ fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
         "2",
         "--plot",
         plot.to_str().unwrap(),
+        "--outcome-walks",
+        "8",
         "--json",
     ]);
     // One decision from each of the 8 start postures, the 23 actions other
@@ -706,9 +708,24 @@ fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
     assert!((0.0..=100.0).contains(&fatal), "{probe}");
     assert_eq!(probe["groups"].as_array().map(Vec::len), Some(3));
     assert!(std::fs::metadata(&plot).map_or(0, |m| m.len()) > 1000);
+    // The outcome walks: one episode from each start, every pair counted
+    // at most once a decision.
+    let outcomes = &probe["outcomes"];
+    let decisions = outcomes["decisions"].as_u64().unwrap();
+    assert!(decisions >= 8, "{outcomes}");
+    assert!(
+        outcomes["visits"].as_u64().unwrap() <= decisions,
+        "{outcomes}"
+    );
+    let share = outcomes["modal_share"].as_f64().unwrap_or(1.0);
+    assert!((0.0..=1.0).contains(&share), "{outcomes}");
     fails_naming(
         biped(&["probe", "--q", q, "--decisions", "0"]),
         "--decisions 0",
+    );
+    fails_naming(
+        biped(&["probe", "--q", q, "--outcome-walks", "1", "--epsilon", "2"]),
+        "--epsilon 2",
     );
     fails_naming(
         biped(&["probe", "--q", "/nonexistent/table.json"]),

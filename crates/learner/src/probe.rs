@@ -8,11 +8,17 @@
 //! random action about once every `1 / epsilon` decisions, so a design
 //! where many are fatal cannot meet the paper's stability window (see
 //! `biped reproduce`'s exploration floor).
+//!
+//! Also here: how far a state and an action decide what is seen next
+//! ([`outcome_determinism`]). Eq. (1) with the paper's alpha of 0.9 keeps
+//! little more than an action's last outcome, so a table stays put under
+//! learning only where the same label and action lead to the same label.
 
 use crate::episode::{Environment, Observation};
-use crate::QTable;
+use crate::{episode_rng, epsilon_greedy, QTable, Stream};
 use robot::actions;
 use serde::Serialize;
+use std::collections::HashMap;
 
 /// One trial: an action in place of the greedy one at one decision.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -82,6 +88,81 @@ pub fn single_actions<E: Environment + Clone>(
         now = decide(&mut episode, greedy)?;
     }
     Ok(trials)
+}
+
+/// Visits a (state, action) pair needs to count in [`Determinism`]: a pair
+/// seen once is always its own commonest outcome.
+pub const MIN_VISITS: usize = 4;
+
+/// How far the state and the action decide the next state, over the
+/// decisions of some episodes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Determinism {
+    /// Decisions taken.
+    pub decisions: usize,
+    /// Falls among the episodes.
+    pub falls: usize,
+    /// (state, action) pairs taken at least [`MIN_VISITS`] times.
+    pub pairs: usize,
+    /// How many times those pairs were taken.
+    pub visits: usize,
+    /// The share of those visits whose next state (the fallen state after
+    /// a fall) is the one the pair most often led to: 1 when the label
+    /// decides an action's outcome (`None` without such a pair).
+    pub modal_share: Option<f64>,
+}
+
+/// Runs `episodes` epsilon-greedily with `table` held fixed, at most
+/// `max_steps` decisions each, and measures how often a (state, action)
+/// pair leads to its commonest next state. Episode `k` draws its random
+/// actions from `seed`'s stream of episode `k` ([`episode_rng`]).
+///
+/// # Errors
+/// As [`Environment::act`].
+pub fn outcome_determinism<E: Environment>(
+    episodes: impl IntoIterator<Item = E>,
+    table: &QTable,
+    epsilon: f64,
+    max_steps: usize,
+    seed: u64,
+) -> Result<Determinism, E::Error> {
+    let mut next_states = HashMap::<(usize, usize), HashMap<usize, usize>>::new();
+    let (mut decisions, mut falls) = (0, 0);
+    for (k, mut episode) in episodes.into_iter().enumerate() {
+        let mut rng = episode_rng(seed, k, Stream::Actions);
+        let mut now = episode.observe();
+        for _ in 0..max_steps {
+            if now.zmp.is_none() || episode.finished() {
+                break;
+            }
+            let action = epsilon_greedy(table, &mut rng, now.state, epsilon);
+            let seen = decide(&mut episode, action)?;
+            *next_states
+                .entry((now.state, action))
+                .or_default()
+                .entry(seen.state)
+                .or_default() += 1;
+            decisions += 1;
+            now = seen;
+        }
+        falls += usize::from(now.zmp.is_none());
+    }
+    let (mut pairs, mut visits, mut modal) = (0, 0, 0);
+    for outcomes in next_states.values() {
+        let taken: usize = outcomes.values().sum();
+        if taken >= MIN_VISITS {
+            pairs += 1;
+            visits += taken;
+            modal += outcomes.values().max().copied().unwrap_or(0);
+        }
+    }
+    Ok(Determinism {
+        decisions,
+        falls,
+        pairs,
+        visits,
+        modal_share: (visits > 0).then(|| modal as f64 / visits as f64),
+    })
 }
 
 /// The share of `trials` that fell, counting only actions other than the

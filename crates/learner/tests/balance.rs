@@ -213,3 +213,36 @@ fn one_action_from_a_centred_stance_is_fatal_only_in_a_coarse_action_set() {
     let coarse_fatal = fatal(coarse);
     assert!(coarse_fatal > 0.05, "{:.1}% fatal", coarse_fatal * 100.0);
 }
+
+#[test]
+fn figure_6s_actions_decide_the_next_label_and_balances_finer_ones_do_not() {
+    use learner::probe::outcome_determinism;
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("loads");
+    let balance = TrainConfig::defaults_for(Scenario::Balance, RewardKind::Continuous);
+    // The centring table from each start once, at eq. (5)'s epsilon of
+    // episode 2200: how often a (label, action) leads to its commonest label.
+    let modal_share = |grain: Grain| -> f64 {
+        let config = TrainConfig {
+            grain,
+            ..balance.clone()
+        };
+        let task = Task::new(&config, &robot).expect("the starts stand");
+        let table = learner::centring::centring_table(&task);
+        let Task::Balance(scenario) = &task else {
+            unreachable!("a balance config")
+        };
+        let starts = (0..scenario.start_count()).map(|start| scenario.episode(start));
+        let outcomes = outcome_determinism(starts, &table, 0.012, config.max_steps, 0)
+            .expect("the episodes run");
+        assert_eq!(outcomes.falls, 0, "the centring table balances");
+        outcomes.modal_share.expect("pairs taken 4 times or more")
+    };
+    // Figure 6's actions jump a label or more: measured 98%. Balance's own,
+    // a few millimetres within 6 mm labels, leave the outcome to where in
+    // its label the ZMP lies: measured 71%.
+    let coarse = modal_share(Grain::default());
+    assert!(coarse > 0.9, "Figure 6's actions: {coarse:.3}");
+    let fine = modal_share(balance.grain);
+    assert!(fine < 0.85, "balance's actions: {fine:.3}");
+}
