@@ -164,17 +164,12 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
         );
     }
     if let Some(o) = outcomes {
-        value["outcomes"] = json!({
-            "walks": args.outcome_walks,
-            "epsilon": args.epsilon,
-            "seed": args.seed,
-            "min_visits": MIN_VISITS,
-            "decisions": o.decisions,
-            "falls": o.falls,
-            "pairs": o.pairs,
-            "visits": o.visits,
-            "modal_share": o.modal_share,
-        });
+        let mut measured = serde_json::to_value(o)?;
+        measured["walks"] = json!(args.outcome_walks);
+        measured["epsilon"] = json!(args.epsilon);
+        measured["seed"] = json!(args.seed);
+        measured["min_visits"] = json!(MIN_VISITS);
+        value["outcomes"] = measured;
         text += &format!(
             "\n{} walks at epsilon {}, the table fixed ({} fell): {} of the {} visits of the {} (state, action) pairs taken at least {MIN_VISITS} times led to the pair's commonest next state",
             args.outcome_walks,
@@ -196,7 +191,7 @@ fn outcomes(
     args: &ProbeArgs,
     max_steps: usize,
 ) -> Result<Determinism> {
-    let measured = match task {
+    Ok(match task {
         Task::Walk(walk) => outcome_determinism(
             (0..args.outcome_walks).map(|_| walk.episode(false)),
             table,
@@ -211,6 +206,5 @@ fn outcomes(
             max_steps,
             args.seed,
         )?,
-    };
-    Ok(measured)
+    })
 }
