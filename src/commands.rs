@@ -56,6 +56,17 @@ impl SceneArgs {
     }
 }
 
+/// Refuses an `--epsilon` outside [0, 1], naming the value.
+///
+/// # Errors
+/// `epsilon` is not a probability.
+pub fn check_epsilon(epsilon: f64) -> anyhow::Result<()> {
+    if !(0.0..=1.0).contains(&epsilon) {
+        anyhow::bail!("--epsilon {epsilon}: expected a probability in [0, 1]");
+    }
+    Ok(())
+}
+
 /// Prints a command's result: `value` as JSON, or `text()` for a person.
 /// A closed pipe (`biped ... | head`) ends the output quietly.
 pub fn print(json: bool, value: &serde_json::Value, text: impl FnOnce() -> String) {

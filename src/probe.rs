@@ -3,7 +3,7 @@
 //! the 24 actions in place of the greedy one, then the greedy policy; how
 //! many of those lead to a fall, overall, by level and by learned phase.
 
-use crate::commands::print;
+use crate::commands::{check_epsilon, print};
 use crate::plots::{self, FatalBar};
 use crate::train::scenario_for;
 use anyhow::{bail, Result};
@@ -79,12 +79,7 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
     if decisions == 0 {
         bail!("--decisions 0: expected at least one decision");
     }
-    if !(0.0..=1.0).contains(&args.epsilon) {
-        bail!(
-            "--epsilon {}: expected a probability in [0, 1]",
-            args.epsilon
-        );
-    }
+    check_epsilon(args.epsilon)?;
     let table = file.table();
     let task = scenario_for(&config)?;
     let trials: Vec<Trial> = match &task {

@@ -2,7 +2,7 @@
 
 use super::args::BackendArg;
 use super::scenario_for;
-use crate::commands::print;
+use crate::commands::{check_epsilon, print};
 use crate::summary::WalkWindow;
 use anyhow::{bail, Result};
 use learner::config::{Scenario, TrainConfig};
@@ -126,12 +126,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
     if args.episodes == 0 {
         bail!("--episodes 0: expected at least one episode");
     }
-    if !(0.0..=1.0).contains(&args.epsilon) {
-        bail!(
-            "--epsilon {}: expected a probability in [0, 1]",
-            args.epsilon
-        );
-    }
+    check_epsilon(args.epsilon)?;
     let file = QFile::load_any(&args.q)?;
     let mut config = file.config.clone();
     if let Some(t) = &args.terrain {
