@@ -43,7 +43,8 @@ fn stand_holds_on_the_plain_and_on_a_slope() {
 
 #[test]
 fn calibrate_reports_24_actions_and_draws_figure_6() {
-    let plot = std::env::temp_dir().join(format!("biped-fig6-{}.png", std::process::id()));
+    let dir = scratch("fig6");
+    let plot = dir.join("figure6.png");
     let out = json(&["calibrate", "--json", "--plot", plot.to_str().unwrap()]);
     let actions = out["actions"].as_array().unwrap();
     assert_eq!(actions.len(), 24);
@@ -88,7 +89,8 @@ fn bad_input_is_named_and_exits_non_zero() {
         biped(&["stand", "--terrain", "/nonexistent/scene.xml"]),
         "/nonexistent/scene.xml",
     );
-    let broken = std::env::temp_dir().join(format!("biped-broken-{}.xml", std::process::id()));
+    let dir = scratch("broken");
+    let broken = dir.join("broken.xml");
     std::fs::write(&broken, "<mujoco><worldbody><body><geom size=").unwrap();
     fails_naming(
         biped(&["info", "--terrain", broken.to_str().unwrap()]),

@@ -229,8 +229,7 @@ fn robot_commands_refuse_bad_ports_and_files() {
         ]),
         &["/dev/no-such-link", "sensor link"],
     );
-    let dir = std::env::temp_dir().join(format!("biped-hw-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("a temporary directory");
+    let dir = scratch("hw");
     let made = dir.join("made.toml");
     let made_arg = made.to_string_lossy().into_owned();
     let out = run(&["robot", "init-calibration", "--out", &made_arg]);
@@ -274,7 +273,6 @@ fn robot_commands_refuse_bad_ports_and_files() {
         ]),
         &["--masses-g"],
     );
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
@@ -404,8 +402,7 @@ fn calibrate_sensors_recovers_the_emulated_calibration() {
         },
     )
     .expect("the emulator starts");
-    let dir = std::env::temp_dir().join(format!("biped-cal-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("a temporary directory");
+    let dir = scratch("cal");
     let out = dir.join("foot.toml");
     let mut child = biped(&[])
         .args([
@@ -490,14 +487,11 @@ fn calibrate_sensors_recovers_the_emulated_calibration() {
     assert_eq!(early.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&early.stderr).contains("stdin closed"));
     assert_eq!(std::fs::read_to_string(&out).expect("the file"), before);
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
 fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
-    let dir = std::env::temp_dir().join(format!("biped-hil-eval-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("hil-eval");
     let config = dir.join("quick.toml");
     // Figure 6's actions and regions, which 150 short episodes learn (the
     // test is of the hardware path, not of the grain).
@@ -539,8 +533,7 @@ fn a_learned_table_balances_through_the_emulator_as_in_simulation() {
 
 #[test]
 fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
-    let dir = std::env::temp_dir().join(format!("biped-hil-train-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = scratch("hil-train");
     let sim_run = dir.join("sim");
     let q = train_one_seed(&sim_run, 3, 4, &[]);
     let emu = Emulate::spawn_with(&["--speed", "4"]);

@@ -271,7 +271,8 @@ fn bad_q_table_files_are_refused_by_name() {
 
 #[test]
 fn a_learned_table_beats_the_random_policy() {
-    let out = scratch("learned").join("run");
+    let dir = scratch("learned");
+    let out = dir.join("run");
     // Short episodes and a quick decay of exploration: a small run that
     // still learns.
     succeeds(&[
@@ -312,7 +313,8 @@ fn a_learned_table_beats_the_random_policy() {
 
 #[test]
 fn a_learned_walk_beats_the_random_policy() {
-    let out = scratch("learned-walk").join("run");
+    let dir = scratch("learned-walk");
+    let out = dir.join("run");
     // Exploration all but gone by episode 250, a gentler learning rate and
     // untried actions valued below those seen to walk: at the paper's
     // T = 500 and alpha 0.9 the gait takes thousands of episodes (see the

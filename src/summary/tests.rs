@@ -8,13 +8,13 @@ fn written() -> serde_json::Value {
 }
 
 fn read(value: &serde_json::Value) -> Result<RunSummary> {
-    let dir = std::env::temp_dir().join(format!("biped-summary-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     static FILES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let n = FILES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let path = dir.join(format!("summary-{n}.json"));
+    let path = std::env::temp_dir().join(format!("biped-summary-{}-{n}.json", std::process::id()));
     std::fs::write(&path, value.to_string()).unwrap();
-    RunSummary::read(&path)
+    let summary = RunSummary::read(&path);
+    std::fs::remove_file(&path).unwrap();
+    summary
 }
 
 #[test]

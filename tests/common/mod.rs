@@ -83,12 +83,32 @@ pub fn fails_naming(mut command: Command, needles: impl Needles) {
     );
 }
 
-/// A fresh, empty directory under the system's temporary one.
-pub fn scratch(name: &str) -> PathBuf {
+/// A fresh, empty directory under the system's temporary one, removed
+/// when dropped unless the test is failing (its files are then kept to
+/// look at).
+pub struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+/// A [`Scratch`] directory named after the test and this process.
+pub fn scratch(name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("biped-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
+    Scratch(dir)
 }
 
 /// A file's text, or a panic naming it.

@@ -395,5 +395,6 @@ mod tests {
         )
         .unwrap();
         assert!(check_cpu(&new).is_ok());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -304,6 +304,7 @@ fn a_walk_ends_without_a_fall_at_the_scenes_finish_line() {
         !line.fell && line.walk.unwrap().finished && line.steps < 16 && line_x > finish_x,
         "ended at x = {line_x}: {line:?}"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

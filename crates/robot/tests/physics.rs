@@ -13,7 +13,8 @@ fn robot(terrain: Terrain) -> Robot {
     Robot::load(&files(), &terrain, RobotConfig::default()).expect("the scene loads")
 }
 
-/// A scratch directory for scene files made by a test.
+/// A scratch directory for scene files made by a test (which removes it
+/// once it has passed).
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("biped-test-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -91,6 +92,7 @@ fn the_seesaw_tilts_toward_the_side_the_robot_stands_on() {
         .replace("pos=\"-0.25 0 0.02\"", "pos=\"0.8 0 0.02\"");
     std::fs::write(dir.join("at-the-end.xml"), text).unwrap();
     assert!(robot(Terrain::File(dir.join("at-the-end.xml"))).past_finish());
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -188,6 +190,7 @@ fn bad_scenes_are_refused_with_the_name_of_what_is_wrong() {
     .expect("a robot without r_knee is refused")
     .to_string();
     assert!(error.contains("r_knee"), "{error}");
+    std::fs::remove_dir_all(&dir).unwrap();
 
     let heavy = RobotConfig {
         payload_kg: -0.2,
