@@ -13,8 +13,8 @@ fn robot(terrain: Terrain) -> Robot {
     Robot::load(&files(), &terrain, RobotConfig::default()).expect("the scene loads")
 }
 
-/// A scratch directory for scene files made by a test (which removes it
-/// once it has passed).
+/// A scratch directory for scene files made by a test; the test removes
+/// it once it has passed.
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("biped-test-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
