@@ -683,6 +683,61 @@ fn reproduce_writes_the_report_and_reuses_finished_runs() {
 }
 
 #[test]
+fn reproduce_walks_with_a_given_design_and_refuses_a_bad_one_first() {
+    let dir = scratch("reproduce-design");
+    let out = dir.join("paper");
+    let out_arg = out.to_str().unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[gait]\nlean_rad = \"steep\"\n").unwrap();
+    let refuse = |design: &str| biped(&["reproduce", "--out", out_arg, "--walk-config", design]);
+    fails_naming(
+        refuse("/nonexistent/design.toml"),
+        "/nonexistent/design.toml",
+    );
+    fails_naming(
+        refuse(bad.to_str().unwrap()),
+        &["bad.toml", "gait.lean_rad"],
+    );
+    assert!(!out.exists(), "a refused design wrote {}", out.display());
+    let design = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/designs/goal-walk.toml");
+    succeeds(&[
+        "reproduce",
+        "--out",
+        out_arg,
+        "--seeds",
+        "1",
+        "--episodes-scale",
+        "0.002",
+        "--clip-actions",
+        "0",
+        "--walk-config",
+        design,
+    ]);
+    // Every walking training takes the design's grain; balance keeps its own.
+    for entry in std::fs::read_dir(&out).unwrap() {
+        let training = entry.unwrap().path();
+        let config = training.join("config.toml");
+        if !config.exists() {
+            continue;
+        }
+        let text = read(&config);
+        let walking = text.contains("scenario = \"walk\"");
+        assert_eq!(
+            text.contains("level_scale = [0.3, 0.4, 0.5]"),
+            walking,
+            "{}",
+            config.display()
+        );
+    }
+    assert!(read(&out.join("report.md")).contains("goal-walk.toml` (`--walk-config`)"));
+    let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    assert!(summary["walk_config"]
+        .as_str()
+        .unwrap()
+        .ends_with("docs/designs/goal-walk.toml"));
+}
+
+#[test]
 fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
     let dir = scratch("probe");
     let run = dir.join("run");

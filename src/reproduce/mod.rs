@@ -47,6 +47,13 @@ pub struct ReproduceArgs {
     /// (MP4, 640 x 480); 0 films none.
     #[arg(long, default_value_t = 24)]
     clip_actions: usize,
+    /// TOML design of every walking training (gait, grain, control
+    /// interval...; for example docs/designs/goal-walk.toml), as `biped
+    /// train --config` takes it; the reproduction's own flags (episodes,
+    /// reward, terrain, hip lead, the fast schedule) override it. Default:
+    /// the default design.
+    #[arg(long)]
+    walk_config: Option<PathBuf>,
     /// Where the trainings run (on Slurm each seed of each training a task).
     #[command(flatten)]
     run: ExecutorArgs,
@@ -103,8 +110,30 @@ impl ReproduceArgs {
         ((paper as f64 * self.episodes_scale).round() as usize).max(1)
     }
 
-    fn trainings(&self) -> Vec<Training> {
+    /// `--walk-config` as an absolute path (Slurm tasks start elsewhere),
+    /// checked to make a walking configuration before anything runs.
+    fn walk_design(&self) -> Result<Option<PathBuf>> {
+        let Some(path) = &self.walk_config else {
+            return Ok(None);
+        };
+        let absolute = std::fs::canonicalize(path)
+            .with_context(|| format!("--walk-config {}", path.display()))?;
+        train::ParamArgs {
+            config: Some(absolute.clone()),
+            scenario: Some("walk".into()),
+            ..train::ParamArgs::default()
+        }
+        .resolve()
+        .with_context(|| format!("--walk-config {}", path.display()))?;
+        Ok(Some(absolute))
+    }
+
+    fn trainings(&self) -> Result<Vec<Training>> {
         let (balance, walk) = (self.episodes(1000), self.episodes(3000));
+        let design = match self.walk_design()? {
+            Some(path) => vec!["--config".to_string(), path.display().to_string()],
+            None => Vec::new(),
+        };
         let common = |episodes: usize, extra: &[&str]| -> Vec<String> {
             let mut flags: Vec<String> = [
                 "--episodes",
@@ -146,7 +175,9 @@ impl ReproduceArgs {
                 extra,
             ]
             .concat();
-            common(episodes, &flags)
+            let mut flags = common(episodes, &flags);
+            flags.extend(design.iter().cloned());
+            flags
         };
         let walking =
             |reward: &str, terrain: &str, extra: &[&str]| walking_for(walk, reward, terrain, extra);
@@ -167,7 +198,7 @@ impl ReproduceArgs {
         };
         let qp_fast = self.qp_fast().display().to_string();
         let training = |name, flags| Training { name, flags };
-        vec![
+        Ok(vec![
             training("balance", balancing(&[])),
             training("balance-payload", balancing(&["--payload-kg", "0.2"])),
             training("plain-discrete", walking("discrete", "plain", &[])),
@@ -184,7 +215,7 @@ impl ReproduceArgs {
                 "seesaw-from-qp-fast",
                 fast("seesaw", &["--init-q", &qp_fast]),
             ),
-        ]
+        ])
     }
 
     /// Qp: the first seed's table learned on the plain (continuous reward).
@@ -231,6 +262,8 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     if args.seeds == 0 {
         bail!("--seeds 0: expected at least one seed");
     }
+    // Checked before anything is written.
+    let design = args.walk_design()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     if args.run.executor == Executor::Slurm && !args.report_only {
@@ -242,7 +275,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     let started = Instant::now();
     let mut figures = vec![calibration(&args.out)?];
     let mut runs = Runs::new();
-    for training in args.trainings() {
+    for training in args.trainings()? {
         let dir = args.out.join(training.name);
         let state = if dir.join("summary.json").exists() {
             "finished: reusing it"
@@ -301,7 +334,15 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     // Each training's own time, summed over its seeds and over every
     // invocation that worked on it (a reused run takes none now).
     let training_s: f64 = runs.values().map(|s| s.seed_seconds_total).sum();
-    let report = report_text(args, &figures, &clips, &rows, elapsed, training_s);
+    let report = report_text(
+        args,
+        design.as_deref(),
+        &figures,
+        &clips,
+        &rows,
+        elapsed,
+        training_s,
+    );
     write_atomic(&args.out.join("report.md"), report.as_bytes())?;
     let mut walks_json: serde_json::Map<String, Value> = evals
         .iter()
@@ -312,6 +353,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     let summary = json!({
         "seeds": args.seeds,
         "episodes_scale": args.episodes_scale,
+        "walk_config": design,
         "elapsed_s": elapsed,
         "training_seed_seconds": training_s,
         "machine": machine(),

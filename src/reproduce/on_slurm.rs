@@ -34,9 +34,9 @@ fn task_flags(training: &Training) -> Vec<String> {
     flags
 }
 
-/// Every seed of every training whose table is missing: (id, table).
-fn unfinished(args: &ReproduceArgs) -> Vec<(String, PathBuf)> {
-    args.trainings()
+/// Every seed of these trainings whose table is missing: (id, table).
+fn unfinished(args: &ReproduceArgs, trainings: &[Training]) -> Vec<(String, PathBuf)> {
+    trainings
         .iter()
         .flat_map(|t| (0..args.seeds as u64).map(move |seed| (t.name, seed)))
         .map(|(name, seed)| (task_id(name, seed), table(&args.out, name, seed)))
@@ -53,10 +53,11 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
     args.out =
         std::path::absolute(&args.out).with_context(|| format!("--out {}", args.out.display()))?;
     let out = args.out.display().to_string();
+    let trainings = args.trainings()?;
     let mut tasks = Vec::new();
-    for training in args.trainings() {
+    for training in &trainings {
         let dir = args.out.join(training.name).display().to_string();
-        let flags = task_flags(&training);
+        let flags = task_flags(training);
         // A training from a table not learned yet: each of its seeds after
         // that table's task.
         let after = flags
@@ -107,7 +108,7 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
             });
         }
     }
-    let last: Vec<String> = [
+    let mut last: Vec<String> = [
         "reproduce",
         "--out",
         &out,
@@ -121,6 +122,9 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
     ]
     .map(String::from)
     .to_vec();
+    if let Some(design) = args.walk_design()? {
+        last.extend(["--walk-config".into(), design.display().to_string()]);
+    }
     let count = tasks.len();
     let ids = crate::slurm::submit(&slurm, &args.out, "biped-reproduce", &tasks, &last)?;
     println!(
@@ -132,7 +136,9 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
         return Ok(());
     }
     let total = count;
-    crate::slurm::wait(&args.out, &ids, total, || total - unfinished(&args).len())?;
+    crate::slurm::wait(&args.out, &ids, total, || {
+        total - unfinished(&args, &trainings).len()
+    })?;
     check_trained(&args)?;
     let summary = args.out.join("summary.json");
     let text = std::fs::read_to_string(&summary).with_context(|| {
@@ -155,7 +161,7 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
 /// Fails naming every seed of every training whose table is missing, with
 /// the Slurm job that last ran it and its log's last line.
 pub(super) fn check_trained(args: &ReproduceArgs) -> Result<()> {
-    let missing = unfinished(args);
+    let missing = unfinished(args, &args.trainings()?);
     if missing.is_empty() {
         return Ok(());
     }

@@ -6,6 +6,7 @@ use crate::plots;
 use crate::verdicts::{self, Outcome, Verdict, Walked};
 use anyhow::{Context, Result};
 use serde_json::{json, Value};
+use std::path::Path;
 
 /// The figures of the training runs, named by the paper's numbers.
 pub(super) fn training_figures(runs: &Runs) -> Vec<Figure> {
@@ -316,6 +317,7 @@ pub(crate) fn machine() -> String {
 
 pub(super) fn report_text(
     args: &ReproduceArgs,
+    design: Option<&Path>,
     figures: &[Figure],
     clips: &[String],
     rows: &[Row],
@@ -332,6 +334,7 @@ pub(super) fn report_text(
          The trainings took {:.0} s of one core per seed, summed over seeds and over every \
          invocation that worked on them (about {:.1} h of wall time on {} threads); this \
          invocation ran {:.0} s.\n\n\
+         The walking trainings use {}.\n\n\
          A claim needs learning: an untrained table fails it. A control holds without \
          learning and shows what the claims are measured against.\n",
         headline(rows),
@@ -341,7 +344,11 @@ pub(super) fn report_text(
         training_s,
         training_s / threads as f64 / 3600.0,
         threads,
-        elapsed
+        elapsed,
+        design.map_or("the default design".to_string(), |path| format!(
+            "the design `{}` (`--walk-config`)",
+            path.display()
+        ))
     );
     let sections = [
         ("Claims, with the paper's parameters", true, true),
