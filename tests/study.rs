@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{biped, biped_with_env, fails_naming, read, scratch, succeeds};
+use common::{biped, biped_with_env, fails_naming, read, scratch, succeeds, tiny_reproduce};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -419,17 +419,7 @@ fn slurm_gives_the_local_tables_and_a_cancelled_task_resumes() {
     // verdicts as on this machine.
     let paper = dir.join("paper");
     let paper_text = paper.to_str().expect("a UTF-8 path");
-    let tiny = [
-        "reproduce",
-        "--out",
-        paper_text,
-        "--seeds",
-        "1",
-        "--episodes-scale",
-        "0.002",
-        "--clip-actions",
-        "0",
-    ];
+    let tiny = tiny_reproduce(paper_text);
     succeeds(&tiny);
     let local = dir.join("paper-local");
     std::fs::rename(&paper, &local).expect("moved");

@@ -700,19 +700,9 @@ fn reproduce_walks_with_a_given_design_and_refuses_a_bad_one_first() {
     );
     assert!(!out.exists(), "a refused design wrote {}", out.display());
     let design = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/designs/goal-walk.toml");
-    succeeds(&[
-        "reproduce",
-        "--out",
-        out_arg,
-        "--seeds",
-        "1",
-        "--episodes-scale",
-        "0.002",
-        "--clip-actions",
-        "0",
-        "--walk-config",
-        design,
-    ]);
+    let mut with_design = tiny_reproduce(out_arg);
+    with_design.extend(["--walk-config", design]);
+    succeeds(&with_design);
     // Every walking training takes the design's grain; balance keeps its own.
     for entry in std::fs::read_dir(&out).unwrap() {
         let training = entry.unwrap().path();

@@ -103,6 +103,22 @@ impl Drop for Scratch {
     }
 }
 
+/// `biped reproduce` into `out` at one seed and 0.002 of the paper's
+/// episodes, where nothing is learned, filming nothing.
+pub fn tiny_reproduce(out: &str) -> Vec<&str> {
+    vec![
+        "reproduce",
+        "--out",
+        out,
+        "--seeds",
+        "1",
+        "--episodes-scale",
+        "0.002",
+        "--clip-actions",
+        "0",
+    ]
+}
+
 /// A [`Scratch`] directory named after the test and this process.
 pub fn scratch(name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("biped-test-{}-{name}", std::process::id()));
