@@ -110,27 +110,28 @@ impl ReproduceArgs {
         ((paper as f64 * self.episodes_scale).round() as usize).max(1)
     }
 
-    /// `--walk-config` as an absolute path (Slurm tasks start elsewhere),
-    /// checked to make a walking configuration before anything runs.
-    fn walk_design(&self) -> Result<Option<PathBuf>> {
-        let Some(path) = &self.walk_config else {
-            return Ok(None);
-        };
-        let absolute = std::fs::canonicalize(path)
+    /// These arguments with `--walk-config` made absolute (Slurm tasks
+    /// start elsewhere) and checked to make a walking configuration.
+    fn with_walk_design_checked(&self) -> Result<ReproduceArgs> {
+        let mut args = self.clone();
+        if let Some(path) = &self.walk_config {
+            let absolute = std::fs::canonicalize(path)
+                .with_context(|| format!("--walk-config {}", path.display()))?;
+            train::ParamArgs {
+                config: Some(absolute.clone()),
+                scenario: Some("walk".into()),
+                ..train::ParamArgs::default()
+            }
+            .resolve()
             .with_context(|| format!("--walk-config {}", path.display()))?;
-        train::ParamArgs {
-            config: Some(absolute.clone()),
-            scenario: Some("walk".into()),
-            ..train::ParamArgs::default()
+            args.walk_config = Some(absolute);
         }
-        .resolve()
-        .with_context(|| format!("--walk-config {}", path.display()))?;
-        Ok(Some(absolute))
+        Ok(args)
     }
 
-    fn trainings(&self) -> Result<Vec<Training>> {
+    fn trainings(&self) -> Vec<Training> {
         let (balance, walk) = (self.episodes(1000), self.episodes(3000));
-        let design = match self.walk_design()? {
+        let design = match &self.walk_config {
             Some(path) => vec!["--config".to_string(), path.display().to_string()],
             None => Vec::new(),
         };
@@ -198,7 +199,7 @@ impl ReproduceArgs {
         };
         let qp_fast = self.qp_fast().display().to_string();
         let training = |name, flags| Training { name, flags };
-        Ok(vec![
+        vec![
             training("balance", balancing(&[])),
             training("balance-payload", balancing(&["--payload-kg", "0.2"])),
             training("plain-discrete", walking("discrete", "plain", &[])),
@@ -215,7 +216,7 @@ impl ReproduceArgs {
                 "seesaw-from-qp-fast",
                 fast("seesaw", &["--init-q", &qp_fast]),
             ),
-        ])
+        ]
     }
 
     /// Qp: the first seed's table learned on the plain (continuous reward).
@@ -263,7 +264,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         bail!("--seeds 0: expected at least one seed");
     }
     // Checked before anything is written.
-    let design = args.walk_design()?;
+    let args = &args.with_walk_design_checked()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     if args.run.executor == Executor::Slurm && !args.report_only {
@@ -275,7 +276,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     let started = Instant::now();
     let mut figures = vec![calibration(&args.out)?];
     let mut runs = Runs::new();
-    for training in args.trainings()? {
+    for training in args.trainings() {
         let dir = args.out.join(training.name);
         let state = if dir.join("summary.json").exists() {
             "finished: reusing it"
@@ -336,7 +337,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     let training_s: f64 = runs.values().map(|s| s.seed_seconds_total).sum();
     let report = report_text(
         args,
-        design.as_deref(),
+        args.walk_config.as_deref(),
         &figures,
         &clips,
         &rows,
@@ -353,7 +354,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     let summary = json!({
         "seeds": args.seeds,
         "episodes_scale": args.episodes_scale,
-        "walk_config": design,
+        "walk_config": args.walk_config,
         "elapsed_s": elapsed,
         "training_seed_seconds": training_s,
         "machine": machine(),

@@ -34,9 +34,9 @@ fn task_flags(training: &Training) -> Vec<String> {
     flags
 }
 
-/// Every seed of these trainings whose table is missing: (id, table).
-fn unfinished(args: &ReproduceArgs, trainings: &[Training]) -> Vec<(String, PathBuf)> {
-    trainings
+/// Every seed of every training whose table is missing: (id, table).
+fn unfinished(args: &ReproduceArgs) -> Vec<(String, PathBuf)> {
+    args.trainings()
         .iter()
         .flat_map(|t| (0..args.seeds as u64).map(move |seed| (t.name, seed)))
         .map(|(name, seed)| (task_id(name, seed), table(&args.out, name, seed)))
@@ -53,11 +53,10 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
     args.out =
         std::path::absolute(&args.out).with_context(|| format!("--out {}", args.out.display()))?;
     let out = args.out.display().to_string();
-    let trainings = args.trainings()?;
     let mut tasks = Vec::new();
-    for training in &trainings {
+    for training in args.trainings() {
         let dir = args.out.join(training.name).display().to_string();
-        let flags = task_flags(training);
+        let flags = task_flags(&training);
         // A training from a table not learned yet: each of its seeds after
         // that table's task.
         let after = flags
@@ -122,7 +121,7 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
     ]
     .map(String::from)
     .to_vec();
-    if let Some(design) = args.walk_design()? {
+    if let Some(design) = &args.walk_config {
         last.extend(["--walk-config".into(), design.display().to_string()]);
     }
     let count = tasks.len();
@@ -136,9 +135,7 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
         return Ok(());
     }
     let total = count;
-    crate::slurm::wait(&args.out, &ids, total, || {
-        total - unfinished(&args, &trainings).len()
-    })?;
+    crate::slurm::wait(&args.out, &ids, total, || total - unfinished(&args).len())?;
     check_trained(&args)?;
     let summary = args.out.join("summary.json");
     let text = std::fs::read_to_string(&summary).with_context(|| {
@@ -161,7 +158,7 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
 /// Fails naming every seed of every training whose table is missing, with
 /// the Slurm job that last ran it and its log's last line.
 pub(super) fn check_trained(args: &ReproduceArgs) -> Result<()> {
-    let missing = unfinished(args, &args.trainings()?);
+    let missing = unfinished(args);
     if missing.is_empty() {
         return Ok(());
     }
