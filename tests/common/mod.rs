@@ -103,6 +103,14 @@ impl Drop for Scratch {
     }
 }
 
+/// A [`Scratch`] directory named after the test and this process.
+pub fn scratch(name: &str) -> Scratch {
+    let dir = std::env::temp_dir().join(format!("biped-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    Scratch(dir)
+}
+
 /// `biped reproduce` into `out` at one seed and 0.002 of the paper's
 /// episodes, where nothing is learned, filming nothing.
 pub fn tiny_reproduce(out: &str) -> Vec<&str> {
@@ -117,14 +125,6 @@ pub fn tiny_reproduce(out: &str) -> Vec<&str> {
         "--clip-actions",
         "0",
     ]
-}
-
-/// A [`Scratch`] directory named after the test and this process.
-pub fn scratch(name: &str) -> Scratch {
-    let dir = std::env::temp_dir().join(format!("biped-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    Scratch(dir)
 }
 
 /// A file's text, or a panic naming it.
