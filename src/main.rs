@@ -4,6 +4,7 @@
 
 mod centring;
 mod commands;
+mod compare;
 mod hardware_cli;
 mod plots;
 mod probe;
@@ -54,6 +55,8 @@ enum Command {
     Probe(probe::ProbeArgs),
     /// Write a hand-made table that steers the ZMP straight at each ideal point, for judging a design by `probe` and `eval`.
     CentringTable(centring::CentringArgs),
+    /// Walking learners side by side on the same seeds and gait: learning curves, stability, tolerance, grain, pace and cost.
+    Compare(Box<compare::CompareArgs>),
     /// Run every simulation experiment of the paper and write a report against its numbers.
     Reproduce(reproduce::ReproduceArgs),
     /// Walking trainings over many terrains, from scratch and from one
@@ -79,6 +82,7 @@ fn main() {
         Command::CentringTable(args) => centring::centring(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
         Command::Study(args) => study::study(&args),
+        Command::Compare(args) => compare::compare(&args),
         Command::Robot(args) => hardware_cli::robot(&args),
         Command::Emulate(args) => hardware_cli::emulate(&args),
         Command::Render(args) => render::render(&args),

@@ -602,7 +602,11 @@ fn east_west_table(dir: &Path) -> PathBuf {
     use learner::config::{RewardKind, Scenario, TrainConfig};
     use robot::actions::{self, Direction};
     use robot::gait::Phase;
-    let config = TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous);
+    let config = TrainConfig::defaults_for(
+        Scenario::Walk,
+        RewardKind::Continuous,
+        learner::config::Learner::Default,
+    );
     let encoder = learner::StateEncoder {
         phases: Phase::LEARNED.len(),
     };

@@ -21,7 +21,10 @@ pub(super) const LATE_RATE: &str = "eq. 5, episode 2200";
 /// run, when the paper's runs are stable; then one below them all.
 pub(super) fn paper_exploration_rates() -> Vec<(f64, String)> {
     use learner::config::{RewardKind, Scenario, TrainConfig};
-    let schedule = |reward| TrainConfig::defaults_for(Scenario::Walk, reward).schedule();
+    let schedule = |reward| {
+        TrainConfig::defaults_for(Scenario::Walk, reward, learner::config::Learner::Paper)
+            .schedule()
+    };
     let (discrete, continuous) = (
         schedule(RewardKind::Discrete),
         schedule(RewardKind::Continuous),

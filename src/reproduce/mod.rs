@@ -21,6 +21,7 @@ use crate::summary::RunSummary;
 use crate::{plots, render, train};
 use anyhow::{bail, Context, Result};
 use clap::Parser;
+use learner::config::{Learner, TrainConfig};
 use learner::qfile::write_atomic;
 use robot::{Robot, RobotConfig, Terrain};
 use serde_json::{json, Value};
@@ -68,14 +69,6 @@ struct EvalCli {
     #[command(flatten)]
     args: train::EvalArgs,
 }
-
-/// Episodes, learning rate, eq. (5)'s temperature and the tables' initial
-/// value of the trainings that depart from the paper's parameters (the
-/// `-fast` ones).
-const FAST_EPISODES: usize = 600;
-const FAST_ALPHA: &str = "0.3";
-const FAST_TEMPERATURE: &str = "40";
-const FAST_INITIAL_Q: &str = "-2";
 
 /// The seesaw's gait: the hips lead the stance foot by 1 cm while the free
 /// foot swings. On the board's uphill half the robot stands tilted back
@@ -180,22 +173,30 @@ impl ReproduceArgs {
             flags.extend(design.iter().cloned());
             flags
         };
-        let walking =
-            |reward: &str, terrain: &str, extra: &[&str]| walking_for(walk, reward, terrain, extra);
-        // Not the paper's: exploration all but gone by episode 300, a
-        // gentler learning rate, and untried actions valued below the ones
-        // seen to walk, which make the plain stable.
+        // The paper's learner, exactly.
+        let walking = |reward: &str, terrain: &str, extra: &[&str]| {
+            walking_for(
+                walk,
+                reward,
+                terrain,
+                &[&["--learner", "paper"][..], extra].concat(),
+            )
+        };
+        // Not the paper's: this project's default learner, at its own
+        // episode count (the `-fast` trainings).
         let fast = |terrain: &str, extra: &[&str]| {
-            let schedule = [
-                "--alpha",
-                FAST_ALPHA,
-                "--temperature",
-                FAST_TEMPERATURE,
-                "--initial-q",
-                FAST_INITIAL_Q,
-            ];
-            let flags = [&schedule[..], extra].concat();
-            walking_for(self.episodes(FAST_EPISODES), "continuous", terrain, &flags)
+            let default = TrainConfig::defaults_for(
+                learner::config::Scenario::Walk,
+                learner::config::RewardKind::Continuous,
+                Learner::Default,
+            );
+            let flags = [&["--learner", "default"][..], extra].concat();
+            walking_for(
+                self.episodes(default.episodes),
+                "continuous",
+                terrain,
+                &flags,
+            )
         };
         let qp_fast = self.qp_fast().display().to_string();
         let training = |name, flags| Training { name, flags };

@@ -7,7 +7,7 @@
 //! a reader tells "not measured" from "missing".
 
 use anyhow::{Context, Result};
-use learner::config::{RewardKind, Scenario};
+use learner::config::{Learner, RewardKind, Scenario};
 use learner::episode::{EpisodeRecord, Metrics};
 use serde::{Deserialize, Deserializer, Serialize};
 use std::path::Path;
@@ -21,6 +21,9 @@ fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Optio
 /// A training run's summary.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
+    /// The learner (`paper`, `default`, or `custom`: a preset with some
+    /// parameters changed; config.toml has every one).
+    pub learner: Learner,
     /// `balance` or `walk`.
     pub scenario: Scenario,
     /// `discrete` or `continuous`.
@@ -209,6 +212,14 @@ pub struct MeanSummary {
     /// Walking: seeds whose greedy policy walks every check from some check on.
     #[serde(deserialize_with = "present")]
     pub seeds_greedy_stable: Option<usize>,
+    /// Walking: the paper's own measure of stability, read off its Figure
+    /// 21: the first episode from which every later 100-episode moving
+    /// mean of the actions survived, averaged over the seeds, is at least
+    /// 99 of 100 ([`learner::walk::paper_stable_from`]); `null`: never.
+    /// Shown beside ours (every seed's [`SeedSummary::episodes_to_stable`]),
+    /// never in its place.
+    #[serde(deserialize_with = "present")]
+    pub paper_stable_from: Option<usize>,
 }
 
 /// A baseline policy over each seed's last window, and its mean.
@@ -438,6 +449,7 @@ pub(crate) mod fixtures {
         };
         let count = |f: fn(&SeedSummary) -> bool| Some(seeds.iter().filter(|s| f(s)).count());
         RunSummary {
+            learner: Learner::Paper,
             scenario: Scenario::Walk,
             reward: RewardKind::Continuous,
             terrain: "plain".into(),
@@ -462,6 +474,7 @@ pub(crate) mod fixtures {
                 seeds_stable: count(|s| s.episodes_to_stable.is_some()),
                 seeds_stable_walking: count(|s| s.stable_walking_from().is_some()),
                 seeds_greedy_stable: count(|s| s.greedy_stable_from.is_some()),
+                paper_stable_from: None,
             },
             random_policy: baseline(random_falls),
             per_seed: seeds.clone(),

@@ -2,7 +2,7 @@
 //! defaults.
 
 use anyhow::{bail, Context, Result};
-use learner::config::{RewardKind, Scenario, TrainConfig};
+use learner::config::{Learner, RewardKind, Scenario, TrainConfig};
 use learner::qfile::QFile;
 use std::path::PathBuf;
 
@@ -78,6 +78,19 @@ pub struct ParamArgs {
     /// First seed.
     #[arg(long)]
     pub(crate) first_seed: Option<u64>,
+    /// The learner: `default` (this project's: for walking a learning
+    /// rate that averages each entry's outcomes and a quicker exploration)
+    /// or `paper` (the paper's, exactly). Its parameters lie under
+    /// --config's and the flags'; any changed makes it `custom`.
+    #[arg(long)]
+    pub(crate) learner: Option<String>,
+    /// Eq. (1)'s rate: constant (alpha on every update, the paper) or
+    /// visits (alpha / n^alpha_power on an entry's n-th update, at least alpha_min).
+    #[arg(long)]
+    pub(crate) step_size: Option<String>,
+    /// The least epsilon of any episode, whatever the schedule gives.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) epsilon_min: Option<f64>,
     /// Learning rate, in (0, 1].
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) alpha: Option<f64>,
@@ -129,9 +142,16 @@ impl ParamArgs {
         let reward = named(&self.reward, "reward")
             .map_or(Ok(RewardKind::Continuous), |s| s.parse::<RewardKind>())
             .map_err(anyhow::Error::msg)?;
-        let mut merged = toml::Table::try_from(TrainConfig::defaults_for(scenario, reward))
-            .context("serialising the defaults")?;
-        overlay(&mut merged, file);
+        // A configuration a run wrote names its learner, perhaps `custom`:
+        // its every parameter is in the file, over the default's.
+        let learner = match named(&self.learner, "learner").as_deref() {
+            None | Some("custom") => Learner::Default,
+            Some(name) => name.parse::<Learner>()?,
+        };
+        let mut merged =
+            toml::Table::try_from(TrainConfig::defaults_for(scenario, reward, learner))
+                .context("serialising the defaults")?;
+        learner::config::overlay(&mut merged, file);
         let source = self
             .config
             .as_ref()
@@ -141,6 +161,12 @@ impl ParamArgs {
             .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
         config.scenario = scenario;
         config.reward = reward;
+        if let Some(step) = &self.step_size {
+            config.step_size = step.parse().map_err(anyhow::Error::msg)?;
+        }
+        if let Some(floor) = self.epsilon_min {
+            config.epsilon_min = floor;
+        }
         macro_rules! set {
             ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };
         }
@@ -152,6 +178,7 @@ impl ParamArgs {
         if let Some(path) = &self.init_q {
             config.init_q = Some(path.clone());
         }
+        config.learner = Learner::naming(learner, &config);
         config.validate()?;
         match &config.init_q {
             // Its tables may be still to come (a study's transfer waits
@@ -171,18 +198,6 @@ impl ParamArgs {
             None => {}
         }
         Ok(config)
-    }
-}
-
-/// Puts `over`'s keys into `base`, table into table.
-pub(super) fn overlay(base: &mut toml::Table, over: toml::Table) {
-    for (key, value) in over {
-        match (base.get_mut(&key), value) {
-            (Some(toml::Value::Table(inner)), toml::Value::Table(more)) => overlay(inner, more),
-            (_, value) => {
-                base.insert(key, value);
-            }
-        }
     }
 }
 

@@ -91,8 +91,9 @@ fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Task) -> Result<SeedRun
         let file = QFile::load(&path, &scenario.encoder())
             .with_context(|| format!("--init-q: seed {seed}'s starting table"))?;
         same_actions(&path, &file, config)?;
-        run.table = file.table();
+        run.table = file.table().for_transfer();
     }
+    run.table = config.prepare_table(run.table);
     Ok(run)
 }
 

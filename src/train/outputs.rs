@@ -13,7 +13,11 @@ use learner::config::{Scenario, TrainConfig};
 use learner::episode::{EpisodeRecord, Metrics};
 use learner::qfile::write_atomic;
 use learner::train::{greedy_stable_from, walked, GreedyCheck};
-use learner::walk::{episodes_to_stable, WalkRecord};
+use learner::walk::{episodes_to_stable, paper_stable_from, survived_curve, WalkRecord};
+
+/// The paper's reading of Figure 21: a 100-episode moving mean of the
+/// actions survived, over the seeds, of at least 99 of 100.
+pub(crate) const PAPER_STABLE_SURVIVED: f64 = 0.99;
 
 /// The run's summary from its seeds' checkpoints.
 pub(super) fn run_summary(
@@ -108,8 +112,16 @@ pub(super) fn run_summary(
         seeds_stable: count(|s| s.episodes_to_stable.is_some()),
         seeds_stable_walking: count(|s| s.stable_walking_from().is_some()),
         seeds_greedy_stable: count(|s| s.greedy_stable_from.is_some()),
+        paper_stable_from: walking
+            .then(|| {
+                let seeds: Vec<&[EpisodeRecord]> = runs.iter().map(|r| &r.records[..]).collect();
+                let curve = survived_curve(&seeds, steps);
+                paper_stable_from(&curve, WINDOW, PAPER_STABLE_SURVIVED * steps as f64)
+            })
+            .flatten(),
     };
     RunSummary {
+        learner: config.learner,
         scenario: config.scenario,
         reward: config.reward,
         terrain: config.terrain.clone(),

@@ -5,6 +5,7 @@
 //! policy that reacts to the ZMP alone, so its single-action tolerance
 //! (`biped probe`) and its walk measure what the design allows.
 
+use crate::model::label_centre;
 use crate::task::Task;
 use crate::{IdealRegion, QTable, GRID};
 use robot::actions::{Direction, ACTION_COUNT};
@@ -13,15 +14,6 @@ use robot::{Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 /// Distances from the ideal point, in labels, beyond which the centring
 /// table takes a level-2 and a level-3 action.
 pub const LEVEL_LABELS: [f64; 2] = [1.5, 3.0];
-
-/// The centre of label `(row, column)` on the sole.
-fn label_centre(row: usize, column: usize) -> Zmp {
-    let at = |index: usize, size: f64| ((index as f64 + 0.5) / GRID as f64 - 0.5) * size;
-    Zmp {
-        forward: at(row, FOOT_LENGTH_M),
-        right: at(column, FOOT_WIDTH_M),
-    }
-}
 
 /// The action index the centring table takes at `zmp` toward `region`'s
 /// ideal point: the direction nearest to it in label units (the sole's

@@ -1,7 +1,8 @@
 //! Every parameter of a training run, as read from TOML and the command
 //! line, and its validation.
 
-use crate::{Exploration, Reward};
+pub use crate::presets::Learner;
+use crate::{Exploration, Reward, StepSize};
 use robot::gait::Gait;
 use robot::{RobotConfig, Terrain};
 use serde::{Deserialize, Serialize};
@@ -38,6 +39,16 @@ pub enum ExplorationKind {
     Logistic,
 }
 
+/// How eq. (1)'s learning rate follows an entry's visits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StepSizeKind {
+    /// `alpha` on every update (the paper).
+    Constant,
+    /// `max(alpha / n^alpha_power, alpha_min)` on an entry's n-th update.
+    Visits,
+}
+
 macro_rules! named_enum {
     ($ty:ty, $what:literal, $($name:literal => $value:expr),+) => {
         impl FromStr for $ty {
@@ -64,6 +75,7 @@ macro_rules! named_enum {
 
 named_enum!(Scenario, "scenario", "balance" => Scenario::Balance, "walk" => Scenario::Walk);
 named_enum!(RewardKind, "reward", "discrete" => RewardKind::Discrete, "continuous" => RewardKind::Continuous);
+named_enum!(StepSizeKind, "step size", "constant" => StepSizeKind::Constant, "visits" => StepSizeKind::Visits);
 named_enum!(ExplorationKind, "exploration", "constant" => ExplorationKind::Constant, "logistic" => ExplorationKind::Logistic);
 
 /// A training run's parameters. Defaults are the paper's Table 1 where it
@@ -72,6 +84,9 @@ named_enum!(ExplorationKind, "exploration", "constant" => ExplorationKind::Const
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainConfig {
+    /// The named learner whose parameters these are ([`Learner::Custom`]
+    /// when some were changed from its preset).
+    pub learner: Learner,
     /// The task.
     pub scenario: Scenario,
     /// The reward.
@@ -80,6 +95,20 @@ pub struct TrainConfig {
     pub psi_per_cm: f64,
     /// Learning rate of eq. (1), in (0, 1].
     pub alpha: f64,
+    /// Whether eq. (1) takes `alpha` on every update (`constant`, the
+    /// paper) or a rate that decays with the entry's visits (`visits`).
+    pub step_size: StepSizeKind,
+    /// With `step_size = "visits"`: the rate of an entry's n-th update is
+    /// `alpha / n^alpha_power`, in (0, 2].
+    pub alpha_power: f64,
+    /// With `step_size = "visits"`: the rate it decays to at least, in
+    /// [0, alpha].
+    pub alpha_min: f64,
+    /// Whether entries not yet updated are valued by a model of each
+    /// action's ZMP shift learned from the robot's own readings (its
+    /// predicted one-step outcome, [`crate::model`]) instead of
+    /// `initial_q` alone. Off in the paper.
+    pub model_prior: bool,
     /// Discount of eq. (1), in [0, 1).
     pub gamma: f64,
     /// Walking: whether eq. (1)'s update of the action that reaches a
@@ -94,7 +123,7 @@ pub struct TrainConfig {
     /// keeps trying the untried actions of the states it falls from; -2
     /// puts them below the actions seen to walk and above those seen to
     /// fall; the fall reward, -10, makes standing still look best. The
-    /// defaults: 0 for walking, [`BALANCE_INITIAL_Q`] for balance.
+    /// defaults: each learner's preset (`crates/learner/presets/`).
     pub initial_q: f64,
     /// Episodes per seed.
     pub episodes: usize,
@@ -106,6 +135,10 @@ pub struct TrainConfig {
     pub exploration: ExplorationKind,
     /// Epsilon of the constant schedule.
     pub epsilon: f64,
+    /// The least epsilon of any episode, whatever the schedule gives: a
+    /// floor of exploration that keeps the table learning to recover
+    /// from stray actions. 0 (the paper) for none.
+    pub epsilon_min: f64,
     /// Temperature T of eq. (5), in episodes.
     pub temperature: f64,
     /// Independent runs, seeded `first_seed`, `first_seed + 1`, ...
@@ -189,10 +222,15 @@ impl Grain {
 impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
+            learner: Learner::Paper,
             scenario: Scenario::Balance,
             reward: RewardKind::Continuous,
             psi_per_cm: 0.35,
             alpha: 0.9,
+            step_size: StepSizeKind::Constant,
+            alpha_power: 1.0,
+            alpha_min: 0.05,
+            model_prior: false,
             gamma: 0.9,
             chain_phases: true,
             initial_q: 0.0,
@@ -200,6 +238,7 @@ impl Default for TrainConfig {
             max_steps: 100,
             exploration: ExplorationKind::Logistic,
             epsilon: 0.05,
+            epsilon_min: 0.0,
             temperature: 100.0,
             seeds: 20,
             first_seed: 0,
@@ -213,43 +252,48 @@ impl Default for TrainConfig {
     }
 }
 
-/// One-leg balance's fresh value, just above the fall's -10: an untried
-/// action is chosen before one seen to fall and after any seen not to.
-/// With 0 every untried action looks best, and the discrete reward's seed
-/// 14 kept falling in 11 of its last 100 episodes; at -10 a fatal action
-/// ties with the untried ones and, ties going to the lowest action, is
-/// chosen again (see the README).
-pub const BALANCE_INITIAL_Q: f64 = -9.9;
+/// The default walking design (`crates/learner/designs/walk.toml`): the
+/// gait, grain and control interval `biped train --scenario walk` learns.
+pub const WALK_DESIGN: &str = include_str!("../designs/walk.toml");
+
+/// Puts `over`'s keys into `base`, table into table.
+pub fn overlay(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(inner)), toml::Value::Table(more)) => overlay(inner, more),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
 
 impl TrainConfig {
-    /// The defaults for a scenario and reward: the paper's Table 1 for
-    /// balance; for walking its Table 2: 3000 episodes, a constant epsilon
-    /// of 0.05 with the discrete reward and eq. (5) with T = 500 with the
-    /// continuous one.
-    pub fn defaults_for(scenario: Scenario, reward: RewardKind) -> TrainConfig {
-        let balance = TrainConfig {
+    /// The defaults for a scenario and reward with `learner`'s parameters
+    /// (its preset file, [`crate::presets`]) over the scenario's design:
+    /// balance's finer grain, walking's [`WALK_DESIGN`]. [`Learner::Paper`] gives the
+    /// paper's Tables 1 and 2.
+    pub fn defaults_for(scenario: Scenario, reward: RewardKind, learner: Learner) -> TrainConfig {
+        let design = TrainConfig {
             scenario,
             reward,
+            grain: match scenario {
+                Scenario::Balance => Grain::balance(),
+                Scenario::Walk => Grain::default(),
+            },
             ..TrainConfig::default()
         };
-        match scenario {
-            Scenario::Balance => TrainConfig {
-                grain: Grain::balance(),
-                initial_q: BALANCE_INITIAL_Q,
-                ..balance
-            },
-            Scenario::Walk => TrainConfig {
-                episodes: 3000,
-                exploration: match reward {
-                    RewardKind::Discrete => ExplorationKind::Constant,
-                    RewardKind::Continuous => ExplorationKind::Logistic,
-                },
-                epsilon: 0.05,
-                temperature: 500.0,
-                grain: Grain::default(),
-                ..balance
-            },
+        let mut table = toml::Table::try_from(&design).expect("a configuration serialises");
+        if scenario == Scenario::Walk {
+            let walk: toml::Table = WALK_DESIGN.parse().expect("the embedded design parses");
+            overlay(&mut table, walk);
         }
+        table.extend(learner.parameters(scenario, reward));
+        let mut config: TrainConfig = table
+            .try_into()
+            .expect("an embedded preset makes a configuration (tested)");
+        config.learner = learner;
+        config
     }
 }
 
@@ -292,6 +336,24 @@ impl TrainConfig {
             "alpha",
             self.alpha,
             "a learning rate in (0, 1]",
+        )?;
+        check(
+            self.alpha_power > 0.0 && self.alpha_power <= 2.0,
+            "alpha_power",
+            self.alpha_power,
+            "a decay exponent in (0, 2]",
+        )?;
+        check(
+            self.alpha_min >= 0.0 && self.alpha_min <= self.alpha,
+            "alpha_min",
+            self.alpha_min,
+            "a least learning rate in [0, alpha]",
+        )?;
+        check(
+            (0.0..=1.0).contains(&self.epsilon_min),
+            "epsilon_min",
+            self.epsilon_min,
+            "a probability in [0, 1]",
         )?;
         check(
             self.gamma >= 0.0 && self.gamma < 1.0,
@@ -473,12 +535,36 @@ impl TrainConfig {
         }
     }
 
+    /// `table` made ready for this run's learning: an action model when
+    /// fresh entries are valued by one (a transferred table's own, or an
+    /// empty one), none otherwise.
+    pub fn prepare_table(&self, mut table: crate::QTable) -> crate::QTable {
+        table.effects = self.model_prior.then(|| {
+            table.effects.take().unwrap_or_else(|| {
+                crate::model::ActionEffects::new(self.encoder().phases, table.values.ncols())
+            })
+        });
+        table
+    }
+
+    /// Eq. (1)'s learning rate.
+    pub fn step(&self) -> StepSize {
+        match self.step_size {
+            StepSizeKind::Constant => StepSize::Constant { alpha: self.alpha },
+            StepSizeKind::Visits => StepSize::Visits {
+                alpha: self.alpha,
+                power: self.alpha_power,
+                floor: self.alpha_min,
+            },
+        }
+    }
+
     /// How episode `episode` of a training run acts and learns: eq. (1)
     /// with this configuration's rates, exploring by its schedule.
     pub fn learning_policy(&self, episode: usize) -> crate::episode::Policy {
         crate::episode::Policy::Learn {
-            epsilon: self.schedule().epsilon(episode),
-            alpha: self.alpha,
+            epsilon: self.schedule().epsilon(episode).max(self.epsilon_min),
+            step: self.step(),
             gamma: self.gamma,
             chain_stages: self.chain_phases,
         }
@@ -547,16 +633,19 @@ mod tests {
 
     #[test]
     fn walking_defaults_are_the_papers_table_2() {
-        let discrete = TrainConfig::defaults_for(Scenario::Walk, RewardKind::Discrete);
+        let discrete =
+            TrainConfig::defaults_for(Scenario::Walk, RewardKind::Discrete, Learner::Paper);
         assert_eq!(discrete.episodes, 3000);
         assert_eq!(discrete.schedule(), Exploration::Constant { epsilon: 0.05 });
-        let continuous = TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous);
+        let continuous =
+            TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Paper);
         assert_eq!(
             continuous.schedule(),
             Exploration::Logistic { temperature: 500.0 }
         );
         assert_eq!(continuous.encoder().state_count(), 401);
-        let balance = TrainConfig::defaults_for(Scenario::Balance, RewardKind::Discrete);
+        let balance =
+            TrainConfig::defaults_for(Scenario::Balance, RewardKind::Discrete, Learner::Paper);
         assert_eq!(
             (balance.episodes, balance.reward),
             (1000, RewardKind::Discrete)

@@ -89,8 +89,8 @@ pub enum Policy {
     Learn {
         /// Probability of a random action.
         epsilon: f64,
-        /// Learning rate of eq. (1).
-        alpha: f64,
+        /// Learning rate of eq. (1), by an entry's visits.
+        step: crate::StepSize,
         /// Discount of eq. (1).
         gamma: f64,
         /// Whether the update of an action that ends a stage (reaches a
@@ -149,6 +149,13 @@ pub fn run_episode<E: Environment + ?Sized>(
             Policy::Random => rng.random_range(0..table.values.ncols()),
         };
         let reached = env.act(action)?;
+        if let (Policy::Learn { .. }, Some(effects), Some(from), Some(to)) =
+            (policy, table.effects.as_mut(), now.zmp, reached.zmp)
+        {
+            if reached.stage == now.stage {
+                effects.observe(now.stage, action, &from, &to);
+            }
+        }
         let next = match reached.zmp {
             Some(_) => env.advance(&reached)?,
             None => reached,
@@ -159,7 +166,7 @@ pub fn run_episode<E: Environment + ?Sized>(
             None => FALL_REWARD,
         };
         if let Policy::Learn {
-            alpha,
+            step,
             gamma,
             chain_stages,
             ..
@@ -167,7 +174,7 @@ pub fn run_episode<E: Environment + ?Sized>(
         {
             let goes_on = chain_stages || next.stage == now.stage;
             let future = (next.zmp.is_some() && goes_on).then_some(next.state);
-            table.update(now.state, action, r, future, alpha, gamma);
+            table.update(now.state, action, r, future, &step, gamma);
         }
         record.steps = step;
         record.total_reward += r;

@@ -12,9 +12,12 @@
 //!   to a step limit, ending at a fall) and the paper's metrics.
 //! - [`balance`]: the one-leg balance scenario and its 8 start postures.
 //! - [`walk`]: the walking scenario: the gait's learned phases and its paradigm motion.
+//! - [`model`]: each action's ZMP shift learned from the robot's
+//!   readings, and the fresh values it predicts.
 //! - [`centring`]: a hand-made table that steers the ZMP straight at each
 //!   stage's ideal point, the reference a design is judged by.
 //! - [`config`]: every parameter of a run, with validation.
+//! - [`presets`]: the named learners (the paper's, and the default).
 //! - [`task`]: the scenario of a run (balance or walking) behind one interface.
 //! - [`train`]: learning one seed, the random baseline, greedy evaluation.
 //! - [`qfile`]: the versioned, checksummed Q-table file.
@@ -25,6 +28,8 @@ pub mod balance;
 pub mod centring;
 pub mod config;
 pub mod episode;
+pub mod model;
+pub mod presets;
 pub mod probe;
 pub mod qfile;
 pub mod record;
@@ -236,11 +241,55 @@ impl Exploration {
     }
 }
 
-/// A Q-table: one row per state, one column per action.
+/// How far eq. (1) moves an entry toward its target on an update.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StepSize {
+    /// The same `alpha` on every update: the paper's eq. (1). An entry
+    /// then holds little more than its last outcome when alpha is near 1.
+    Constant {
+        /// The learning rate.
+        alpha: f64,
+    },
+    /// `max(alpha / n^power, floor)` on an entry's n-th update (n from 1):
+    /// the first visit moves it by `alpha`, later ones average the
+    /// outcomes seen (with power 1 and alpha 1, the running mean), down
+    /// to `floor`, so that an entry still follows a changing world.
+    Visits {
+        /// The rate of an entry's first update.
+        alpha: f64,
+        /// How fast the rate decays with the visits.
+        power: f64,
+        /// The rate it decays to at least.
+        floor: f64,
+    },
+}
+
+impl StepSize {
+    /// The rate of an entry's `n`-th update (n from 1).
+    pub fn rate(&self, n: u32) -> f64 {
+        match *self {
+            StepSize::Constant { alpha } => alpha,
+            StepSize::Visits {
+                alpha,
+                power,
+                floor,
+            } => (alpha / f64::from(n.max(1)).powf(power)).max(floor),
+        }
+    }
+}
+
+/// A Q-table: one row per state, one column per action, and how often
+/// each entry has been updated.
 #[derive(Clone, Debug, PartialEq)]
 pub struct QTable {
     /// The values.
     pub values: Array2<f64>,
+    /// Updates of each entry so far (what [`StepSize::Visits`] decays by).
+    pub visits: Array2<u32>,
+    /// The actions' ZMP shifts seen so far, when fresh entries are valued
+    /// by them ([`model`]).
+    pub effects: Option<model::ActionEffects>,
 }
 
 impl QTable {
@@ -253,7 +302,17 @@ impl QTable {
     pub fn filled(states: usize, actions: usize, value: f64) -> QTable {
         QTable {
             values: Array2::from_elem((states, actions), value),
+            visits: Array2::zeros((states, actions)),
+            effects: None,
         }
+    }
+
+    /// The table another run starts from (a transfer): each entry updated
+    /// at all counts as updated once, so that the new task's outcomes
+    /// soon outweigh the old ones, and entries never updated stay fresh.
+    pub fn for_transfer(mut self) -> QTable {
+        self.visits.mapv_inplace(|n| n.min(1));
+        self
     }
 
     /// The best action of a state (the lowest index among ties).
@@ -262,18 +321,22 @@ impl QTable {
         (0..row.len()).fold(0, |best, a| if row[a] > row[best] { a } else { best })
     }
 
-    /// Eq. (1): `Q(s,a) += alpha (r + gamma max Q(s',.) - Q(s,a))`; a
-    /// terminal `next` (fallen) contributes no future value.
+    /// Eq. (1): `Q(s,a) += alpha (r + gamma max Q(s',.) - Q(s,a))`, alpha
+    /// by `step` for this entry's visit; a terminal `next` (fallen)
+    /// contributes no future value.
     pub fn update(
         &mut self,
         state: usize,
         action: usize,
         reward: f64,
         next: Option<usize>,
-        alpha: f64,
+        step: &StepSize,
         gamma: f64,
     ) {
         let future = next.map_or(0.0, |s| self.values[[s, self.greedy(s)]]);
+        let n = &mut self.visits[[state, action]];
+        *n = n.saturating_add(1);
+        let alpha = step.rate(*n);
         let q = &mut self.values[[state, action]];
         *q += alpha * (reward + gamma * future - *q);
     }
@@ -351,6 +414,35 @@ mod tests {
     }
 
     #[test]
+    fn a_visit_count_rate_averages_the_outcomes() {
+        // alpha 1 / n: the entry is the mean of the rewards seen.
+        let step = StepSize::Visits {
+            alpha: 1.0,
+            power: 1.0,
+            floor: 0.0,
+        };
+        let mut table = QTable::filled(2, 1, -10.0);
+        for reward in [-1.0, -3.0, -2.0, -6.0] {
+            table.update(0, 0, reward, None, &step, 0.9);
+        }
+        assert!((table.values[[0, 0]] + 3.0).abs() < 1e-12);
+        // The paper's constant 0.9 keeps little more than the last one.
+        let mut paper = QTable::filled(2, 1, -10.0);
+        for reward in [-1.0, -3.0, -2.0, -6.0] {
+            paper.update(0, 0, reward, None, &StepSize::Constant { alpha: 0.9 }, 0.9);
+        }
+        assert!((paper.values[[0, 0]] + 5.6).abs() < 0.1);
+        let floored = StepSize::Visits {
+            alpha: 0.9,
+            power: 1.0,
+            floor: 0.05,
+        };
+        assert_eq!(floored.rate(1), 0.9);
+        assert!((floored.rate(3) - 0.3).abs() < 1e-12);
+        assert_eq!(floored.rate(100), 0.05);
+    }
+
+    #[test]
     fn eq_5_decays_from_one_half() {
         let schedule = Exploration::Logistic { temperature: 500.0 };
         assert_eq!(schedule.epsilon(0), 0.5);
@@ -361,8 +453,9 @@ mod tests {
     fn the_update_moves_toward_the_target_and_a_seed_fixes_the_choices() {
         let mut table = QTable::zeros(3, 2);
         table.values[[1, 1]] = 2.0;
-        table.update(0, 0, -1.0, Some(1), 0.9, 0.9);
+        table.update(0, 0, -1.0, Some(1), &StepSize::Constant { alpha: 0.9 }, 0.9);
         assert!((table.values[[0, 0]] - 0.9 * (-1.0 + 0.9 * 2.0)).abs() < 1e-12);
+        assert_eq!(table.visits[[0, 0]], 1);
         let picks = |seed, episode| {
             let mut rng = episode_rng(seed, episode, Stream::Actions);
             let table = QTable::zeros(3, 24);

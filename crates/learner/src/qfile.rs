@@ -90,6 +90,14 @@ pub struct QFile {
     pub config: TrainConfig,
     /// The values, one row per state.
     pub values: Vec<Vec<f64>>,
+    /// How often each entry was updated, when any was (a learned table;
+    /// what a visit-count learning rate resumes from).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub visits: Option<Vec<Vec<u32>>>,
+    /// The actions' ZMP shifts learned, when the run values fresh entries
+    /// by them ([`crate::model`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effects: Option<crate::model::ActionEffects>,
     /// See the module documentation.
     pub checksum: String,
 }
@@ -123,10 +131,25 @@ pub enum QFileError {
     },
 }
 
-/// FNV-1a over the values' little-endian bytes, row by row.
-pub fn checksum(values: &[Vec<f64>]) -> String {
+/// FNV-1a over the values' little-endian bytes, row by row, then the
+/// visit counts' and the action effects' (when the file has them).
+pub fn checksum(
+    values: &[Vec<f64>],
+    visits: Option<&[Vec<u32>]>,
+    effects: Option<&crate::model::ActionEffects>,
+) -> String {
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-    for byte in values.iter().flatten().flat_map(|v| v.to_le_bytes()) {
+    let counts = visits.into_iter().flatten().flatten();
+    let shifts = effects
+        .into_iter()
+        .flat_map(|e| e.sums.iter().flatten().flatten());
+    for byte in values
+        .iter()
+        .flatten()
+        .flat_map(|v| v.to_le_bytes())
+        .chain(counts.flat_map(|n| n.to_le_bytes()))
+        .chain(shifts.flat_map(|x| x.to_le_bytes()))
+    {
         hash ^= u64::from(byte);
         hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
     }
@@ -148,6 +171,14 @@ impl QFile {
             .into_iter()
             .map(|r| r.to_vec())
             .collect();
+        let visits: Option<Vec<Vec<u32>>> = table.visits.iter().any(|&n| n > 0).then(|| {
+            table
+                .visits
+                .rows()
+                .into_iter()
+                .map(|r| r.to_vec())
+                .collect()
+        });
         QFile {
             format: FORMAT.into(),
             version: VERSION,
@@ -157,8 +188,10 @@ impl QFile {
             seed,
             episodes,
             config: config.clone(),
-            checksum: checksum(&values),
+            checksum: checksum(&values, visits.as_deref(), table.effects.as_ref()),
             values,
+            visits,
+            effects: table.effects.clone(),
         }
     }
 
@@ -166,9 +199,16 @@ impl QFile {
     pub fn table(&self) -> QTable {
         let (rows, columns) = (self.values.len(), self.action_space.actions);
         let flat: Vec<f64> = self.values.iter().flatten().copied().collect();
+        let visits = match &self.visits {
+            Some(rows) => rows.iter().flatten().copied().collect(),
+            None => vec![0; rows * columns],
+        };
         QTable {
             values: ndarray::Array2::from_shape_vec((rows, columns), flat)
                 .expect("checked by `parse`"),
+            visits: ndarray::Array2::from_shape_vec((rows, columns), visits)
+                .expect("checked by `parse`"),
+            effects: self.effects.clone(),
         }
     }
 
@@ -232,7 +272,32 @@ impl QFile {
                 states.states, file.action_space.actions
             )));
         }
-        let sum = checksum(&file.values);
+        if let Some(visits) = &file.visits {
+            if visits.len() != states.states
+                || visits
+                    .iter()
+                    .any(|row| row.len() != file.action_space.actions)
+            {
+                return Err(malformed(format!(
+                    "visits are not {} rows of {} counts",
+                    states.states, file.action_space.actions
+                )));
+            }
+        }
+        if let Some(effects) = &file.effects {
+            if effects.sums.len() != states.phases
+                || effects
+                    .sums
+                    .iter()
+                    .any(|stage| stage.len() != file.action_space.actions)
+            {
+                return Err(malformed(format!(
+                    "effects are not {} stages of {} actions",
+                    states.phases, file.action_space.actions
+                )));
+            }
+        }
+        let sum = checksum(&file.values, file.visits.as_deref(), file.effects.as_ref());
         if sum != file.checksum {
             return Err(malformed(format!(
                 "checksum {} does not match the values ({sum})",

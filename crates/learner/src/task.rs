@@ -96,6 +96,7 @@ impl Task {
         };
         run_placed(
             env.as_mut(),
+            &self.ideal_regions(),
             start,
             table,
             policy,
@@ -123,9 +124,11 @@ impl Task {
         record_zmp: bool,
     ) -> Result<EpisodeRecord, B::Error> {
         let start = start_of(seed, episode, self.start_count());
+        let regions = self.ideal_regions();
         let mut placed = |env: &mut dyn Environment<Error = B::Error>| {
             run_placed(
                 env,
+                &regions,
                 start,
                 table,
                 policy,
@@ -149,12 +152,15 @@ impl Task {
 
 /// Runs `policy` in `env`, set up at start posture `start` for episode
 /// `episode` of `seed`, with that episode's own random actions and
-/// `config`'s reward and step limit.
+/// `config`'s reward and step limit. A learning episode first values the
+/// table's fresh entries by its action model, if it has one
+/// ([`crate::model`]); `regions` are the stages' ideal regions.
 ///
 /// # Errors
 /// As [`run_episode`].
 fn run_placed<E: Environment + ?Sized>(
     env: &mut E,
+    regions: &[crate::IdealRegion],
     start: usize,
     table: &mut QTable,
     policy: Policy,
@@ -162,6 +168,16 @@ fn run_placed<E: Environment + ?Sized>(
     (seed, episode): (u64, usize),
     record_zmp: bool,
 ) -> Result<EpisodeRecord, E::Error> {
+    if let (Policy::Learn { .. }, Some(effects)) = (policy, table.effects.clone()) {
+        crate::model::value_fresh_entries(
+            table,
+            &effects,
+            regions,
+            &config.reward_fn(),
+            config.gamma,
+            config.initial_q,
+        );
+    }
     let mut rng = episode_rng(seed, episode, Stream::Actions);
     let mut record = run_episode(
         env,

@@ -49,7 +49,12 @@ fn each_start_puts_the_zmp_off_centre_in_its_own_direction_and_holds() {
 fn from_no_start_does_one_action_of_balances_grain_reach_the_centre() {
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
     let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("loads");
-    let balance = TrainConfig::defaults_for(Scenario::Balance, RewardKind::Continuous).grain;
+    let balance = TrainConfig::defaults_for(
+        Scenario::Balance,
+        RewardKind::Continuous,
+        learner::config::Learner::Default,
+    )
+    .grain;
     // The starts each of the 24 actions, applied once, brings into the
     // centre region.
     let reached_in_one = |grain: Grain| -> Vec<usize> {
@@ -204,7 +209,12 @@ fn one_action_from_a_centred_stance_is_fatal_only_in_a_coarse_action_set() {
         );
         fatal_fraction(&trials).expect("actions other than the table's")
     };
-    let balance = TrainConfig::defaults_for(Scenario::Balance, RewardKind::Continuous).grain;
+    let balance = TrainConfig::defaults_for(
+        Scenario::Balance,
+        RewardKind::Continuous,
+        learner::config::Learner::Default,
+    )
+    .grain;
     assert_eq!(fatal(balance), 0.0);
     let coarse = Grain {
         level_scale: [2.0, 3.0, 4.0],
@@ -219,7 +229,11 @@ fn figure_6s_actions_decide_the_next_label_and_balances_finer_ones_do_not() {
     use learner::probe::outcome_determinism;
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
     let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("loads");
-    let balance = TrainConfig::defaults_for(Scenario::Balance, RewardKind::Continuous);
+    let balance = TrainConfig::defaults_for(
+        Scenario::Balance,
+        RewardKind::Continuous,
+        learner::config::Learner::Default,
+    );
     // The centring table from each start once, at eq. (5)'s epsilon of
     // episode 2200: how often a (label, action) leads to its commonest label.
     let modal_share = |grain: Grain| -> f64 {

@@ -210,7 +210,7 @@ fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
         table.values[[start, east]] = 1.0;
         let policy = Policy::Learn {
             epsilon: 0.0,
-            alpha: 1.0,
+            step: learner::StepSize::Constant { alpha: 1.0 },
             gamma: 0.9,
             chain_stages,
         };
