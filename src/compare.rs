@@ -227,7 +227,6 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
     if args.probe_decisions == 0 || args.walks == 0 {
         bail!("--probe-decisions and --walks: expected at least 1");
     }
-    std::fs::create_dir_all(&args.out).with_context(|| args.out.display().to_string())?;
     let contenders = args.contenders()?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))

@@ -593,20 +593,29 @@ fn learning_on_the_robot<'a>(
     args
 }
 
+/// The coarse walk the east-west table walks (Figure 6's actions, 0.3 s
+/// decisions, the lean of [`robot::gait::Gait::default`]), not the
+/// default design, whose actions are a third to a half of those.
+fn coarse_walk() -> learner::config::TrainConfig {
+    use learner::config::{Grain, Learner, RewardKind, Scenario, TrainConfig};
+    TrainConfig {
+        gait: robot::gait::Gait::default(),
+        grain: Grain::default(),
+        robot: robot::RobotConfig::default(),
+        chain_phases: true,
+        ..TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Paper)
+    }
+}
+
 /// The fixed policy "E3 on the right foot, W3 on the left" as a walking
 /// table file: it walks the plain with no learning at all, and with
 /// margin enough to walk the same through the emulator's quantised servo
 /// positions and sensor counts (E2/W2 walks a cycle less in 24 actions
 /// there).
 fn east_west_table(dir: &Path) -> PathBuf {
-    use learner::config::{RewardKind, Scenario, TrainConfig};
     use robot::actions::{self, Direction};
     use robot::gait::Phase;
-    let config = TrainConfig::defaults_for(
-        Scenario::Walk,
-        RewardKind::Continuous,
-        learner::config::Learner::Default,
-    );
+    let config = coarse_walk();
     let encoder = learner::StateEncoder {
         phases: Phase::LEARNED.len(),
     };
@@ -719,7 +728,12 @@ fn walk_training_stops(stop: impl FnOnce(&EmulatorHandle, u32), what: &[&str]) {
     let table = east_west_table(&dir);
     let (calibration, calibration_file) = calibration_at_full_speed(&dir);
     let greedy = dir.join("greedy.toml");
-    std::fs::write(&greedy, "exploration = \"constant\"\nepsilon = 0.0\n").unwrap();
+    let greedy_walk = learner::config::TrainConfig {
+        exploration: learner::config::ExplorationKind::Constant,
+        epsilon: 0.0,
+        ..coarse_walk()
+    };
+    std::fs::write(&greedy, toml::to_string(&greedy_walk).unwrap()).unwrap();
     let run = dir.join("run");
     let emu = walking_emulator(calibration);
     let mut args = learning_on_the_robot(&run, &table, &greedy, "20", "8");

@@ -312,53 +312,78 @@ fn a_learned_table_beats_the_random_policy() {
 }
 
 #[test]
-fn a_learned_walk_beats_the_random_policy() {
+fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
     let dir = scratch("learned-walk");
-    let out = dir.join("run");
-    // Exploration all but gone by episode 250, a gentler learning rate and
-    // untried actions valued below those seen to walk: at the paper's
-    // T = 500 and alpha 0.9 the gait takes thousands of episodes (see the
-    // README's walking section).
-    succeeds(&[
-        "train",
-        "--scenario",
-        "walk",
-        "--out",
-        out.to_str().unwrap(),
-        "--alpha",
-        "0.3",
-        "--temperature",
-        "40",
-        "--initial-q",
-        "-2",
-        "--episodes",
-        "300",
-        "--max-steps",
-        "40",
-        "--seeds",
-        "2",
-    ]);
+    let (out, paper) = (dir.join("run"), dir.join("paper"));
+    // 300 episodes of the default walk on seed 0: the default learner is
+    // stable by then (3 falls in its last 100, measured), the paper's
+    // still explores at eq. (5)'s epsilon of 0.4 to 0.5.
+    let flags = |dir: &Path, learner: &str| -> Vec<String> {
+        [
+            "train",
+            "--scenario",
+            "walk",
+            "--learner",
+            learner,
+            "--episodes",
+            "300",
+            "--seeds",
+            "1",
+            "--threads",
+            "1",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([dir.to_str().unwrap().to_string()])
+        .collect()
+    };
+    let paper_flags = flags(&paper, "paper");
+    let paper_run = biped(&paper_flags.iter().map(String::as_str).collect::<Vec<_>>())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let default_flags = flags(&out, "default");
+    succeeds(&default_flags.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(paper_run.wait_with_output().unwrap().status.success());
     let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).expect("JSON");
+    let theirs: Value = serde_json::from_str(&read(&paper.join("summary.json"))).expect("JSON");
+    assert_eq!(summary["learner"], "default");
+    assert_eq!(theirs["learner"], "paper");
     // The same seeds' episodes under the random policy.
     let (learned, random) = (&summary["mean"], &summary["random_policy"]);
     let of = |m: &Value, key: &str| m[key].as_f64().unwrap();
     assert!(
-        of(learned, "falls_last_100") < 0.6 * of(random, "falls_last_100"),
-        "learned {learned} vs random {random}"
+        of(learned, "falls_last_100") <= 10.0
+            && of(&theirs["mean"], "falls_last_100") >= 30.0
+            && of(learned, "falls_last_100") < 0.2 * of(random, "falls_last_100"),
+        "default {learned}, paper {}, random {random}",
+        theirs["mean"]
     );
+    // The random policy moves about 5 cm before it falls; the default's
+    // walks 0.45 m an episode (measured).
     assert!(
         of(learned, "distance_last_100_m") > 0.3
-            && of(learned, "distance_last_100_m") > 10.0 * of(random, "distance_last_100_m"),
+            && of(learned, "distance_last_100_m") > 4.0 * of(random, "distance_last_100_m"),
         "learned {learned} vs random {random}"
     );
-
     // Its episodes go through the gait, not stand in one phase.
-    let walking = summary["per_seed"].as_array().unwrap().iter();
-    assert!(
-        walking.filter(|s| s["walks_last_100"] == true).count() >= 1,
-        "{}",
-        summary["per_seed"]
-    );
+    assert_eq!(summary["per_seed"][0]["walks_last_100"], true, "{summary}");
+    // The paper's preset is the paper's learner, exactly.
+    let config = read(&paper.join("config.toml"));
+    for line in [
+        "learner = \"paper\"",
+        "alpha = 0.9\n",
+        "gamma = 0.9\n",
+        "step_size = \"constant\"",
+        "exploration = \"logistic\"",
+        "temperature = 500.0",
+        "epsilon_min = 0.0",
+        "model_prior = false",
+    ] {
+        assert!(config.contains(line), "{line} not in {config}");
+    }
 
     // The learned table with every action random instead: it walks as
     // many episodes as asked (a greedy walk is one) and falls like the
@@ -474,7 +499,8 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
         "{open}"
     );
     let config = read(&plain.join("config.toml"));
-    assert!(config.contains("temperature = 500.0"), "{config}");
+    assert!(config.contains("learner = \"default\""), "{config}");
+    assert!(config.contains("step_size = \"visits\""), "{config}");
     assert!(config.contains("[gait]"), "{config}");
 
     let q = plain.join("qtables").join("seed-0000.json");
@@ -829,4 +855,116 @@ fn the_grain_of_a_table_goes_with_it_and_another_is_refused() {
         &["grain.level_scale", "[0.3, 0.5, 0.7]"],
     );
     assert!(!out.exists(), "a refused run left files");
+}
+
+#[test]
+fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
+    let dir = scratch("compare");
+    let averaged = dir.join("averaged.toml");
+    std::fs::write(
+        &averaged,
+        "step_size = \"visits\"\nmodel_prior = true\nepisodes = 400\n",
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let learners = format!("paper,default,{}", averaged.display());
+    let report = json(&[
+        "compare",
+        "--out",
+        out.to_str().unwrap(),
+        "--learners",
+        &learners,
+        "--seeds",
+        "1",
+        "--episodes-scale",
+        "0.005",
+        "--probe-decisions",
+        "2",
+        "--walks",
+        "2",
+        "--json",
+    ]);
+    let rows = report["learners"].as_array().unwrap();
+    let row = |label: &str| rows.iter().find(|r| r["label"] == label).unwrap().clone();
+    // Each learner at its own episode count, scaled: 3000, 600, 400.
+    for (label, learner, episodes) in [
+        ("paper", "paper", 15),
+        ("default", "default", 3),
+        ("averaged", "custom", 2),
+    ] {
+        let r = row(label);
+        assert_eq!(
+            (r["learner"].as_str(), r["episodes"].as_u64()),
+            (Some(learner), Some(episodes)),
+            "{r}"
+        );
+        let tested = &r["per_seed"][0];
+        // Every other action at each of 2 decisions (or fewer, if the walk fell).
+        assert!(tested["probe_trials"].as_u64().unwrap() <= 46, "{tested}");
+        assert_eq!(tested["walks"], 2, "{tested}");
+        assert!(
+            r["physics_steps_per_decision"].as_f64().unwrap() > 10.0,
+            "{r}"
+        );
+    }
+    assert!(out.join("learning_curves.png").exists());
+    assert!(read(&out.join("compare.md")).contains("| averaged (custom) | 2 |"));
+    // The file's learning parameters are in its run's configuration.
+    assert!(read(&out.join("averaged").join("config.toml")).contains("model_prior = true"));
+    // Started again it reuses every run and test (bar the timings).
+    let without_timings = |mut rows: Value| {
+        for row in rows.as_array_mut().unwrap() {
+            row.as_object_mut().unwrap().remove("seed_seconds");
+        }
+        rows
+    };
+    assert_eq!(
+        without_timings(
+            json(&[
+                "compare",
+                "--out",
+                out.to_str().unwrap(),
+                "--learners",
+                &learners,
+                "--seeds",
+                "1",
+                "--episodes-scale",
+                "0.005",
+                "--probe-decisions",
+                "2",
+                "--walks",
+                "2",
+                "--json",
+            ])["learners"]
+                .clone()
+        ),
+        without_timings(report["learners"].clone())
+    );
+
+    let gait = dir.join("gait.toml");
+    std::fs::write(&gait, "[gait]\nlean_rad = 0.1\n").unwrap();
+    let tuned = dir.join("tuned.toml");
+    std::fs::write(&tuned, "initial_q = -6.0\n").unwrap();
+    let refused = dir.join("refused");
+    for (learners, design, needle) in [
+        ("gradient", None, "gradient"),
+        (gait.to_str().unwrap(), None, "gait"),
+        ("paper", Some(&tuned), "initial_q"),
+    ] {
+        let mut args = vec![
+            "compare",
+            "--out",
+            refused.to_str().unwrap(),
+            "--learners",
+            learners,
+        ];
+        if let Some(design) = design {
+            args.extend(["--design", design.to_str().unwrap()]);
+        }
+        fails_naming(biped(&args), needle);
+    }
+    assert!(
+        !refused.join("paper").exists(),
+        "a refused comparison trained"
+    );
 }

@@ -264,8 +264,11 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
 
 /// Runs `biped train` with `argv` (its arguments after `train`) in this
 /// process.
+/// Its report of where the results are goes to stderr, so that the
+/// caller's own stdout (`--json`, say) stays its own.
 pub(crate) fn train_argv(argv: Vec<String>) -> Result<()> {
-    train(&parse_train(argv)?)
+    eprint!("{}", run_training(&parse_train(argv)?)?);
+    Ok(())
 }
 
 /// Creates the run directory `biped train ARGV` would learn in (or checks
@@ -297,6 +300,12 @@ pub(crate) fn prepare_run(dir: &std::path::Path, config: &TrainConfig) -> Result
 
 /// `biped train`.
 pub fn train(args: &TrainArgs) -> Result<()> {
+    print!("{}", run_training(args)?);
+    Ok(())
+}
+
+/// Learns as `biped train` does; what was written where, as text.
+fn run_training(args: &TrainArgs) -> Result<String> {
     let config = args.resolve()?;
     if config.scenario == Scenario::Walk && config.terrain != "plain" && config.gait.shift_m == 0.0
     {
@@ -308,7 +317,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     let dir = RunDir(args.out.clone());
     dir.prepare(&config, args.resume)?;
     if args.backend == BackendArg::Hardware {
-        return train_on_hardware(args, &config, &dir);
+        return train_on_hardware(args, &config, &dir).map(|()| String::new());
     }
     let threads = match args.threads {
         Some(0) => bail!("--threads 0: expected at least one thread"),
@@ -349,12 +358,11 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     let actions: usize = results.iter().map(|(_, a)| a).sum();
     let runs: Vec<Checkpoint> = results.into_iter().map(|(c, _)| c).collect();
     if let Some(seed) = args.only_seed {
-        println!(
-            "trained seed {seed} x {} episodes in {elapsed:.0} s; its table: {}",
+        return Ok(format!(
+            "trained seed {seed} x {} episodes in {elapsed:.0} s; its table: {}\n",
             config.episodes,
             dir.qtable(seed).display()
-        );
-        return Ok(());
+        ));
     }
     write_outputs(
         &dir,
@@ -363,19 +371,19 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         elapsed,
         actions as f64 / elapsed.max(1e-9),
     )?;
-    println!(
-        "trained {} seeds x {} episodes in {:.0} s ({:.0} actions/s); results in {}",
+    let mut report = format!(
+        "trained {} seeds x {} episodes in {:.0} s ({:.0} actions/s); results in {}\n",
         config.seeds,
         config.episodes,
         elapsed,
         actions as f64 / elapsed.max(1e-9),
         dir.0.display()
     );
-    println!("  summary: {}", dir.file("summary.json").display());
+    report += &format!("  summary: {}\n", dir.file("summary.json").display());
     for figure in figures(config.scenario) {
-        println!("  figure:  {}", dir.file(figure).display());
+        report += &format!("  figure:  {}\n", dir.file(figure).display());
     }
-    Ok(())
+    Ok(report)
 }
 
 /// The PNG files `biped train` writes for a scenario.

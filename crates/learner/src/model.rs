@@ -145,14 +145,20 @@ mod tests {
         let reward = Reward::Continuous { psi: 0.35 };
         let region = IdealRegion::centred(2);
         value_fresh_entries(&mut table, &effects, &[region], &reward, 0.9, -2.0);
-        // Label row 2 (25 mm toward the heel): toward the toe is best.
-        let heel = (2 * GRID + 5) as usize;
-        assert_eq!(table.greedy(heel), 0);
+        // Label row 2 (25 mm toward the heel): toward the toe is better.
+        let heel = 2 * GRID + 5;
+        assert!(table.values[[heel, 0]] > table.values[[heel, 1]]);
         // Row 8, toward the toe: toward the heel.
-        let toe = (8 * GRID + 5) as usize;
-        assert_eq!(table.greedy(toe), 1);
-        // 35 mm toward the toe less 10: 2.5 cm from the centre.
-        assert!((table.values[[toe, 1]] - (-0.35 * 2.5 - 1.8)).abs() < 1e-9);
+        let toe = 8 * GRID + 5;
+        assert!(table.values[[toe, 1]] > table.values[[toe, 0]]);
+        // Row 6 (5 mm toward the toe): the shift toward the heel lands in
+        // the region, worth gamma times the fresh value only, more than
+        // the unseen action's fresh value: the model's choice.
+        assert_eq!(table.greedy(6 * GRID + 5), 1);
+        // 35 mm toward the toe less 10, 3 mm to the right: eq. (4) there,
+        // plus gamma times the fresh -2.
+        let distance_cm = 2.5f64.hypot(0.3);
+        assert!((table.values[[toe, 1]] - (-0.35 * distance_cm - 1.8)).abs() < 1e-9);
         assert_eq!(table.values[[toe, 2]], -2.0);
         assert_eq!(table.values[[0, 0]], -7.0);
         // The fallen state is no stage's.

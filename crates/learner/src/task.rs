@@ -71,6 +71,21 @@ impl Task {
         }
     }
 
+    /// Before a learning episode: values the table's fresh entries by its
+    /// action model, if it has one ([`crate::model`]).
+    fn value_fresh_entries(&self, table: &mut QTable, policy: Policy, config: &TrainConfig) {
+        if let (Policy::Learn { .. }, Some(effects)) = (policy, table.effects.clone()) {
+            crate::model::value_fresh_entries(
+                table,
+                &effects,
+                &self.ideal_regions(),
+                &config.reward_fn(),
+                config.gamma,
+                config.initial_q,
+            );
+        }
+    }
+
     /// Runs episode `episode` of `seed` with `policy` from its start (the
     /// same for every policy), with `config`'s reward and step limit.
     /// `open_loop` runs the walking gait without balance actions (no
@@ -94,9 +109,9 @@ impl Task {
             Task::Balance(balance) => Box::new(balance.episode(start)),
             Task::Walk(walk) => Box::new(walk.episode(open_loop)),
         };
+        self.value_fresh_entries(table, policy, config);
         run_placed(
             env.as_mut(),
-            &self.ideal_regions(),
             start,
             table,
             policy,
@@ -124,11 +139,10 @@ impl Task {
         record_zmp: bool,
     ) -> Result<EpisodeRecord, B::Error> {
         let start = start_of(seed, episode, self.start_count());
-        let regions = self.ideal_regions();
+        self.value_fresh_entries(table, policy, config);
         let mut placed = |env: &mut dyn Environment<Error = B::Error>| {
             run_placed(
                 env,
-                &regions,
                 start,
                 table,
                 policy,
@@ -152,15 +166,12 @@ impl Task {
 
 /// Runs `policy` in `env`, set up at start posture `start` for episode
 /// `episode` of `seed`, with that episode's own random actions and
-/// `config`'s reward and step limit. A learning episode first values the
-/// table's fresh entries by its action model, if it has one
-/// ([`crate::model`]); `regions` are the stages' ideal regions.
+/// `config`'s reward and step limit.
 ///
 /// # Errors
 /// As [`run_episode`].
 fn run_placed<E: Environment + ?Sized>(
     env: &mut E,
-    regions: &[crate::IdealRegion],
     start: usize,
     table: &mut QTable,
     policy: Policy,
@@ -168,16 +179,6 @@ fn run_placed<E: Environment + ?Sized>(
     (seed, episode): (u64, usize),
     record_zmp: bool,
 ) -> Result<EpisodeRecord, E::Error> {
-    if let (Policy::Learn { .. }, Some(effects)) = (policy, table.effects.clone()) {
-        crate::model::value_fresh_entries(
-            table,
-            &effects,
-            regions,
-            &config.reward_fn(),
-            config.gamma,
-            config.initial_q,
-        );
-    }
     let mut rng = episode_rng(seed, episode, Stream::Actions);
     let mut record = run_episode(
         env,
