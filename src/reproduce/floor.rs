@@ -144,7 +144,7 @@ pub(super) fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloo
         .collect();
     plots::exploration_floor(
         &args.out.join("exploration-floor.png"),
-        &format!("Qp (fast exploration) on the plain, epsilon-greedy: {episodes} walks per rate"),
+        &format!("Qp (default learner) on the plain, epsilon-greedy: {episodes} walks per rate"),
         &points,
     )?;
     let reading = floor
@@ -157,13 +157,13 @@ pub(super) fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloo
         number: "- (exploration floor)",
         file: "exploration-floor.png".into(),
         reading: format!(
-            "the fast Qp walked on the plain with random actions mixed in falls in {reading}; the comparison's row says whether that table walks greedily at all"
+            "the default learner's Qp walked on the plain with random actions mixed in falls in {reading}; the comparison's row says whether that table walks greedily at all"
         ),
     };
     Ok((floor, figure))
 }
 
-/// `probe.json`: the single-action tolerance test of the fast Qp.
+/// `probe.json`: the single-action tolerance test of the default learner's Qp.
 #[derive(Serialize, Deserialize)]
 pub(super) struct Tolerance {
     /// The table probed.
@@ -182,7 +182,7 @@ struct ProbeCli {
     args: crate::probe::ProbeArgs,
 }
 
-/// The single-action tolerance of the fast Qp on the plain (`biped probe`
+/// The single-action tolerance of the default learner's Qp on the plain (`biped probe`
 /// over the first decisions of its greedy walk, scaled like the episodes):
 /// a table a run explores with must survive the random actions it takes.
 /// Kept in `probe.json` with its figure `probe.png`, and reused.
@@ -220,7 +220,7 @@ pub(super) fn tolerance(args: &ReproduceArgs) -> Result<(Tolerance, Figure)> {
         number: "- (single-action tolerance)",
         file: "probe.png".into(),
         reading: format!(
-            "of {} single actions in place of the fast Qp's own, over the first {} decisions of its walk on the plain, {:.1}% led to a fall within 20 greedy decisions",
+            "of {} single actions in place of the default learner's Qp's own, over the first {} decisions of its walk on the plain, {:.1}% led to a fall within 20 greedy decisions",
             tolerance.trials, tolerance.decisions, tolerance.fatal_percent
         ),
     };

@@ -26,32 +26,32 @@ pub(super) fn training_figures(runs: &Runs) -> Vec<Figure> {
         ("23 (greedy)", "seesaw-continuous", "greedy_checks.png"),
         ("25, 26 (greedy)", "seesaw-from-qp", "greedy_checks.png"),
         (
-            "20, 21 (fast exploration)",
+            "20, 21 (default learner)",
             "plain-continuous-fast",
             "learning_curve.png",
         ),
         (
-            "20, 21 (fast exploration, greedy)",
+            "20, 21 (default learner, greedy)",
             "plain-continuous-fast",
             "greedy_checks.png",
         ),
         (
-            "23 (fast exploration)",
+            "23 (default learner)",
             "seesaw-continuous-fast",
             "learning_curve.png",
         ),
         (
-            "23 (fast exploration, greedy)",
+            "23 (default learner, greedy)",
             "seesaw-continuous-fast",
             "greedy_checks.png",
         ),
         (
-            "25, 26 (fast exploration)",
+            "25, 26 (default learner)",
             "seesaw-from-qp-fast",
             "learning_curve.png",
         ),
         (
-            "25, 26 (fast exploration, greedy)",
+            "25, 26 (default learner, greedy)",
             "seesaw-from-qp-fast",
             "greedy_checks.png",
         ),
@@ -133,7 +133,7 @@ pub(super) fn headline(rows: &[Row]) -> String {
     let (m, j) = count(&|r| !r.needs_learning);
     let (f, g) = count(&|r| r.needs_learning && !r.paper_parameters);
     format!(
-        "{k} of {n} claims reproduced with the paper's parameters; {m} of {j} controls hold; {f} of {g} claims reproduced with the fast schedule (not the paper's parameters)"
+        "{k} of {n} claims reproduced with the paper's parameters; {m} of {j} controls hold; {f} of {g} claims reproduced with the default learner (not the paper's)"
     )
 }
 
@@ -235,55 +235,55 @@ pub(super) fn comparison(
             true,
         ),
         claim(
-            "Plain, fast schedule: stable walking",
+            "Plain, default learner: stable walking",
             "about 2200 episodes",
             verdicts::stable_walking(&runs["plain-continuous-fast"], 2200.0, scale),
             false,
         ),
         claim(
-            "A stable table under the paper's exploration (this project's check of the stable rows; the fast Qp)",
+            "A stable table under the paper's exploration (this project's check of the stable rows; the default learner's Qp)",
             "at most 2% falls while exploring, from episode 2200 (continuous) and 2600 (discrete)",
             verdicts::exploration_floor(&walk("qp-fast-plain")?, &floor.walks, &[LATE_RATE, DISCRETE_RATE]),
             false,
         ),
         claim(
-            "A stable table tolerates single random actions (this project's check; the fast Qp, `biped probe`)",
+            "A stable table tolerates single random actions (this project's check; the default learner's Qp, `biped probe`)",
             "-",
             verdicts::single_action_tolerance(&walk("qp-fast-plain")?, probe.fatal_percent, probe.trials),
             false,
         ),
         claim(
-            "Walking speed, fast schedule",
+            "Walking speed, default learner",
             "approaching 0.9 m/min",
             verdicts::walking_speed(&runs["plain-continuous-fast"]),
             false,
         ),
         claim(
-            "The seesaw tilts under the walking robot, fast schedule",
+            "The seesaw tilts under the walking robot, default learner",
             "about 2.5 degrees",
             verdicts::seesaw_tilt(&walk("qs-fast-seesaw")?),
             false,
         ),
         claim(
-            "Seesaw from scratch, fast schedule: stable walking",
+            "Seesaw from scratch, default learner: stable walking",
             "about 2800 episodes",
             verdicts::stable_walking(&runs["seesaw-continuous-fast"], 2800.0, scale),
             false,
         ),
         claim(
-            "Qp walks the plain and falls on the seesaw, fast schedule",
+            "Qp walks the plain and falls on the seesaw, default learner",
             "1 m in about 300 steps on the plain; falls after about 30 on the seesaw",
             verdicts::qp_transfer(&walk("qp-fast-plain")?, &walk("qp-fast-seesaw")?),
             false,
         ),
         claim(
-            "The seesaw from Qp is stable earlier than from scratch, fast schedule",
+            "The seesaw from Qp is stable earlier than from scratch, default learner",
             "faster from Qp",
             verdicts::earlier(&runs["seesaw-from-qp-fast"], &runs["seesaw-continuous-fast"]),
             false,
         ),
         claim(
-            "Qp' still walks the plain, fast schedule",
+            "Qp' still walks the plain, default learner",
             "nothing forgotten",
             verdicts::qp_prime_walks(&walk("qp-prime-fast-plain")?),
             false,
@@ -353,7 +353,7 @@ pub(super) fn report_text(
     let sections = [
         ("Claims, with the paper's parameters", true, true),
         (
-            "Claims, with the fast schedule (not the paper's: exploration all but gone by episode 300 with T = 40, alpha 0.3, tables starting at -2)",
+            "Claims, with the default learner (not the paper's: see `biped train --learner default`, crates/learner/presets/default.toml)",
             true,
             false,
         ),
