@@ -503,6 +503,19 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
     assert!(config.contains("step_size = \"visits\""), "{config}");
     assert!(config.contains("[gait]"), "{config}");
 
+    // Resumed with another learner, the run refuses it by name.
+    fails_naming(
+        biped(
+            &[
+                &["train", "--out", plain.to_str().unwrap(), "--resume"][..],
+                &["--config", every.to_str().unwrap(), "--learner", "paper"][..],
+                &short[..],
+            ]
+            .concat(),
+        ),
+        &["learner: \"default\" then, \"paper\" now"],
+    );
+
     let q = plain.join("qtables").join("seed-0000.json");
     let eval: Value = serde_json::from_slice(
         &succeeds(&[

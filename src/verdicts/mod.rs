@@ -212,9 +212,14 @@ pub fn stable_walking(run: &RunSummary, paper_episodes: f64, scale: f64) -> Verd
         (Some(from), Some(n)) => format!("; greedy policy walks from {from:.0} ({n} of {seeds})"),
         _ => "; no seed's greedy policy walks every later check".into(),
     };
+    // Shown beside ours, never in its place.
+    let papers = match run.mean.paper_stable_from {
+        Some(from) => format!("; the paper's measure (Figure 21: the 100-episode mean of the actions survived, over the seeds, at least 99) from episode {from}"),
+        None => "; the paper's measure (Figure 21: the 100-episode mean of the actions survived, over the seeds, at least 99): never".into(),
+    };
     Verdict::new(
         seeds > 0 && stable.len() == seeds && mean <= limit,
-        format!("{exploring}{standing}{greedy}"),
+        format!("{exploring}{standing}{greedy}{papers}"),
         format!(
             "reproduced when every seed walks stably (at most 2 falls in every later 100 episodes, exploration included, and its last 100 walk on, not in place) on average by episode {limit:.0}"
         ),
