@@ -95,7 +95,13 @@ fn seeds_learned_apart_then_summarised_equal_one_run_of_them_all() {
 fn a_run_killed_and_resumed_equals_an_uninterrupted_one() {
     let dir = scratch("resume");
     let config = dir.join("often.toml");
-    std::fs::write(&config, "checkpoint_every = 2\n").unwrap();
+    // With the visit counts and the action model, which a resumed run
+    // must read back as they were.
+    std::fs::write(
+        &config,
+        "checkpoint_every = 2\nstep_size = \"visits\"\nmodel_prior = true\n",
+    )
+    .unwrap();
     let (whole, killed) = (dir.join("whole"), dir.join("killed"));
     let flags = |out: &Path| {
         let mut args: Vec<String> = [
@@ -151,8 +157,10 @@ fn a_run_killed_and_resumed_equals_an_uninterrupted_one() {
     resumed.push("--resume");
     succeeds(&resumed);
     for seed in ["seed-0000.json", "seed-0001.json"] {
+        let table = read(&whole.join("qtables").join(seed));
+        assert!(table.contains("\"visits\"") && table.contains("\"effects\""));
         assert_eq!(
-            read(&whole.join("qtables").join(seed)),
+            table,
             read(&killed.join("qtables").join(seed)),
             "{seed}: resumed table differs"
         );
@@ -175,6 +183,9 @@ fn bad_parameters_are_refused_by_name() {
     let out = out.to_str().unwrap();
     for (flag, value, named) in [
         ("--alpha", "1.5", "alpha"),
+        ("--learner", "gradient", "learner"),
+        ("--step-size", "adam", "step size"),
+        ("--epsilon-min", "2", "epsilon_min"),
         ("--alpha", "0", "alpha"),
         ("--gamma", "1", "gamma"),
         ("--episodes", "0", "episodes"),
