@@ -892,7 +892,7 @@ fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
     .unwrap();
     let out = dir.join("run");
     let learners = format!("paper,default,{}", averaged.display());
-    let report = json(&[
+    let args = [
         "compare",
         "--out",
         out.to_str().unwrap(),
@@ -907,7 +907,8 @@ fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
         "--walks",
         "2",
         "--json",
-    ]);
+    ];
+    let report = json(&args);
     let rows = report["learners"].as_array().unwrap();
     let row = |label: &str| rows.iter().find(|r| r["label"] == label).unwrap().clone();
     // Each learner at its own episode count, scaled: 3000, 600, 400.
@@ -943,25 +944,7 @@ fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
         rows
     };
     assert_eq!(
-        without_timings(
-            json(&[
-                "compare",
-                "--out",
-                out.to_str().unwrap(),
-                "--learners",
-                &learners,
-                "--seeds",
-                "1",
-                "--episodes-scale",
-                "0.005",
-                "--probe-decisions",
-                "2",
-                "--walks",
-                "2",
-                "--json",
-            ])["learners"]
-                .clone()
-        ),
+        without_timings(json(&args)["learners"].clone()),
         without_timings(report["learners"].clone())
     );
 

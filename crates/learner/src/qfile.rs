@@ -131,6 +131,11 @@ pub enum QFileError {
     },
 }
 
+/// Whether `rows` holds `n` rows of `m` items each.
+fn is_grid<T>(rows: &[Vec<T>], n: usize, m: usize) -> bool {
+    rows.len() == n && rows.iter().all(|row| row.len() == m)
+}
+
 /// FNV-1a over the values' little-endian bytes, row by row, then the
 /// visit counts' and the action effects' (when the file has them).
 pub fn checksum(
@@ -261,41 +266,32 @@ impl QFile {
                 file.config.grain.level_scale
             )));
         }
-        if file.values.len() != states.states
-            || file
-                .values
-                .iter()
-                .any(|row| row.len() != file.action_space.actions)
-        {
-            return Err(malformed(format!(
-                "values are not {} rows of {} numbers",
-                states.states, file.action_space.actions
-            )));
-        }
+        let actions = file.action_space.actions;
+        let shaped = |rows: usize, what: &str, of: &str, ok: bool| {
+            ok.then_some(())
+                .ok_or_else(|| malformed(format!("{what} are not {rows} rows of {actions} {of}")))
+        };
+        shaped(
+            states.states,
+            "values",
+            "numbers",
+            is_grid(&file.values, states.states, actions),
+        )?;
         if let Some(visits) = &file.visits {
-            if visits.len() != states.states
-                || visits
-                    .iter()
-                    .any(|row| row.len() != file.action_space.actions)
-            {
-                return Err(malformed(format!(
-                    "visits are not {} rows of {} counts",
-                    states.states, file.action_space.actions
-                )));
-            }
+            shaped(
+                states.states,
+                "visits",
+                "counts",
+                is_grid(visits, states.states, actions),
+            )?;
         }
         if let Some(effects) = &file.effects {
-            if effects.sums.len() != states.phases
-                || effects
-                    .sums
-                    .iter()
-                    .any(|stage| stage.len() != file.action_space.actions)
-            {
-                return Err(malformed(format!(
-                    "effects are not {} stages of {} actions",
-                    states.phases, file.action_space.actions
-                )));
-            }
+            shaped(
+                states.phases,
+                "effects",
+                "shifts",
+                is_grid(&effects.sums, states.phases, actions),
+            )?;
         }
         let sum = checksum(&file.values, file.visits.as_deref(), file.effects.as_ref());
         if sum != file.checksum {
