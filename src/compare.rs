@@ -258,7 +258,7 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
         })?;
         let records = seed_records(&dir, &seeds)?;
         rows.push(row(&contender.label, &dir, &summary, tests, &records)?);
-        curves.push((contender.label.clone(), records));
+        curves.push((contender.label.clone(), summary.max_steps, records));
     }
     let figure = args.out.join("learning_curves.png");
     learning_curves(&figure, &curves, args)?;
@@ -453,15 +453,20 @@ const SMOOTHING: usize = 50;
 /// median and quartiles over each learner's seeds.
 fn learning_curves(
     path: &Path,
-    curves: &[(String, Vec<Vec<EpisodeRecord>>)],
+    curves: &[(String, usize, Vec<Vec<EpisodeRecord>>)],
     args: &CompareArgs,
 ) -> Result<()> {
     const COLOURS: [RGBColor; 6] = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
     let episodes = curves
         .iter()
-        .flat_map(|(_, seeds)| seeds.iter().map(|r| r.len()))
+        .flat_map(|(_, _, seeds)| seeds.iter().map(|r| r.len()))
         .max()
         .unwrap_or(1);
+    let top = curves
+        .iter()
+        .map(|(_, max_steps, _)| *max_steps)
+        .max()
+        .unwrap_or(100);
     png(path, |path| {
         register_font()?;
         let root = BitMapBackend::new(path, (1000, 520)).into_drawing_area();
@@ -479,28 +484,22 @@ fn learning_curves(
             .margin(12)
             .x_label_area_size(35)
             .y_label_area_size(50)
-            .build_cartesian_2d(0.0..episodes as f64, 0.0..105.0)?;
+            .build_cartesian_2d(0.0..episodes as f64, 0.0..1.05 * top as f64)?;
         chart
             .configure_mesh()
             .x_desc("episode")
             .y_desc("actions survived")
             .x_label_formatter(&|e| format!("{e:.0}"))
             .draw()?;
-        for ((label, seeds), colour) in curves.iter().zip(COLOURS.iter().cycle()) {
-            let max_steps = 100.0;
+        for ((label, max_steps, seeds), colour) in curves.iter().zip(COLOURS.iter().cycle()) {
             let smoothed: Vec<Vec<f64>> = seeds
                 .iter()
                 .map(|records| {
                     let survived: Vec<f64> = records
                         .iter()
-                        .map(|r| if r.fell { r.steps as f64 } else { max_steps })
+                        .map(|r| learner::walk::survived(r, *max_steps) as f64)
                         .collect();
-                    (0..survived.len())
-                        .map(|i| {
-                            let from = (i + 1).saturating_sub(SMOOTHING);
-                            survived[from..=i].iter().sum::<f64>() / (i + 1 - from) as f64
-                        })
-                        .collect()
+                    crate::plots::moving_mean(&survived, SMOOTHING)
                 })
                 .collect();
             let length = smoothed.iter().map(Vec::len).min().unwrap_or(0);

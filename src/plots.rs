@@ -246,6 +246,17 @@ pub const DISTANCE: (&str, Measure) = ("walking distance (m)", |r, _| {
     r.walk.map_or(0.0, |w| w.distance_m)
 });
 
+/// The mean of each value and the `window - 1` before it (fewer at the
+/// start): a learning curve's smoothing.
+pub(crate) fn moving_mean(values: &[f64], window: usize) -> Vec<f64> {
+    (0..values.len())
+        .map(|i| {
+            let from = (i + 1).saturating_sub(window);
+            values[from..=i].iter().sum::<f64>() / (i + 1 - from) as f64
+        })
+        .collect()
+}
+
 /// The learning curve: one panel per measure, each the mean over seeds of
 /// its moving average and the range over seeds, against the episode.
 pub fn learning_curve(
@@ -262,14 +273,7 @@ pub fn learning_curve(
         root.fill(&WHITE)?;
         let areas = root.split_evenly((measures.len(), 1));
         let episodes = runs.iter().map(|r| r.len()).min().unwrap_or(0);
-        let smooth = |values: Vec<f64>| -> Vec<f64> {
-            (0..values.len())
-                .map(|i| {
-                    let from = (i + 1).saturating_sub(SMOOTHING);
-                    values[from..=i].iter().sum::<f64>() / (i + 1 - from) as f64
-                })
-                .collect()
-        };
+        let smooth = |values: Vec<f64>| moving_mean(&values, SMOOTHING);
         for (i, (area, &(label, value))) in areas.iter().zip(measures).enumerate() {
             let curves: Vec<Vec<f64>> = runs
                 .iter()

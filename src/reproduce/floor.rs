@@ -220,7 +220,7 @@ pub(super) fn tolerance(args: &ReproduceArgs) -> Result<(Tolerance, Figure)> {
         number: "- (single-action tolerance)",
         file: "probe.png".into(),
         reading: format!(
-            "of {} single actions in place of the default learner's Qp's own, over the first {} decisions of its walk on the plain, {:.1}% led to a fall within 20 greedy decisions",
+            "of {} single actions in place of its own, on the default learner's Qp over the first {} decisions of its walk on the plain, {:.1}% led to a fall within 20 greedy decisions",
             tolerance.trials, tolerance.decisions, tolerance.fatal_percent
         ),
     };

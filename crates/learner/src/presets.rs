@@ -15,10 +15,10 @@ use std::str::FromStr;
 /// these differ from its named preset's is a `custom` learner.
 pub const LEARNER_KEYS: [&str; 11] = [
     "alpha",
-    "model_prior",
     "step_size",
     "alpha_power",
     "alpha_min",
+    "model_prior",
     "gamma",
     "exploration",
     "epsilon",

@@ -505,17 +505,24 @@ pub fn paper_stable_from(survived: &[f64], window: usize, least: f64) -> Option<
     }
 }
 
-/// Actions survived per episode, averaged over seeds' episodes (the
-/// paper's Figure 21 curve): an episode that ends without a fall, at the
-/// step limit or the finish line, survived all `max_steps`.
+/// The actions an episode survived, as the paper's Figure 21 counts them:
+/// one that ends without a fall, at the step limit or the finish line,
+/// survived all `max_steps`.
+pub fn survived(record: &crate::episode::EpisodeRecord, max_steps: usize) -> usize {
+    if record.fell {
+        record.steps
+    } else {
+        max_steps
+    }
+}
+
+/// [`survived`] per episode, averaged over the seeds (the paper's Figure
+/// 21 curve).
 pub fn survived_curve(seeds: &[&[crate::episode::EpisodeRecord]], max_steps: usize) -> Vec<f64> {
     let episodes = seeds.iter().map(|r| r.len()).min().unwrap_or(0);
     (0..episodes)
         .map(|e| {
-            let total: usize = seeds
-                .iter()
-                .map(|r| if r[e].fell { r[e].steps } else { max_steps })
-                .sum();
+            let total: usize = seeds.iter().map(|r| survived(&r[e], max_steps)).sum();
             total as f64 / seeds.len() as f64
         })
         .collect()
