@@ -136,6 +136,19 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
         .iter()
         .map(|b| json!({"group": b.label, "trials": b.trials, "fatal_percent": b.percent}))
         .collect();
+    // Whether a stray action fells the robot itself, or leaves it where
+    // the table's own decisions cannot recover.
+    let fatal: Vec<usize> = trials
+        .iter()
+        .filter(|t| !t.greedy)
+        .filter_map(|t| t.own_decisions_before_fall)
+        .collect();
+    let fell_at_once = fatal.iter().filter(|&&own| own == 0).count();
+    let median_own = {
+        let mut sorted = fatal.clone();
+        sorted.sort_unstable();
+        sorted.get(sorted.len() / 2).copied()
+    };
     let mut value = json!({
         "q": args.q,
         "scenario": config.scenario.to_string(),
@@ -146,6 +159,9 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
         "fatal_percent": overall,
         "greedy_fell": greedy_fell,
         "groups": groups,
+        "fatal_at_once": fell_at_once,
+        "fatal_after_own_decisions": fatal.len() - fell_at_once,
+        "median_own_decisions_before_fall": median_own,
         "per_trial": trials,
     });
     let mut text = format!(
@@ -156,6 +172,13 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
         text += &format!(
             "\n  {:<8} {:>5.1}% of {}",
             bar.label, bar.percent, bar.trials
+        );
+    }
+    if let Some(median) = median_own {
+        text += &format!(
+            "\n  of the {} falls, {fell_at_once} were the tried action's own outcome and {} came after the table's own decisions (median {median})",
+            fatal.len(),
+            fatal.len() - fell_at_once
         );
     }
     if let Some(o) = outcomes {

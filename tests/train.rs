@@ -186,6 +186,7 @@ fn bad_parameters_are_refused_by_name() {
         ("--learner", "gradient", "learner"),
         ("--step-size", "adam", "step size"),
         ("--epsilon-min", "2", "epsilon_min"),
+        ("--risk", "-0.1", "risk"),
         ("--alpha", "0", "alpha"),
         ("--gamma", "1", "gamma"),
         ("--episodes", "0", "episodes"),
@@ -391,6 +392,7 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
         "exploration = \"logistic\"",
         "temperature = 500.0",
         "epsilon_min = 0.0",
+        "risk = 0.0",
         "model_prior = false",
     ] {
         assert!(config.contains(line), "{line} not in {config}");
@@ -804,6 +806,22 @@ fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
     let fatal = probe["fatal_percent"].as_f64().unwrap();
     assert!((0.0..=100.0).contains(&fatal), "{probe}");
     assert_eq!(probe["groups"].as_array().map(Vec::len), Some(3));
+    // Every fatal trial fell at once or after at most --after of the
+    // table's own decisions; no trial that stood has a fall's count.
+    let trials = probe["per_trial"].as_array().unwrap();
+    let fatal = trials
+        .iter()
+        .filter(|t| t["fell"] == true && t["greedy"] == false);
+    let counted = probe["fatal_at_once"].as_u64().unwrap()
+        + probe["fatal_after_own_decisions"].as_u64().unwrap();
+    assert_eq!(counted, fatal.clone().count() as u64, "{probe}");
+    assert!(fatal
+        .clone()
+        .all(|t| t["own_decisions_before_fall"].as_u64() <= Some(2)));
+    assert!(trials
+        .iter()
+        .filter(|t| t["fell"] == false)
+        .all(|t| t["own_decisions_before_fall"].is_null()));
     assert!(std::fs::metadata(&plot).map_or(0, |m| m.len()) > 1000);
     // The outcome walks: one episode from each start, every pair counted
     // at most once a decision.

@@ -91,6 +91,11 @@ pub struct ParamArgs {
     /// The least epsilon of any episode, whatever the schedule gives.
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) epsilon_min: Option<f64>,
+    /// The share of random actions the value eq. (1) looks on to allows
+    /// for, in [0, 1]: 0 is the paper's max (Q-learning), 0.1 the value
+    /// of acting randomly a tenth of the time (expected SARSA).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) risk: Option<f64>,
     /// Learning rate, in (0, 1].
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) alpha: Option<f64>,
@@ -166,6 +171,9 @@ impl ParamArgs {
         }
         if let Some(floor) = self.epsilon_min {
             config.epsilon_min = floor;
+        }
+        if let Some(risk) = self.risk {
+            config.risk = risk;
         }
         macro_rules! set {
             ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };

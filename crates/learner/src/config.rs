@@ -139,6 +139,14 @@ pub struct TrainConfig {
     /// floor of exploration that keeps the table learning to recover
     /// from stray actions. 0 (the paper) for none.
     pub epsilon_min: f64,
+    /// The share of random actions the value eq. (1) looks on to allows
+    /// for, in [0, 1]: 0 (the paper) looks on to the best entry, as
+    /// Q-learning does; a share above 0 values a state by what acting
+    /// that randomly there would give (expected SARSA), so the greedy
+    /// path keeps clear of states where one stray action fells the
+    /// robot. With phases not chained, a phase's end is charged only that
+    /// risk part of the next phase's first state.
+    pub risk: f64,
     /// Temperature T of eq. (5), in episodes.
     pub temperature: f64,
     /// Independent runs, seeded `first_seed`, `first_seed + 1`, ...
@@ -239,6 +247,7 @@ impl Default for TrainConfig {
             exploration: ExplorationKind::Logistic,
             epsilon: 0.05,
             epsilon_min: 0.0,
+            risk: 0.0,
             temperature: 100.0,
             seeds: 20,
             first_seed: 0,
@@ -354,6 +363,12 @@ impl TrainConfig {
             "epsilon_min",
             self.epsilon_min,
             "a probability in [0, 1]",
+        )?;
+        check(
+            (0.0..=1.0).contains(&self.risk),
+            "risk",
+            self.risk,
+            "a share of random actions in [0, 1]",
         )?;
         check(
             self.gamma >= 0.0 && self.gamma < 1.0,
@@ -567,6 +582,7 @@ impl TrainConfig {
             step: self.step(),
             gamma: self.gamma,
             chain_stages: self.chain_phases,
+            risk: self.risk,
         }
     }
 

@@ -2,7 +2,7 @@
 //! a fall, the step limit or the end of the course; and the metrics the paper's figures are read by.
 
 pub use crate::record::{EpisodeRecord, Metrics, WalkRecord};
-use crate::{epsilon_greedy, IdealRegion, QTable, Reward, FALL_REWARD};
+use crate::{epsilon_greedy, IdealRegion, QTable, Reward, Successor, FALL_REWARD};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use robot::Zmp;
@@ -98,6 +98,9 @@ pub enum Policy {
         /// otherwise reaching the region is that stage's goal, worth its
         /// reward alone.
         chain_stages: bool,
+        /// The share of random actions the looked-on value allows for
+        /// ([`crate::QTable::state_value`]); 0 in the paper.
+        risk: f64,
     },
     /// The table's best action, no learning.
     Greedy,
@@ -169,11 +172,18 @@ pub fn run_episode<E: Environment + ?Sized>(
             step,
             gamma,
             chain_stages,
+            risk,
             ..
         } = policy
         {
-            let goes_on = chain_stages || next.stage == now.stage;
-            let future = (next.zmp.is_some() && goes_on).then_some(next.state);
+            let state = next.state;
+            let future = if next.zmp.is_none() {
+                Successor::Terminal
+            } else if chain_stages || next.stage == now.stage {
+                Successor::Within { state, risk }
+            } else {
+                Successor::NextStage { state, risk }
+            };
             table.update(now.state, action, r, future, &step, gamma);
         }
         record.steps = step;

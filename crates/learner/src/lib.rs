@@ -321,25 +321,70 @@ impl QTable {
         (0..row.len()).fold(0, |best, a| if row[a] > row[best] { a } else { best })
     }
 
-    /// Eq. (1): `Q(s,a) += alpha (r + gamma max Q(s',.) - Q(s,a))`, alpha
-    /// by `step` for this entry's visit; a terminal `next` (fallen)
-    /// contributes no future value.
+    /// The value eq. (1) looks on to from `state`: its best entry, less
+    /// `risk` of what a uniformly random action there would lose against
+    /// it (`risk = 0`: the paper's max; `risk = epsilon`: the value of
+    /// acting epsilon-greedily, as expected SARSA takes it).
+    pub fn state_value(&self, state: usize, risk: f64) -> f64 {
+        let row = self.values.row(state);
+        let best = row[self.greedy(state)];
+        if risk == 0.0 {
+            best
+        } else {
+            best + risk * (row.mean().unwrap_or(best) - best)
+        }
+    }
+
+    /// Eq. (1): `Q(s,a) += alpha (r + gamma V(s') - Q(s,a))`, alpha by
+    /// `step` for this entry's visit, `V` as [`Successor`] says.
     pub fn update(
         &mut self,
         state: usize,
         action: usize,
         reward: f64,
-        next: Option<usize>,
+        next: Successor,
         step: &StepSize,
         gamma: f64,
     ) {
-        let future = next.map_or(0.0, |s| self.values[[s, self.greedy(s)]]);
+        let future = match next {
+            Successor::Terminal => 0.0,
+            Successor::Within { state, risk } => self.state_value(state, risk),
+            Successor::NextStage { state, risk } => {
+                self.state_value(state, risk) - self.state_value(state, 0.0)
+            }
+        };
         let n = &mut self.visits[[state, action]];
         *n = n.saturating_add(1);
         let alpha = step.rate(*n);
         let q = &mut self.values[[state, action]];
         *q += alpha * (reward + gamma * future - *q);
     }
+}
+
+/// What an update of eq. (1) looks on to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Successor {
+    /// Nothing: a fall, or the end of an episode's task.
+    Terminal,
+    /// A state of the same task: its value, less `risk` of a random
+    /// action's loss there ([`QTable::state_value`]).
+    Within {
+        /// The state reached.
+        state: usize,
+        /// The share of random actions the value allows for.
+        risk: f64,
+    },
+    /// The first state of the next, separately rewarded stage (a gait
+    /// phase's end, phases not chained): not its value, only the risk
+    /// part, `risk` of what a random action there would lose, so that a
+    /// phase ending where one stray action fells the robot is worth less
+    /// than one ending where none does.
+    NextStage {
+        /// The state reached.
+        state: usize,
+        /// The share of random actions the value allows for.
+        risk: f64,
+    },
 }
 
 /// Epsilon-greedy choice: a random action with probability `epsilon`,
@@ -423,13 +468,20 @@ mod tests {
         };
         let mut table = QTable::filled(2, 1, -10.0);
         for reward in [-1.0, -3.0, -2.0, -6.0] {
-            table.update(0, 0, reward, None, &step, 0.9);
+            table.update(0, 0, reward, Successor::Terminal, &step, 0.9);
         }
         assert!((table.values[[0, 0]] + 3.0).abs() < 1e-12);
         // The paper's constant 0.9 keeps little more than the last one.
         let mut paper = QTable::filled(2, 1, -10.0);
         for reward in [-1.0, -3.0, -2.0, -6.0] {
-            paper.update(0, 0, reward, None, &StepSize::Constant { alpha: 0.9 }, 0.9);
+            paper.update(
+                0,
+                0,
+                reward,
+                Successor::Terminal,
+                &StepSize::Constant { alpha: 0.9 },
+                0.9,
+            );
         }
         assert!((paper.values[[0, 0]] + 5.6).abs() < 0.1);
         let floored = StepSize::Visits {
@@ -443,6 +495,62 @@ mod tests {
     }
 
     #[test]
+    fn a_risk_share_charges_what_a_random_action_would_lose() {
+        // A state whose best action keeps 0 and whose other three fall (-10).
+        let mut table = QTable::filled(2, 4, -10.0);
+        table.values[[1, 2]] = 0.0;
+        let constant = StepSize::Constant { alpha: 1.0 };
+        let looked_on = |table: &mut QTable, next| {
+            table.update(0, 0, -1.0, next, &constant, 0.9);
+            table.values[[0, 0]]
+        };
+        // The paper's max looks on to 0; a tenth of random actions lose
+        // 7.5 on average, 0.75; a phase's end is charged that part alone.
+        let q = looked_on(
+            &mut table,
+            Successor::Within {
+                state: 1,
+                risk: 0.0,
+            },
+        );
+        assert!((q + 1.0).abs() < 1e-12);
+        let q = looked_on(
+            &mut table,
+            Successor::Within {
+                state: 1,
+                risk: 0.1,
+            },
+        );
+        assert!((q - (-1.0 + 0.9 * -0.75)).abs() < 1e-12);
+        let q = looked_on(
+            &mut table,
+            Successor::NextStage {
+                state: 1,
+                risk: 0.1,
+            },
+        );
+        assert!((q - (-1.0 + 0.9 * -0.75)).abs() < 1e-12);
+        let q = looked_on(
+            &mut table,
+            Successor::NextStage {
+                state: 1,
+                risk: 0.0,
+            },
+        );
+        assert!((q + 1.0).abs() < 1e-12);
+        // A state where every action is as good risks nothing.
+        table.values.row_mut(1).fill(-3.0);
+        let q = looked_on(
+            &mut table,
+            Successor::NextStage {
+                state: 1,
+                risk: 0.1,
+            },
+        );
+        assert!((q + 1.0).abs() < 1e-12);
+    }
+
+    #[test]
     fn eq_5_decays_from_one_half() {
         let schedule = Exploration::Logistic { temperature: 500.0 };
         assert_eq!(schedule.epsilon(0), 0.5);
@@ -453,7 +561,17 @@ mod tests {
     fn the_update_moves_toward_the_target_and_a_seed_fixes_the_choices() {
         let mut table = QTable::zeros(3, 2);
         table.values[[1, 1]] = 2.0;
-        table.update(0, 0, -1.0, Some(1), &StepSize::Constant { alpha: 0.9 }, 0.9);
+        table.update(
+            0,
+            0,
+            -1.0,
+            Successor::Within {
+                state: 1,
+                risk: 0.0,
+            },
+            &StepSize::Constant { alpha: 0.9 },
+            0.9,
+        );
         assert!((table.values[[0, 0]] - 0.9 * (-1.0 + 0.9 * 2.0)).abs() < 1e-12);
         assert_eq!(table.visits[[0, 0]], 1);
         let picks = |seed, episode| {

@@ -13,7 +13,7 @@ use std::str::FromStr;
 
 /// The parameters that make a learner: a configuration whose values of
 /// these differ from its named preset's is a `custom` learner.
-pub const LEARNER_KEYS: [&str; 11] = [
+pub const LEARNER_KEYS: [&str; 12] = [
     "alpha",
     "step_size",
     "alpha_power",
@@ -24,6 +24,7 @@ pub const LEARNER_KEYS: [&str; 11] = [
     "epsilon",
     "temperature",
     "epsilon_min",
+    "risk",
     "initial_q",
 ];
 
@@ -169,7 +170,7 @@ mod tests {
             let walk = TrainConfig::defaults_for(Scenario::Walk, reward, Learner::Paper);
             assert_eq!((walk.alpha, walk.gamma, walk.episodes), (0.9, 0.9, 3000));
             assert_eq!(walk.step(), crate::StepSize::Constant { alpha: 0.9 });
-            assert_eq!(walk.epsilon_min, 0.0);
+            assert_eq!((walk.epsilon_min, walk.risk), (0.0, 0.0));
             assert_eq!(walk.encoder().state_count(), 4 * 100 + 1);
             assert_eq!(walk.learner, Learner::Paper);
             let expected = match reward {

@@ -35,6 +35,11 @@ pub struct Trial {
     pub greedy: bool,
     /// Whether the robot fell within the trial.
     pub fell: bool,
+    /// In a fatal trial, how many of the table's own decisions followed
+    /// the tried action, the last of them ending in the fall: 0 when the
+    /// tried action's outcome is the fall, more when the table failed to
+    /// recover from it.
+    pub own_decisions_before_fall: Option<usize>,
 }
 
 /// One decision: the action, then the motion its outcome sets off.
@@ -70,11 +75,10 @@ pub fn single_actions<E: Environment + Clone>(
         for (action, tried) in actions::table().iter().enumerate() {
             let mut copy = episode.clone();
             let mut seen = decide(&mut copy, action)?;
-            for _ in 0..after {
-                if seen.zmp.is_none() || copy.finished() {
-                    break;
-                }
+            let mut own = 0;
+            while own < after && seen.zmp.is_some() && !copy.finished() {
                 seen = decide(&mut copy, table.greedy(seen.state))?;
+                own += 1;
             }
             trials.push(Trial {
                 decision,
@@ -83,6 +87,7 @@ pub fn single_actions<E: Environment + Clone>(
                 level: tried.level,
                 greedy: action == greedy,
                 fell: seen.zmp.is_none(),
+                own_decisions_before_fall: seen.zmp.is_none().then_some(own),
             });
         }
         now = decide(&mut episode, greedy)?;
