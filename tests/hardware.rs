@@ -616,9 +616,7 @@ fn east_west_table(dir: &Path) -> PathBuf {
     use robot::actions::{self, Direction};
     use robot::gait::Phase;
     let config = coarse_walk();
-    let encoder = learner::StateEncoder {
-        phases: Phase::LEARNED.len(),
-    };
+    let encoder = learner::StateEncoder::labels(Phase::LEARNED.len());
     let mut table = learner::QTable::zeros(encoder.state_count(), actions::ACTION_COUNT);
     let level_3 = |d: Direction| {
         actions::table()

@@ -187,6 +187,7 @@ fn bad_parameters_are_refused_by_name() {
         ("--step-size", "adam", "step size"),
         ("--epsilon-min", "2", "epsilon_min"),
         ("--risk", "-0.1", "risk"),
+        ("--zmp-motion-mm", "-1", "zmp_motion_mm"),
         ("--alpha", "0", "alpha"),
         ("--gamma", "1", "gamma"),
         ("--episodes", "0", "episodes"),
@@ -393,6 +394,7 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
         "temperature = 500.0",
         "epsilon_min = 0.0",
         "risk = 0.0",
+        "zmp_motion_mm = 0.0",
         "model_prior = false",
     ] {
         assert!(config.contains(line), "{line} not in {config}");

@@ -96,6 +96,11 @@ pub struct ParamArgs {
     /// of acting randomly a tenth of the time (expected SARSA).
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) risk: Option<f64>,
+    /// Walking: the least move of the ZMP toward the toe or the heel since
+    /// the last decision (mm) that the state tells from none, so each
+    /// label is three states; 0 (the paper) for the label alone.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) zmp_motion_mm: Option<f64>,
     /// Learning rate, in (0, 1].
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) alpha: Option<f64>,
@@ -174,6 +179,9 @@ impl ParamArgs {
         }
         if let Some(risk) = self.risk {
             config.risk = risk;
+        }
+        if let Some(dead_band) = self.zmp_motion_mm {
+            config.zmp_motion_mm = dead_band;
         }
         macro_rules! set {
             ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };

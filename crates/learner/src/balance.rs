@@ -183,7 +183,7 @@ impl Balance {
             start_postures,
             starts,
             weight_n: robot.weight(),
-            encoder: StateEncoder { phases: 1 },
+            encoder: StateEncoder::labels(1),
             region: grain.center_region(),
             actions: grain.actions(),
         };

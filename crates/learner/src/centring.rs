@@ -41,11 +41,8 @@ pub fn centring_table(task: &Task) -> QTable {
     let encoder = task.encoder();
     let mut table = QTable::zeros(encoder.state_count(), ACTION_COUNT);
     for (stage, region) in task.ideal_regions().iter().enumerate() {
-        for row in 0..GRID {
-            for column in 0..GRID {
-                let action = centring_action(&label_centre(row, column), region);
-                table.values[[(stage * GRID + row) * GRID + column, action]] = 1.0;
-            }
+        for (state, row, column) in encoder.states_of(stage) {
+            table.values[[state, centring_action(&label_centre(row, column), region)]] = 1.0;
         }
     }
     table

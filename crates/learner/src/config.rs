@@ -147,6 +147,11 @@ pub struct TrainConfig {
     /// robot. With phases not chained, a phase's end is charged only that
     /// risk part of the next phase's first state.
     pub risk: f64,
+    /// Walking: the least move of the ZMP toward the toe or the heel since
+    /// the last decision (mm) that the state tells apart from standing
+    /// still ([`crate::ZmpMotion`]), so that each label is three states; 0
+    /// (the paper) for the label alone.
+    pub zmp_motion_mm: f64,
     /// Temperature T of eq. (5), in episodes.
     pub temperature: f64,
     /// Independent runs, seeded `first_seed`, `first_seed + 1`, ...
@@ -248,6 +253,7 @@ impl Default for TrainConfig {
             epsilon: 0.05,
             epsilon_min: 0.0,
             risk: 0.0,
+            zmp_motion_mm: 0.0,
             temperature: 100.0,
             seeds: 20,
             first_seed: 0,
@@ -369,6 +375,14 @@ impl TrainConfig {
             "risk",
             self.risk,
             "a share of random actions in [0, 1]",
+        )?;
+        check(
+            self.zmp_motion_mm >= 0.0
+                && self.zmp_motion_mm.is_finite()
+                && (self.zmp_motion_mm == 0.0 || self.scenario == Scenario::Walk),
+            "zmp_motion_mm",
+            self.zmp_motion_mm,
+            "a dead band in mm, at least 0, and 0 for balance",
         )?;
         check(
             self.gamma >= 0.0 && self.gamma < 1.0,
@@ -593,6 +607,11 @@ impl TrainConfig {
             phases: match self.scenario {
                 Scenario::Balance => 1,
                 Scenario::Walk => robot::gait::Phase::LEARNED.len(),
+            },
+            motions: if self.zmp_motion_mm > 0.0 {
+                crate::ZmpMotion::COUNT
+            } else {
+                1
             },
         }
     }

@@ -92,22 +92,76 @@ use robot::{Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 /// Labels along each axis of the sole (the paper's 100 labels are 10 x 10).
 pub const GRID: usize = 10;
 
-/// Maps a ZMP on the stance sole (and a gait phase) to a state index.
+/// Maps a ZMP on the stance sole (and a gait phase, and the ZMP's motion)
+/// to a state index.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StateEncoder {
     /// Learned gait phases (1 for one-leg balance).
     pub phases: usize,
+    /// Classes of the ZMP's motion since the last decision: 1 (the paper:
+    /// the label alone) or [`ZmpMotion::COUNT`].
+    pub motions: usize,
+}
+
+/// Which way the ZMP moved along the sole since the last decision, beyond
+/// a dead band: what a label, which is only where the ZMP is, hides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ZmpMotion {
+    /// Less than the dead band either way, or the first decision of a phase.
+    Still = 0,
+    /// Toward the toe.
+    TowardToe = 1,
+    /// Toward the heel.
+    TowardHeel = 2,
+}
+
+impl ZmpMotion {
+    /// Number of classes.
+    pub const COUNT: usize = 3;
+
+    /// The class of a move from `from` to `to`, `dead_band_m` the least
+    /// that counts.
+    pub fn between(from: &Zmp, to: &Zmp, dead_band_m: f64) -> ZmpMotion {
+        let moved = to.forward - from.forward;
+        if moved > dead_band_m {
+            ZmpMotion::TowardToe
+        } else if moved < -dead_band_m {
+            ZmpMotion::TowardHeel
+        } else {
+            ZmpMotion::Still
+        }
+    }
 }
 
 impl StateEncoder {
-    /// Number of states: `phases x 100` labels plus the fallen state.
+    /// The paper's encoder: `phases` x 100 labels.
+    pub fn labels(phases: usize) -> StateEncoder {
+        StateEncoder { phases, motions: 1 }
+    }
+
+    /// Number of states: `phases x motions x 100` labels plus the fallen state.
     pub fn state_count(&self) -> usize {
-        self.phases * GRID * GRID + 1
+        self.fallen() + 1
     }
 
     /// The terminal state of a fallen robot.
     pub fn fallen(&self) -> usize {
-        self.phases * GRID * GRID
+        self.phases * self.motions * GRID * GRID
+    }
+
+    /// The state of label (`row`, `column`) in `phase`, the ZMP moving as
+    /// `motion` (class 0 without motion classes).
+    pub fn state(&self, phase: usize, motion: usize, row: usize, column: usize) -> usize {
+        ((phase * self.motions + motion) * GRID + row) * GRID + column
+    }
+
+    /// The states of `phase`, whatever the motion, with each one's label.
+    pub fn states_of(&self, phase: usize) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        (0..self.motions).flat_map(move |motion| {
+            (0..GRID).flat_map(move |row| {
+                (0..GRID).map(move |column| (self.state(phase, motion, row, column), row, column))
+            })
+        })
     }
 
     /// The label (row toward the toe, column toward the right) of a ZMP,
@@ -123,10 +177,17 @@ impl StateEncoder {
         )
     }
 
-    /// State index of a ZMP in a phase (`phase < phases`).
+    /// State index of a ZMP in a phase (`phase < phases`), not moving.
     pub fn encode(&self, phase: usize, zmp: &Zmp) -> usize {
+        self.encode_moving(phase, ZmpMotion::Still, zmp)
+    }
+
+    /// State index of a ZMP in a phase, moving as `motion` (ignored
+    /// without motion classes).
+    pub fn encode_moving(&self, phase: usize, motion: ZmpMotion, zmp: &Zmp) -> usize {
         let (row, column) = Self::label(zmp);
-        phase * GRID * GRID + row * GRID + column
+        let motion = if self.motions > 1 { motion as usize } else { 0 };
+        self.state(phase, motion, row, column)
     }
 }
 
@@ -422,7 +483,7 @@ mod tests {
 
     #[test]
     fn labels_cover_the_sole_and_clamp_outside() {
-        let encoder = StateEncoder { phases: 4 };
+        let encoder = StateEncoder::labels(4);
         assert_eq!(encoder.state_count(), 401);
         let toe_right = Zmp {
             forward: 0.05,
@@ -435,6 +496,29 @@ mod tests {
         };
         assert_eq!(StateEncoder::label(&heel_left), (0, 0));
         assert_eq!(encoder.encode(2, &Zmp::default()), 200 + 5 * GRID + 5);
+        // With the ZMP's motion: each phase has 3 grids, still first.
+        let moving = StateEncoder {
+            phases: 4,
+            motions: ZmpMotion::COUNT,
+        };
+        assert_eq!(moving.state_count(), 1201);
+        let toward_heel = moving.encode_moving(2, ZmpMotion::TowardHeel, &Zmp::default());
+        assert_eq!(toward_heel, (2 * 3 + 2) * 100 + 55);
+        assert_eq!(moving.states_of(3).count(), 300);
+        assert_eq!(moving.states_of(3).last(), Some((1199, 9, 9)));
+        // The paper's encoder ignores the motion.
+        assert_eq!(
+            encoder.encode_moving(2, ZmpMotion::TowardToe, &Zmp::default()),
+            255
+        );
+        let from = Zmp::default();
+        let to = Zmp {
+            forward: 0.003,
+            right: 0.01,
+        };
+        assert_eq!(ZmpMotion::between(&from, &to, 0.002), ZmpMotion::TowardToe);
+        assert_eq!(ZmpMotion::between(&to, &from, 0.002), ZmpMotion::TowardHeel);
+        assert_eq!(ZmpMotion::between(&from, &to, 0.004), ZmpMotion::Still);
     }
 
     #[test]

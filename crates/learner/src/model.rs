@@ -14,7 +14,7 @@
 //! ideal point, as the centring table's is, and learning corrects it
 //! where the prediction is wrong.
 
-use crate::{IdealRegion, QTable, Reward, GRID};
+use crate::{IdealRegion, QTable, Reward, StateEncoder, GRID};
 use robot::{Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 use serde::{Deserialize, Serialize};
 
@@ -67,6 +67,7 @@ pub fn label_centre(row: usize, column: usize) -> Zmp {
 /// ideal region; an action not yet seen keeps `fresh`.
 pub fn value_fresh_entries(
     table: &mut QTable,
+    encoder: &StateEncoder,
     effects: &ActionEffects,
     regions: &[IdealRegion],
     reward: &Reward,
@@ -75,25 +76,22 @@ pub fn value_fresh_entries(
 ) {
     let actions = table.values.ncols();
     for (stage, region) in regions.iter().enumerate() {
-        for row in 0..GRID {
-            for column in 0..GRID {
-                let state = (stage * GRID + row) * GRID + column;
-                let centre = label_centre(row, column);
-                for action in 0..actions {
-                    if table.visits[[state, action]] > 0 {
-                        continue;
-                    }
-                    table.values[[state, action]] = match effects.mean(stage, action) {
-                        Some(shift) => {
-                            let next = Zmp {
-                                forward: centre.forward + shift.forward,
-                                right: centre.right + shift.right,
-                            };
-                            reward.of(Some(&next), region) + gamma * fresh
-                        }
-                        None => fresh,
-                    };
+        for (state, row, column) in encoder.states_of(stage) {
+            let centre = label_centre(row, column);
+            for action in 0..actions {
+                if table.visits[[state, action]] > 0 {
+                    continue;
                 }
+                table.values[[state, action]] = match effects.mean(stage, action) {
+                    Some(shift) => {
+                        let next = Zmp {
+                            forward: centre.forward + shift.forward,
+                            right: centre.right + shift.right,
+                        };
+                        reward.of(Some(&next), region) + gamma * fresh
+                    }
+                    None => fresh,
+                };
             }
         }
     }
@@ -144,7 +142,16 @@ mod tests {
         table.visits[[0, 0]] = 1;
         let reward = Reward::Continuous { psi: 0.35 };
         let region = IdealRegion::centred(2);
-        value_fresh_entries(&mut table, &effects, &[region], &reward, 0.9, -2.0);
+        let encoder = StateEncoder::labels(1);
+        value_fresh_entries(
+            &mut table,
+            &encoder,
+            &effects,
+            &[region],
+            &reward,
+            0.9,
+            -2.0,
+        );
         // Label row 2 (25 mm toward the heel): toward the toe is better.
         let heel = 2 * GRID + 5;
         assert!(table.values[[heel, 0]] > table.values[[heel, 1]]);

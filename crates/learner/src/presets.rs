@@ -13,7 +13,7 @@ use std::str::FromStr;
 
 /// The parameters that make a learner: a configuration whose values of
 /// these differ from its named preset's is a `custom` learner.
-pub const LEARNER_KEYS: [&str; 12] = [
+pub const LEARNER_KEYS: [&str; 13] = [
     "alpha",
     "step_size",
     "alpha_power",
@@ -25,6 +25,7 @@ pub const LEARNER_KEYS: [&str; 12] = [
     "temperature",
     "epsilon_min",
     "risk",
+    "zmp_motion_mm",
     "initial_q",
 ];
 

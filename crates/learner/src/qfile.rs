@@ -34,8 +34,20 @@ pub struct StateSpace {
     pub grid: usize,
     /// Learned gait phases.
     pub phases: usize,
+    /// Classes of the ZMP's motion each label is split into (1, the
+    /// paper's, is not written).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub motions: usize,
     /// Rows of the table.
     pub states: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
 }
 
 impl StateSpace {
@@ -44,6 +56,7 @@ impl StateSpace {
         StateSpace {
             grid: GRID,
             phases: encoder.phases,
+            motions: encoder.motions,
             states: encoder.state_count(),
         }
     }
@@ -330,7 +343,7 @@ impl QFile {
         let encoder = serde_json::from_str::<serde_json::Value>(&text)
             .ok()
             .and_then(|v| serde_json::from_value::<TrainConfig>(v["config"].clone()).ok())
-            .map_or(StateEncoder { phases: 1 }, |config| config.encoder());
+            .map_or(StateEncoder::labels(1), |config| config.encoder());
         QFile::parse(&text, &name, &encoder)
     }
 

@@ -27,11 +27,10 @@ impl Task {
     pub fn new(config: &TrainConfig, robot: &Robot) -> Result<Task, RobotError> {
         Ok(match config.scenario {
             Scenario::Balance => Task::Balance(Box::new(Balance::with_grain(robot, config.grain)?)),
-            Scenario::Walk => Task::Walk(Box::new(Walk::with_grain(
-                robot,
-                config.gait,
-                config.grain,
-            )?)),
+            Scenario::Walk => Task::Walk(Box::new(
+                Walk::with_grain(robot, config.gait, config.grain)?
+                    .with_zmp_motion(config.zmp_motion_mm),
+            )),
         })
     }
 
@@ -77,6 +76,7 @@ impl Task {
         if let (Policy::Learn { .. }, Some(effects)) = (policy, table.effects.clone()) {
             crate::model::value_fresh_entries(
                 table,
+                &self.encoder(),
                 &effects,
                 &self.ideal_regions(),
                 &config.reward_fn(),

@@ -29,7 +29,7 @@
 use crate::config::Grain;
 use crate::episode::{Environment, Observation};
 pub use crate::record::WalkRecord;
-use crate::{glide_to, rest, IdealRegion, StateEncoder, FREE_FOOT_LOAD_FRACTION};
+use crate::{glide_to, rest, IdealRegion, StateEncoder, ZmpMotion, FREE_FOOT_LOAD_FRACTION};
 use bioloid::Backend;
 use robot::actions::{self, ActionAngles, JointAction, ACTION_COUNT};
 use robot::gait::{Gait, Phase, PhaseEnd, HIP_HALF_SPACING_M};
@@ -49,6 +49,8 @@ pub struct Walk {
     encoder: StateEncoder,
     actions: [JointAction; ACTION_COUNT],
     grain: Grain,
+    /// The dead band of the ZMP's motion in the state (m); 0: none.
+    zmp_motion_m: f64,
 }
 
 impl Walk {
@@ -76,11 +78,10 @@ impl Walk {
             start_x,
             start_time,
             weight_n: robot.weight(),
-            encoder: StateEncoder {
-                phases: Phase::LEARNED.len(),
-            },
+            encoder: StateEncoder::labels(Phase::LEARNED.len()),
             actions: grain.actions(),
             grain,
+            zmp_motion_m: 0.0,
         };
         let mut episode = scenario.episode_on(start, false);
         episode.phase = Phase::Start;
@@ -92,6 +93,25 @@ impl Walk {
         }
         let start = episode.robot;
         Ok(Walk { start, ..scenario })
+    }
+
+    /// The scenario with the ZMP's motion since the last decision in the
+    /// state ([`ZmpMotion`]), moves under `dead_band_mm` counting as none;
+    /// 0 for the label alone (the paper).
+    pub fn with_zmp_motion(self, dead_band_mm: f64) -> Walk {
+        let motions = if dead_band_mm > 0.0 {
+            ZmpMotion::COUNT
+        } else {
+            1
+        };
+        Walk {
+            encoder: StateEncoder {
+                motions,
+                ..self.encoder
+            },
+            zmp_motion_m: dead_band_mm / 1000.0,
+            ..self
+        }
     }
 
     /// The ideal region of a learned phase: the centre of the sole, or its
@@ -137,6 +157,7 @@ impl Walk {
             scenario: self,
             phase: Phase::RightLift,
             offset: [0.0; 7],
+            last_zmp: None,
             record: WalkRecord::default(),
             first_cycle: true,
             open_loop,
@@ -176,6 +197,8 @@ pub struct WalkEpisode<'a, B = Robot> {
     /// Sum of the action angles taken in the present stance, as applied
     /// to the servos (degrees).
     offset: ActionAngles,
+    /// The ZMP the last decision of this phase was taken on.
+    last_zmp: Option<Zmp>,
     record: WalkRecord,
     first_cycle: bool,
     open_loop: bool,
@@ -267,6 +290,19 @@ impl<B: Backend> WalkEpisode<'_, B> {
         })
     }
 
+    /// The ZMP the controller sees: the robot's with
+    /// [`PhaseEnd::Unloaded`], else the stance foot's; none after a fall.
+    fn seen_zmp(&self) -> Option<Zmp> {
+        let stance = self.phase.stance().unwrap_or(Foot::Right);
+        if self.fell {
+            None
+        } else if self.scenario.gait.phase_end == PhaseEnd::Unloaded {
+            self.robot_zmp(stance)
+        } else {
+            self.robot.zmp(stance)
+        }
+    }
+
     /// One control interval, watching for a fall.
     fn interval(&mut self) -> Result<(), B::Error> {
         self.robot.step_control()?;
@@ -337,6 +373,7 @@ impl<B: Backend> WalkEpisode<'_, B> {
         if phase.stance() != stance {
             self.offset = [0.0; 7];
         }
+        self.last_zmp = None;
         if phase == Phase::ToRight {
             self.record.cycles += 1;
         }
@@ -354,18 +391,15 @@ impl<B: Backend> Environment for WalkEpisode<'_, B> {
     fn observe(&self) -> Observation {
         let learned = self.phase.learned_index().unwrap_or(0);
         let region = self.scenario.ideal_region(self.phase);
-        let stance = self.phase.stance().unwrap_or(Foot::Right);
         let unloaded_ends = self.scenario.gait.phase_end == PhaseEnd::Unloaded;
-        let zmp = if self.fell {
-            None
-        } else if unloaded_ends {
-            self.robot_zmp(stance)
-        } else {
-            self.robot.zmp(stance)
+        let zmp = self.seen_zmp();
+        let motion = match (self.last_zmp, zmp) {
+            (Some(from), Some(to)) => ZmpMotion::between(&from, &to, self.scenario.zmp_motion_m),
+            _ => ZmpMotion::Still,
         };
         Observation {
             state: zmp.map_or(self.scenario.encoder.fallen(), |z| {
-                self.scenario.encoder.encode(learned, &z)
+                self.scenario.encoder.encode_moving(learned, motion, &z)
             }),
             zmp,
             region,
@@ -375,6 +409,7 @@ impl<B: Backend> Environment for WalkEpisode<'_, B> {
     }
 
     fn act(&mut self, action: usize) -> Result<Observation, B::Error> {
+        self.last_zmp = self.seen_zmp();
         if !self.open_loop {
             let stance = self.phase.stance().unwrap_or(robot::Foot::Right);
             let step = actions::angles_for(&self.scenario.actions[action], stance);

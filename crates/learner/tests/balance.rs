@@ -152,7 +152,7 @@ fn a_table_file_reads_back_bit_for_bit_and_refuses_damage() {
     let back = QFile::parse(&text, "t.json", &encoder).unwrap();
     assert_eq!(back.table(), run.table, "values changed in the round trip");
     assert_eq!(back.config, config);
-    let other = learner::StateEncoder { phases: 4 };
+    let other = learner::StateEncoder::labels(4);
     assert!(matches!(
         QFile::parse(&text, "t.json", &other),
         Err(QFileError::Incompatible { .. })
@@ -167,7 +167,7 @@ fn a_table_file_reads_back_bit_for_bit_and_refuses_damage() {
 /// by a level-1 action: a hand-made balance that holds the centre.
 fn centring_table() -> learner::QTable {
     use robot::actions::{Direction, ACTION_COUNT};
-    let encoder = learner::StateEncoder { phases: 1 };
+    let encoder = learner::StateEncoder::labels(1);
     let mut table = learner::QTable::zeros(encoder.state_count(), ACTION_COUNT);
     for row in 0..10 {
         for column in 0..10 {

@@ -107,6 +107,39 @@ fn the_default_gait_needs_balance_actions_and_walks_with_them() {
 }
 
 #[test]
+fn with_the_zmps_motion_in_the_state_each_label_splits_by_where_the_zmp_went() {
+    use learner::ZmpMotion;
+    let dead_band_m = 0.002;
+    let walk = walk(Terrain::Plain).with_zmp_motion(dead_band_m * 1000.0);
+    let encoder = walk.encoder();
+    assert_eq!(encoder.state_count(), 4 * 3 * 100 + 1);
+    let class = |state: usize| state / 100 % ZmpMotion::COUNT;
+    let mut episode = walk.episode(false);
+    let mut seen = episode.observe();
+    // Entering a phase, the ZMP has not moved since any decision of it.
+    assert_eq!(class(seen.state), ZmpMotion::Still as usize);
+    let mut moved = Vec::new();
+    for direction in [Direction::N, Direction::S, Direction::S, Direction::N] {
+        let before = seen.zmp.expect("standing");
+        // The smallest action toward `direction`.
+        seen = episode.act(direction as usize).unwrap();
+        let after = seen.zmp.expect("standing");
+        // The class is the one the two readings the controller saw give.
+        let expected = ZmpMotion::between(&before, &after, dead_band_m);
+        assert_eq!(
+            class(seen.state),
+            expected as usize,
+            "{before:?} to {after:?}"
+        );
+        assert_eq!(seen.state % 100, walk.encoder().encode(0, &after) % 100);
+        moved.push(expected);
+    }
+    // Single actions move the ZMP by more than the dead band.
+    assert!(moved.contains(&ZmpMotion::TowardToe), "{moved:?}");
+    assert!(moved.contains(&ZmpMotion::TowardHeel), "{moved:?}");
+}
+
+#[test]
 fn westward_actions_tip_the_robot_onto_its_free_foot() {
     let walk = walk(Terrain::Plain);
     let mut episode = walk.episode(false);
