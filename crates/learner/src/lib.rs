@@ -590,47 +590,21 @@ mod tests {
         };
         // The paper's max looks on to 0; a tenth of random actions lose
         // 7.5 on average, 0.75; a phase's end is charged that part alone.
-        let q = looked_on(
-            &mut table,
-            Successor::Within {
-                state: 1,
-                risk: 0.0,
-            },
-        );
-        assert!((q + 1.0).abs() < 1e-12);
-        let q = looked_on(
-            &mut table,
-            Successor::Within {
-                state: 1,
-                risk: 0.1,
-            },
-        );
-        assert!((q - (-1.0 + 0.9 * -0.75)).abs() < 1e-12);
-        let q = looked_on(
-            &mut table,
-            Successor::NextStage {
-                state: 1,
-                risk: 0.1,
-            },
-        );
-        assert!((q - (-1.0 + 0.9 * -0.75)).abs() < 1e-12);
-        let q = looked_on(
-            &mut table,
-            Successor::NextStage {
-                state: 1,
-                risk: 0.0,
-            },
-        );
-        assert!((q + 1.0).abs() < 1e-12);
+        let charged = -1.0 + 0.9 * -0.75;
+        let within = |risk| Successor::Within { state: 1, risk };
+        let next_stage = |risk| Successor::NextStage { state: 1, risk };
+        for (next, expected) in [
+            (within(0.0), -1.0),
+            (within(0.1), charged),
+            (next_stage(0.1), charged),
+            (next_stage(0.0), -1.0),
+        ] {
+            let q = looked_on(&mut table, next);
+            assert!((q - expected).abs() < 1e-12, "{next:?}: {q}");
+        }
         // A state where every action is as good risks nothing.
         table.values.row_mut(1).fill(-3.0);
-        let q = looked_on(
-            &mut table,
-            Successor::NextStage {
-                state: 1,
-                risk: 0.1,
-            },
-        );
+        let q = looked_on(&mut table, next_stage(0.1));
         assert!((q + 1.0).abs() < 1e-12);
     }
 
