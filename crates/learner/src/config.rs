@@ -608,11 +608,7 @@ impl TrainConfig {
                 Scenario::Balance => 1,
                 Scenario::Walk => robot::gait::Phase::LEARNED.len(),
             },
-            motions: if self.zmp_motion_mm > 0.0 {
-                crate::ZmpMotion::COUNT
-            } else {
-                1
-            },
+            motions: crate::ZmpMotion::classes(self.zmp_motion_mm),
         }
     }
 

@@ -119,6 +119,16 @@ impl ZmpMotion {
     /// Number of classes.
     pub const COUNT: usize = 3;
 
+    /// The classes each label splits into with a dead band of
+    /// `dead_band_mm`: [`ZmpMotion::COUNT`], or 1 (none) at 0.
+    pub fn classes(dead_band_mm: f64) -> usize {
+        if dead_band_mm > 0.0 {
+            ZmpMotion::COUNT
+        } else {
+            1
+        }
+    }
+
     /// The class of a move from `from` to `to`, `dead_band_m` the least
     /// that counts.
     pub fn between(from: &Zmp, to: &Zmp, dead_band_m: f64) -> ZmpMotion {
@@ -410,6 +420,9 @@ impl QTable {
         let future = match next {
             Successor::Terminal => 0.0,
             Successor::Within { state, risk } => self.state_value(state, risk),
+            // Written as the difference of the two values (not `risk x
+            // loss`, which rounds otherwise) so tables stay bit for bit
+            // those measured in docs/MEASUREMENTS.md.
             Successor::NextStage { state, risk } => {
                 self.state_value(state, risk) - self.state_value(state, 0.0)
             }

@@ -99,14 +99,9 @@ impl Walk {
     /// state ([`ZmpMotion`]), moves under `dead_band_mm` counting as none;
     /// 0 for the label alone (the paper).
     pub fn with_zmp_motion(self, dead_band_mm: f64) -> Walk {
-        let motions = if dead_band_mm > 0.0 {
-            ZmpMotion::COUNT
-        } else {
-            1
-        };
         Walk {
             encoder: StateEncoder {
-                motions,
+                motions: ZmpMotion::classes(dead_band_mm),
                 ..self.encoder
             },
             zmp_motion_m: dead_band_mm / 1000.0,
@@ -409,7 +404,9 @@ impl<B: Backend> Environment for WalkEpisode<'_, B> {
     }
 
     fn act(&mut self, action: usize) -> Result<Observation, B::Error> {
-        self.last_zmp = self.seen_zmp();
+        if self.scenario.zmp_motion_m > 0.0 {
+            self.last_zmp = self.seen_zmp();
+        }
         if !self.open_loop {
             let stance = self.phase.stance().unwrap_or(robot::Foot::Right);
             let step = actions::angles_for(&self.scenario.actions[action], stance);
