@@ -118,6 +118,10 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
                 group(format!("phase {}", *phase as u8), &|t| t.stage == stage)
             }),
         );
+        if config.first_step_stage {
+            let stage = Phase::LEARNED.len();
+            bars.push(group("first phase 2".into(), &|t| t.stage == stage));
+        }
     }
     let overall = 100.0 * fatal_fraction(&trials).unwrap_or(0.0);
     let probed = trials.iter().filter(|t| !t.greedy).count();

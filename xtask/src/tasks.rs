@@ -43,44 +43,115 @@ fn native_engine_tests() -> Result<()> {
     };
     let lib = crate::engine::build_from(&tarball, &sha)?;
     let env = [("LD_LIBRARY_PATH", lib.as_os_str())];
-    let info = output_with(
-        "cargo",
-        &["run", "--quiet", "--bin", "biped", "--", "info", "--json"],
-        &env,
-    )?;
+    // The binaries `cargo test --workspace` built, run again on the other
+    // library: `cargo test -p` would resolve the dependencies' features
+    // anew and rebuild them.
+    let biped = crate::project_root().join("target/debug/biped");
+    let info = output_with(biped.to_str().unwrap_or("biped"), &["info", "--json"], &env)?;
     let info: serde_json::Value = serde_json::from_str(&info)?;
     anyhow::ensure!(
         info["engine"] == "native",
         "the tests would not run on the native engine: `biped info` says {}",
         info["engine"]
     );
-    for args in [
-        &["test", "-p", "biped-robot", "-p", "biped-learner"][..],
-        &[
-            "test",
-            "--test",
-            "train",
-            "one_thread_and_two_threads_write_identical_tables",
-        ][..],
-    ] {
+    let filters: [(&str, &[&str]); 3] = [
+        ("biped-robot", &[]),
+        ("biped-learner", &[]),
+        (
+            "biped",
+            &["one_thread_and_two_threads_write_identical_tables"],
+        ),
+    ];
+    for test in workspace_tests()? {
+        let Some((_, filter)) = filters.iter().find(|(package, filter)| {
+            *package == test.package && (filter.is_empty() || test.target == "train")
+        }) else {
+            continue;
+        };
         eprintln!(
-            "$ LD_LIBRARY_PATH={} cargo {}",
+            "$ LD_LIBRARY_PATH={} {} {}",
             lib.display(),
-            args.join(" ")
+            test.executable.display(),
+            filter.join(" ")
         );
-        let status = std::process::Command::new("cargo")
-            .args(args)
+        let status = std::process::Command::new(&test.executable)
+            .args(*filter)
             .envs(env)
-            .current_dir(crate::project_root())
+            .current_dir(&test.package_dir)
             .status()?;
         anyhow::ensure!(
             status.success(),
-            "`cargo {}` on the native engine failed ({status})",
-            args.join(" ")
+            "{} of {} on the native engine failed ({status})",
+            test.target,
+            test.package
         );
     }
     eprintln!("test: the physics and learning tests passed on the native engine too");
     Ok(())
+}
+
+/// A test executable of the workspace, as `cargo test --no-run` reports it.
+struct TestExecutable {
+    package: String,
+    /// The test target: `lib`'s name or a `tests/` file's.
+    target: String,
+    executable: std::path::PathBuf,
+    /// Where cargo runs it: the package's directory.
+    package_dir: std::path::PathBuf,
+}
+
+/// The test executables of `cargo test --workspace` (built already, so
+/// this only lists them).
+fn workspace_tests() -> Result<Vec<TestExecutable>> {
+    let out = output_with(
+        "cargo",
+        &["test", "--workspace", "--no-run", "--message-format=json"],
+        &[],
+    )?;
+    let mut tests = Vec::new();
+    for line in out.lines() {
+        let Ok(message) = serde_json::from_str::<serde_json::Value>(line) else {
+            continue;
+        };
+        let (Some(executable), Some(manifest)) = (
+            message["executable"].as_str(),
+            message["manifest_path"].as_str(),
+        ) else {
+            continue;
+        };
+        if message["profile"]["test"] != true {
+            continue;
+        }
+        let package_dir = std::path::Path::new(manifest)
+            .parent()
+            .map(std::path::Path::to_path_buf)
+            .unwrap_or_default();
+        let package = message["package_id"]
+            .as_str()
+            .and_then(package_name)
+            .unwrap_or_default();
+        tests.push(TestExecutable {
+            package,
+            target: message["target"]["name"].as_str().unwrap_or("").to_string(),
+            executable: executable.into(),
+            package_dir,
+        });
+    }
+    anyhow::ensure!(
+        !tests.is_empty(),
+        "`cargo test --workspace --no-run` listed no test executable"
+    );
+    Ok(tests)
+}
+
+/// The package name in a cargo package id: `path+file:///dir#name@0.1.0`,
+/// or `path+file:///dir/name#0.1.0` when the name is the directory's.
+fn package_name(id: &str) -> Option<String> {
+    let (path, fragment) = id.rsplit_once('#')?;
+    match fragment.split_once('@') {
+        Some((name, _)) => Some(name.to_string()),
+        None => path.rsplit('/').next().map(str::to_string),
+    }
 }
 
 /// Runs a command in the project root with `env` added; its standard output.
@@ -266,4 +337,25 @@ pub fn reproduce(extra: &[String]) -> Result<()> {
         started.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::package_name;
+
+    #[test]
+    fn a_package_id_names_its_package_in_either_form() {
+        let cases = [
+            (
+                "path+file:///w/crates/learner#biped-learner@0.1.0",
+                "biped-learner",
+            ),
+            ("path+file:///w#biped@0.1.0", "biped"),
+            ("path+file:///w/xtask#0.1.0", "xtask"),
+        ];
+        for (id, name) in cases {
+            assert_eq!(package_name(id).as_deref(), Some(name), "{id}");
+        }
+        assert_eq!(package_name("no fragment"), None);
+    }
 }

@@ -152,6 +152,12 @@ pub struct TrainConfig {
     /// still ([`crate::ZmpMotion`]), so that each label is three states; 0
     /// (the paper) for the label alone.
     pub zmp_motion_mm: f64,
+    /// Walking: whether the first cycle's phase 2, where the free foot
+    /// stands beside the stance foot rather than a step behind, is a
+    /// stage of its own (its own 100 labels), so that a label there and
+    /// the same label in a later step are learned apart; off (the paper)
+    /// for four learned phases.
+    pub first_step_stage: bool,
     /// Temperature T of eq. (5), in episodes.
     pub temperature: f64,
     /// Independent runs, seeded `first_seed`, `first_seed + 1`, ...
@@ -254,6 +260,7 @@ impl Default for TrainConfig {
             epsilon_min: 0.0,
             risk: 0.0,
             zmp_motion_mm: 0.0,
+            first_step_stage: false,
             temperature: 100.0,
             seeds: 20,
             first_seed: 0,
@@ -383,6 +390,12 @@ impl TrainConfig {
             "zmp_motion_mm",
             self.zmp_motion_mm,
             "a dead band in mm, at least 0, and 0 for balance",
+        )?;
+        check(
+            !self.first_step_stage || self.scenario == Scenario::Walk,
+            "first_step_stage",
+            self.first_step_stage,
+            "false for balance, which has no steps",
         )?;
         check(
             self.gamma >= 0.0 && self.gamma < 1.0,
@@ -606,7 +619,7 @@ impl TrainConfig {
         crate::StateEncoder {
             phases: match self.scenario {
                 Scenario::Balance => 1,
-                Scenario::Walk => robot::gait::Phase::LEARNED.len(),
+                Scenario::Walk => crate::walk::stages(self.first_step_stage),
             },
             motions: crate::ZmpMotion::classes(self.zmp_motion_mm),
         }

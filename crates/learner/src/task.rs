@@ -29,7 +29,8 @@ impl Task {
             Scenario::Balance => Task::Balance(Box::new(Balance::with_grain(robot, config.grain)?)),
             Scenario::Walk => Task::Walk(Box::new(
                 Walk::with_grain(robot, config.gait, config.grain)?
-                    .with_zmp_motion(config.zmp_motion_mm),
+                    .with_zmp_motion(config.zmp_motion_mm)
+                    .with_first_step_stage(config.first_step_stage),
             )),
         })
     }
@@ -43,14 +44,11 @@ impl Task {
     }
 
     /// The ideal region of each stage: balance's one, or each learned
-    /// gait phase's, in [`robot::gait::Phase::LEARNED`] order.
+    /// walking stage's ([`Walk::ideal_regions`]).
     pub fn ideal_regions(&self) -> Vec<crate::IdealRegion> {
         match self {
             Task::Balance(balance) => vec![balance.region()],
-            Task::Walk(walk) => robot::gait::Phase::LEARNED
-                .iter()
-                .map(|&phase| walk.ideal_region(phase))
-                .collect(),
+            Task::Walk(walk) => walk.ideal_regions(),
         }
     }
 

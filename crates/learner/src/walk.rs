@@ -37,6 +37,12 @@ use robot::posture::Posture;
 use robot::{Foot, Robot, RobotError, Zmp};
 use serde::{Deserialize, Serialize};
 
+/// The number of learned stages: the four learned phases, and with
+/// `first_step_stage` the first cycle's phase 2 apart from the later ones'.
+pub fn stages(first_step_stage: bool) -> usize {
+    Phase::LEARNED.len() + usize::from(first_step_stage)
+}
+
 /// The scenario: the robot at rest in phase 2 of the first cycle, built
 /// once and cloned per episode.
 #[derive(Clone)]
@@ -51,6 +57,8 @@ pub struct Walk {
     grain: Grain,
     /// The dead band of the ZMP's motion in the state (m); 0: none.
     zmp_motion_m: f64,
+    /// Whether the first cycle's phase 2 is a stage of its own.
+    first_step_stage: bool,
 }
 
 impl Walk {
@@ -82,6 +90,7 @@ impl Walk {
             actions: grain.actions(),
             grain,
             zmp_motion_m: 0.0,
+            first_step_stage: false,
         };
         let mut episode = scenario.episode_on(start, false);
         episode.phase = Phase::Start;
@@ -107,6 +116,42 @@ impl Walk {
             zmp_motion_m: dead_band_mm / 1000.0,
             ..self
         }
+    }
+
+    /// The scenario with the first cycle's phase 2, where the free foot
+    /// stands beside the stance foot, a stage of its own when `on` (the
+    /// last of [`stages`]`(true)`), else phase 2's.
+    pub fn with_first_step_stage(self, on: bool) -> Walk {
+        Walk {
+            encoder: StateEncoder {
+                phases: stages(on),
+                ..self.encoder
+            },
+            first_step_stage: on,
+            ..self
+        }
+    }
+
+    /// The stage of a learned phase: its index in [`Phase::LEARNED`], or
+    /// the extra stage for the first cycle's phase 2.
+    fn stage(&self, phase: Phase, first_cycle: bool) -> Option<usize> {
+        if self.first_step_stage && first_cycle && phase == Phase::RightLift {
+            Some(Phase::LEARNED.len())
+        } else {
+            phase.learned_index()
+        }
+    }
+
+    /// The ideal region of each stage, in [`Walk::stage`] order.
+    pub fn ideal_regions(&self) -> Vec<IdealRegion> {
+        let mut regions: Vec<IdealRegion> = Phase::LEARNED
+            .iter()
+            .map(|&phase| self.ideal_region(phase))
+            .collect();
+        if self.first_step_stage {
+            regions.push(self.ideal_region(Phase::RightLift));
+        }
+        regions
     }
 
     /// The ideal region of a learned phase: the centre of the sole, or its
@@ -384,7 +429,10 @@ impl<B: Backend> Environment for WalkEpisode<'_, B> {
     type Error = B::Error;
 
     fn observe(&self) -> Observation {
-        let learned = self.phase.learned_index().unwrap_or(0);
+        let learned = self
+            .scenario
+            .stage(self.phase, self.first_cycle)
+            .unwrap_or(0);
         let region = self.scenario.ideal_region(self.phase);
         let unloaded_ends = self.scenario.gait.phase_end == PhaseEnd::Unloaded;
         let zmp = self.seen_zmp();

@@ -564,3 +564,46 @@ fn the_goal_design_is_the_settled_design_with_each_phase_its_own_goal() {
     settled.chain_phases = false;
     assert_eq!(settled, goal);
 }
+
+#[test]
+fn with_the_first_step_a_stage_of_its_own_only_the_first_cycles_lift_is_in_it() {
+    use learner::centring::centring_table;
+    use learner::config::{Learner, RewardKind, Scenario, TrainConfig};
+    let mut config =
+        TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Default);
+    config.first_step_stage = true;
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let robot = Robot::load(&files, &Terrain::Plain, config.robot.clone()).expect("loads");
+    let task = learner::task::Task::new(&config, &robot).expect("the gait reaches phase 2");
+    let learner::task::Task::Walk(walk) = &task else {
+        unreachable!("a walking task")
+    };
+    assert_eq!(walk.encoder().state_count(), 5 * 100 + 1);
+    assert_eq!(task.ideal_regions().len(), 5);
+    // The stage of every phase-2 decision of the centring table's walk,
+    // in order of the lifts.
+    let table = centring_table(&task);
+    let mut episode = walk.episode(false);
+    let mut now = episode.observe();
+    let mut lifts: Vec<Vec<usize>> = Vec::new();
+    let mut last_phase = None;
+    for _ in 0..80 {
+        if episode.phase() == Phase::RightLift {
+            if last_phase != Some(Phase::RightLift) {
+                lifts.push(Vec::new());
+            }
+            lifts.last_mut().unwrap().push(now.stage);
+            assert_eq!(now.state / 100, now.stage, "a state of its stage");
+        }
+        last_phase = Some(episode.phase());
+        let reached = episode.act(table.greedy(now.state)).unwrap();
+        assert!(reached.zmp.is_some(), "the centring table walks on");
+        now = episode.advance(&reached).unwrap();
+    }
+    assert!(lifts.len() >= 2, "{lifts:?}");
+    assert!(lifts[0].iter().all(|&stage| stage == 4), "{lifts:?}");
+    assert!(
+        lifts[1..].iter().flatten().all(|&stage| stage == 0),
+        "{lifts:?}"
+    );
+}
