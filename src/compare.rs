@@ -504,11 +504,8 @@ fn learning_curves(
                 .collect();
             let length = smoothed.iter().map(Vec::len).min().unwrap_or(0);
             let quantile = |e: usize, q: f64| {
-                let mut at: Vec<f64> = smoothed.iter().map(|c| c[e]).collect();
-                at.sort_by(f64::total_cmp);
-                let k = q * (at.len() - 1) as f64;
-                let (low, high) = (k.floor() as usize, k.ceil() as usize);
-                at[low] + (k - low as f64) * (at[high] - at[low])
+                let at: Vec<f64> = smoothed.iter().map(|c| c[e]).collect();
+                robot::stats::quantile(&at, q).unwrap_or(f64::NAN)
             };
             let band: Vec<(f64, f64)> = (0..length)
                 .map(|e| (e as f64, quantile(e, 0.75)))

@@ -177,7 +177,9 @@ impl Cluster {
             std::env::var_os("BIPED_REQUIRE_SLURM").is_none(),
             "a Slurm cluster is required: {why}"
         );
-        eprintln!("skipping the Slurm part: {why}");
+        eprintln!(
+            "skipping the Slurm part, which passes untested: {why} (set BIPED_REQUIRE_SLURM, as cargo xtask test does, to fail instead)"
+        );
         None
     }
 

@@ -196,6 +196,17 @@ fn bad_parameters_are_refused_by_name() {
         ("--scenario", "juggle", "scenario `juggle`"),
         ("--payload-kg", "-1", "payload_kg"),
         ("--shift-m", "0.2", "gait.shift_m"),
+        ("--threads", "0", "--threads 0"),
+        (
+            "--terrain",
+            "seesaw:3",
+            "terrain = seesaw:3: expected plain, seesaw",
+        ),
+        (
+            "--terrain",
+            "/nonexistent/scene.xml",
+            "/nonexistent/scene.xml",
+        ),
     ] {
         fails_naming(biped(&["train", "--out", out, flag, value]), named);
     }
@@ -805,8 +816,6 @@ fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
     // One decision from each of the 8 start postures, the 23 actions other
     // than the greedy one at each.
     assert_eq!(probe["trials"], 8 * 23, "{probe}");
-    let fatal = probe["fatal_percent"].as_f64().unwrap();
-    assert!((0.0..=100.0).contains(&fatal), "{probe}");
     assert_eq!(probe["groups"].as_array().map(Vec::len), Some(3));
     // Every fatal trial fell at once or after at most --after of the
     // table's own decisions; no trial that stood has a fall's count.
@@ -814,6 +823,12 @@ fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
     let fatal = trials
         .iter()
         .filter(|t| t["fell"] == true && t["greedy"] == false);
+    // The percentage is the fatal share of the trials in place of the
+    // greedy action.
+    let tried = trials.iter().filter(|t| t["greedy"] == false).count();
+    let percent = probe["fatal_percent"].as_f64().unwrap();
+    let expected = 100.0 * fatal.clone().count() as f64 / tried as f64;
+    assert!((percent - expected).abs() < 1e-9, "{percent} vs {expected}");
     let counted = probe["fatal_at_once"].as_u64().unwrap()
         + probe["fatal_after_own_decisions"].as_u64().unwrap();
     assert_eq!(counted, fatal.clone().count() as u64, "{probe}");
@@ -834,8 +849,8 @@ fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
         outcomes["visits"].as_u64().unwrap() <= decisions,
         "{outcomes}"
     );
-    let share = outcomes["modal_share"].as_f64().unwrap_or(1.0);
-    assert!((0.0..=1.0).contains(&share), "{outcomes}");
+    let share = outcomes["modal_share"].as_f64().expect("a modal share");
+    assert!(share > 0.0 && share <= 1.0, "{outcomes}");
     fails_naming(
         biped(&["probe", "--q", q, "--decisions", "0"]),
         "--decisions 0",

@@ -127,7 +127,8 @@ pub(super) fn calibrate_sensors(args: &CalibrateSensorsArgs) -> Result<()> {
             .iter()
             .map(|f| f64::from(f.counts[channel]))
             .collect();
-        let median = robot::median(&counts);
+        // At least 3 frames: fewer are refused above.
+        let median = robot::stats::median(&counts).unwrap_or(0.0);
         // why: a median of u16 counts lies in 0..=65535.
         samples[channel].push((median.round() as u16, newtons));
         eprintln!("    {name}: {median} counts");

@@ -49,21 +49,7 @@ pub(super) struct Spread {
 impl Spread {
     /// The quantiles of `values`, `f64::INFINITY` for "never".
     pub(super) fn of(values: &[f64]) -> Spread {
-        let mut sorted = values.to_vec();
-        sorted.sort_by(f64::total_cmp);
-        let quantile = |q: f64| -> Option<f64> {
-            if sorted.is_empty() {
-                return None;
-            }
-            let at = q * (sorted.len() - 1) as f64;
-            let (lo, hi) = (sorted[at.floor() as usize], sorted[at.ceil() as usize]);
-            let value = if lo == hi {
-                lo
-            } else {
-                lo + (hi - lo) * at.fract()
-            };
-            value.is_finite().then_some(value)
-        };
+        let quantile = |q: f64| robot::stats::quantile(values, q).filter(|value| value.is_finite());
         Spread {
             median: quantile(0.5),
             q1: quantile(0.25),
@@ -180,7 +166,7 @@ pub(super) struct HeatRow {
     /// `plain/scratch`.
     pub(super) tables: String,
     /// Median over the seeds' tables of the actions survived, per terrain.
-    pub(super) median_actions: Vec<f64>,
+    pub(super) median_actions: Vec<Option<f64>>,
     /// The seeds of the tables.
     pub(super) seeds: Vec<u64>,
     /// Per seed (rows), per terrain (columns).
@@ -313,7 +299,7 @@ fn heat_map(study: &Study, finished: &[(usize, Start)]) -> Result<Vec<HeatRow>> 
         let median_actions = (0..terrains.len())
             .map(|c| {
                 let column: Vec<f64> = per_seed.iter().map(|r| r[c] as f64).collect();
-                crate::verdicts::median(&column)
+                robot::stats::median(&column)
             })
             .collect();
         rows.push(HeatRow {
@@ -518,7 +504,11 @@ fn markdown(
         "---|".repeat(labels.len())
     );
     for row in heat {
-        let cells: Vec<String> = row.median_actions.iter().map(|v| format!("{v}")).collect();
+        let cells: Vec<String> = row
+            .median_actions
+            .iter()
+            .map(|v| v.map_or("-".into(), |v| format!("{v}")))
+            .collect();
         let _ = writeln!(text, "| {} | {} |", row.tables, cells.join(" | "));
     }
     text += "\n![greedy walks](greedy_walks.png)\n";

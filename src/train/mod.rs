@@ -314,16 +314,22 @@ fn run_training(args: &TrainArgs) -> Result<String> {
             config.terrain
         );
     }
-    let dir = RunDir(args.out.clone());
-    dir.prepare(&config, args.resume)?;
-    if args.backend == BackendArg::Hardware {
-        return train_on_hardware(args, &config, &dir).map(|()| String::new());
-    }
     let threads = match args.threads {
         Some(0) => bail!("--threads 0: expected at least one thread"),
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
+    let dir = RunDir(args.out.clone());
+    if args.backend == BackendArg::Hardware {
+        dir.prepare(&config, args.resume)?;
+        return train_on_hardware(args, &config, &dir).map(|()| String::new());
+    }
+    // One model and one set of settled starts for the run, a copy for
+    // each seed (MuJoCo loads one model at a time, under a lock); built
+    // before the run directory, so that a scene that does not load or
+    // stand leaves nothing behind.
+    let task = scenario_for(&config)?;
+    dir.prepare(&config, args.resume)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -341,9 +347,6 @@ fn run_training(args: &TrainArgs) -> Result<String> {
     );
     bar.set_message(format!("{} seeds", seed_list.len()));
     let started = Instant::now();
-    // One model and one set of settled starts for the run, a copy for
-    // each seed (MuJoCo loads one model at a time, under a lock).
-    let task = scenario_for(&config)?;
     let seeds: Vec<(u64, Task)> = seed_list.iter().map(|&s| (s, task.clone())).collect();
     let results: Vec<(Checkpoint, usize)> = pool.install(|| {
         seeds

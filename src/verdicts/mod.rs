@@ -240,11 +240,9 @@ pub fn earlier(earlier: &RunSummary, later: &RunSummary) -> Verdict {
     let (a, b) = (episodes(earlier), episodes(later));
     let describe = |v: &[f64]| {
         let stable = v.iter().filter(|e| e.is_finite()).count();
-        let median = median(v);
-        let median = if median.is_finite() {
-            format!("median {median:.0}")
-        } else {
-            "median never".into()
+        let median = match robot::stats::median(v) {
+            Some(m) if m.is_finite() => format!("median {m:.0}"),
+            _ => "median never".into(),
         };
         format!("{median} ({stable} of {} stable and walking)", v.len())
     };
@@ -441,18 +439,6 @@ pub fn single_action_tolerance(table: &Walked, fatal_percent: f64, trials: usize
         ours,
         "reproduced when a table that walks the plain greedily falls after at most 2% of single actions in place of its own, each followed by 20 greedy decisions",
     )
-}
-
-/// The median (NaN when empty; infinite when most are).
-pub fn median(values: &[f64]) -> f64 {
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    match v.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => v[n / 2],
-        n if v[n / 2 - 1] == v[n / 2] => v[n / 2],
-        n => (v[n / 2 - 1] + v[n / 2]) / 2.0,
-    }
 }
 
 /// The exact one-sided p-value of the Mann-Whitney U test that `a` tends

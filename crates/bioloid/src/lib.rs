@@ -5,6 +5,7 @@
 //!   one-leg stance;
 //! - [`Foot`], [`FORCE_SENSORS`], [`Zmp`] and the paper's eq. (2)
 //!   ([`zmp_from_forces`], [`foot_zmp`]);
+//! - [`stats`]: the median and quantiles the filters and reports share;
 //! - [`Backend`]: what a controller needs of a robot, implemented by the
 //!   MuJoCo robot (`robot::Robot`) and by the Dynamixel one
 //!   (`hardware::HardwareRobot`).
@@ -13,10 +14,11 @@
 
 mod backend;
 pub mod posture;
+pub mod stats;
 mod zmp;
 
 pub use backend::{Backend, GroundTruth, DEFAULT_CONTROL_INTERVAL_S};
 pub use zmp::{
-    foot_zmp, median, zmp_from_forces, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M, FORCE_SENSORS,
+    foot_zmp, zmp_from_forces, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M, FORCE_SENSORS,
     MIN_FOOT_FORCE_N,
 };

@@ -102,19 +102,6 @@ pub fn foot_zmp(forces: &[f64; 8], foot: Foot) -> Option<Zmp> {
     zmp_from_forces([f[o], f[o + 1], f[o + 2], f[o + 3]], MIN_FOOT_FORCE_N)
 }
 
-/// Median of a window of samples (the mean of the two middle values when
-/// the count is even). NaN-free input is assumed: sensors never produce NaN.
-pub fn median(samples: &[f64]) -> f64 {
-    let mut sorted = samples.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let n = sorted.len();
-    match n {
-        0 => 0.0,
-        _ if n % 2 == 1 => sorted[n / 2],
-        _ => 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -132,11 +119,5 @@ mod tests {
         let centre = zmp_from_forces([1.0; 4], 0.1).unwrap();
         assert_eq!(centre, Zmp::default());
         assert!(zmp_from_forces([0.01; 4], 0.1).is_none());
-    }
-
-    #[test]
-    fn median_of_eight() {
-        assert_eq!(median(&[5.0, 1.0, 100.0, 2.0, 3.0, 4.0, 6.0, 7.0]), 4.5);
-        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
     }
 }

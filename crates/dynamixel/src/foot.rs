@@ -302,18 +302,7 @@ impl MedianFilter {
 
     /// The median, `None` before the first sample.
     pub fn median(&self) -> Option<f64> {
-        if self.len == 0 {
-            return None;
-        }
-        let mut sorted = self.window;
-        let sorted = &mut sorted[..self.len];
-        sorted.sort_by(f64::total_cmp);
-        let mid = self.len / 2;
-        Some(if self.len % 2 == 1 {
-            sorted[mid]
-        } else {
-            (sorted[mid - 1] + sorted[mid]) / 2.0
-        })
+        bioloid::stats::median(&self.window[..self.len])
     }
 
     /// Forgets all samples.

@@ -530,11 +530,11 @@ impl TrainConfig {
             self.grain.region_labels,
             "a region side of 1 to 10 labels",
         )?;
-        if let Err(message) = self.terrain.parse::<Terrain>() {
+        if self.terrain.parse::<Terrain>().is_err() {
             return Err(ConfigError {
                 field: "terrain",
                 value: self.terrain.clone(),
-                expected: message,
+                expected: Terrain::EXPECTED.into(),
             });
         }
         self.robot.validate().map_err(|error| match error {

@@ -27,7 +27,7 @@ mod terrain;
 /// The joints, postures, feet, sensors and ZMP the simulated and the real
 /// robot share.
 pub use bioloid::{
-    foot_zmp, median, posture, zmp_from_forces, Backend, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M,
+    foot_zmp, posture, stats, zmp_from_forces, Backend, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M,
     FORCE_SENSORS, MIN_FOOT_FORCE_N,
 };
 pub use sim::{Robot, RobotConfig, RobotError, Snapshot};

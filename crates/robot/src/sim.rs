@@ -2,7 +2,7 @@
 
 use crate::posture::{Posture, HOME, JOINTS};
 use crate::{
-    median, zmp_from_forces, Foot, ModelFiles, Terrain, Zmp, FORCE_SENSORS, MIN_FOOT_FORCE_N,
+    stats, zmp_from_forces, Foot, ModelFiles, Terrain, Zmp, FORCE_SENSORS, MIN_FOOT_FORCE_N,
 };
 use mujoco::{Data, LoadError, Model, ObjKind, SimError};
 use nalgebra::{Matrix3, Point3, Quaternion, Rotation3, UnitQuaternion};
@@ -613,7 +613,8 @@ impl Robot {
             for (w, sample) in window.iter_mut().zip(&self.history) {
                 *w = sample[k];
             }
-            *value = median(&window);
+            // `median_window`, validated at least 1, samples.
+            *value = stats::median(&window).unwrap_or(0.0);
         }
         out
     }

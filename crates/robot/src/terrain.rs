@@ -19,6 +19,11 @@ pub enum Terrain {
     File(PathBuf),
 }
 
+impl Terrain {
+    /// What a terrain is written as, for error messages.
+    pub const EXPECTED: &'static str = "plain, seesaw, slope:DEG (DEG a number of degrees between -30 and 30), or the path of an MJCF scene file (.xml)";
+}
+
 impl std::str::FromStr for Terrain {
     type Err = String;
 
@@ -31,14 +36,13 @@ impl std::str::FromStr for Terrain {
                 let degrees = &text["slope:".len()..];
                 match degrees.parse::<f64>() {
                     Ok(d) if d.is_finite() && d.abs() < 30.0 => Ok(Terrain::Slope(d)),
-                    _ => Err(format!(
-                        "terrain `{text}`: expected slope:DEG with DEG a number of degrees between -30 and 30"
-                    )),
+                    _ => Err(format!("terrain `{text}`: expected {}", Terrain::EXPECTED)),
                 }
             }
             _ if text.ends_with(".xml") => Ok(Terrain::File(PathBuf::from(text))),
             _ => Err(format!(
-                "unknown terrain `{text}`: expected plain, seesaw, slope:DEG, or the path of an MJCF scene file (.xml)"
+                "unknown terrain `{text}`: expected {}",
+                Terrain::EXPECTED
             )),
         }
     }
