@@ -7,7 +7,7 @@
 //! set the learners beside each other. Started again, it reuses what is
 //! done.
 
-use crate::commands::print;
+use crate::cli::print;
 use crate::plots::{png, register_font};
 use crate::summary::RunSummary;
 use crate::train::{self, scenario_for};
@@ -359,7 +359,7 @@ fn row(
     let timestep = {
         let config: TrainConfig = config.try_into().context("config.toml")?;
         let terrain: robot::Terrain = config.terrain.parse().map_err(anyhow::Error::msg)?;
-        robot::Robot::load(&crate::commands::model_files(), &terrain, config.robot)?.timestep()
+        robot::Robot::load(&crate::cli::model_files(), &terrain, config.robot)?.timestep()
     };
     let mean = |values: Vec<f64>| crate::summary::mean(values);
     let greedy_grain: Vec<f64> = summary

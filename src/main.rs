@@ -3,6 +3,7 @@
 #![forbid(unsafe_code)]
 
 mod centring;
+mod cli;
 mod commands;
 mod compare;
 mod hardware_cli;
@@ -38,7 +39,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// The robot and the simulation: joints, sensors, mass, sizes, timing.
-    Info(commands::SceneArgs),
+    Info(cli::SceneArgs),
     /// Hold the home posture and check the force sensors and the ZMP.
     Stand(commands::StandArgs),
     /// Measure the ZMP shift of each of the 24 joint actions (the paper's Figure 6).

@@ -3,7 +3,7 @@
 //! the 24 actions in place of the greedy one, then the greedy policy; how
 //! many of those lead to a fall, overall, by level and by learned phase.
 
-use crate::commands::{check_epsilon, print};
+use crate::cli::{check_epsilon, print};
 use crate::plots::{self, FatalBar};
 use crate::train::scenario_for;
 use anyhow::{bail, Result};

@@ -196,31 +196,32 @@ impl Jobs {
     }
 }
 
-/// A string quoted for bash.
-fn quoted(text: &str) -> String {
-    format!("'{}'", text.replace('\'', r"'\''"))
-}
-
 /// `biped ARGS` as a line of bash, `binary` the executable.
-fn command_line(binary: &Path, args: &[String]) -> String {
-    let args: Vec<String> = args.iter().map(|a| quoted(a)).collect();
-    format!(
-        "exec {} {}",
-        quoted(&binary.display().to_string()),
-        args.join(" ")
-    )
+///
+/// # Errors
+/// An argument holds a NUL byte, which no shell word can.
+fn command_line(binary: &Path, args: &[String]) -> Result<String> {
+    let binary = binary.display().to_string();
+    let words = std::iter::once(&binary)
+        .chain(args)
+        .map(|word| {
+            shlex::try_quote(word)
+                .with_context(|| format!("the argument {word:?} cannot be quoted for bash"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(format!("exec {}", words.join(" ")))
 }
 
 /// A batch script running, for array index `i`, `commands[i]`.
-fn array_script(binary: &Path, commands: &BTreeMap<u32, &[String]>) -> String {
+fn array_script(binary: &Path, commands: &BTreeMap<u32, &[String]>) -> Result<String> {
     let mut script = String::from(
         "#!/bin/bash\n# Written by biped: one task per array index.\ncase \"$SLURM_ARRAY_TASK_ID\" in\n",
     );
     for (index, args) in commands {
-        script += &format!("  {index}) {} ;;\n", command_line(binary, args));
+        script += &format!("  {index}) {} ;;\n", command_line(binary, args)?);
     }
     script += "  *) echo \"no task $SLURM_ARRAY_TASK_ID\" >&2; exit 2 ;;\nesac\n";
-    script
+    Ok(script)
 }
 
 /// Copies this executable into `DIR/slurm/biped` (storage the nodes share).
@@ -303,7 +304,7 @@ pub fn submit(
             .zip(members.iter().map(|t| t.args.as_slice()))
             .collect();
         let script = submission.join(format!("array-{group}.sh"));
-        write_atomic(&script, array_script(&binary, &commands).as_bytes())?;
+        write_atomic(&script, array_script(&binary, &commands)?.as_bytes())?;
         let mut options = base(&format!("array-{group}"), "%A_%a.log");
         options.push(format!("--array=0-{}", members.len() - 1));
         if let Some((job, index)) = after.map(|a| &placed[a]) {
@@ -330,7 +331,7 @@ pub fn submit(
         &script,
         format!(
             "#!/bin/bash\n# Written by biped: the report, once the tasks have ended.\n{}\n",
-            command_line(&binary, last)
+            command_line(&binary, last)?
         )
         .as_bytes(),
     )?;
@@ -386,4 +387,21 @@ pub fn log_tail(path: &Path, n: usize) -> Vec<String> {
         .filter(|l| !l.is_empty())
         .collect();
     lines[lines.len().saturating_sub(n)..].to_vec()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_command_line_splits_back_into_its_arguments() {
+        let args: Vec<String> = ["train", "--out", "runs/it's here", "$HOME"]
+            .map(String::from)
+            .to_vec();
+        let line = command_line(Path::new("/opt/my biped"), &args).unwrap();
+        let words = shlex::split(line.strip_prefix("exec ").unwrap()).unwrap();
+        assert_eq!(words[0], "/opt/my biped");
+        assert_eq!(&words[1..], &args[..]);
+        assert!(command_line(Path::new("biped"), &["a\0b".into()]).is_err());
+    }
 }

@@ -11,7 +11,7 @@ use hardware::servos;
 use robot::{posture, Foot, RobotConfig};
 use serde_json::{json, Value};
 
-use crate::commands::print;
+use crate::cli::print;
 
 /// `biped robot ping`.
 pub(super) fn ping(args: &PortArgs) -> Result<()> {

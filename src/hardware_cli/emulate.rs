@@ -12,7 +12,7 @@ use emulator::{EmulatorConfig, EmulatorHandle, SensorMode};
 use robot::{Robot, RobotConfig, Terrain};
 use serde_json::{json, Value};
 
-use crate::commands::model_files;
+use crate::cli::model_files;
 
 /// Options of `biped emulate`.
 #[derive(clap::Args)]

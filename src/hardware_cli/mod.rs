@@ -25,7 +25,7 @@ use learner::qfile::write_atomic;
 use robot::{Robot, RobotConfig, Terrain};
 use serde_json::{json, Value};
 
-use crate::commands::{model_files, print};
+use crate::cli::{model_files, print};
 
 /// `biped robot`: the real robot's servo bus and foot sensors.
 #[derive(clap::Args)]

@@ -11,7 +11,7 @@ use hardware::serialport;
 use learner::qfile::write_atomic;
 use serde_json::json;
 
-use crate::commands::print;
+use crate::cli::print;
 
 /// Options of `biped robot calibrate-sensors`.
 #[derive(clap::Args)]

@@ -21,7 +21,7 @@ use replay::replay;
 pub use replay::replay_walk;
 use sinks::{sink_for, Format};
 
-use crate::commands::SceneArgs;
+use crate::cli::SceneArgs;
 use anyhow::{bail, Result};
 use learner::IdealRegion;
 use mujoco::render::{Camera, Image, RenderSettings, Renderer};

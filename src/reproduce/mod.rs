@@ -15,7 +15,7 @@ pub(crate) use report::machine;
 use floor::{exploration_floor, tolerance};
 use report::{comparison, headline, report_text, training_figures, Row};
 
-use crate::commands::model_files;
+use crate::cli::model_files;
 use crate::slurm::{Executor, ExecutorArgs};
 use crate::summary::RunSummary;
 use crate::{plots, render, train};

@@ -12,7 +12,7 @@ mod figures;
 mod local;
 mod report;
 
-use crate::commands::model_files;
+use crate::cli::model_files;
 use crate::slurm::{Executor, ExecutorArgs, Slurm, SlurmTask};
 use crate::train::{differing_fields, ParamArgs};
 use anyhow::{bail, Context, Result};

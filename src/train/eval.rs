@@ -2,7 +2,7 @@
 
 use super::args::BackendArg;
 use super::scenario_for;
-use crate::commands::{check_epsilon, print};
+use crate::cli::{check_epsilon, print};
 use crate::summary::WalkWindow;
 use anyhow::{bail, Result};
 use learner::config::{Scenario, TrainConfig};

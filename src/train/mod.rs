@@ -14,7 +14,7 @@ use outputs::write_outputs;
 pub(crate) use run_dir::differing_fields;
 use run_dir::{Checkpoint, RunDir};
 
-use crate::commands::model_files;
+use crate::cli::model_files;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use learner::config::{Scenario, TrainConfig};

@@ -147,6 +147,11 @@ pub struct TrainConfig {
     /// robot. With phases not chained, a phase's end is charged only that
     /// risk part of the next phase's first state.
     pub risk: f64,
+    /// Lambda of Watkins's Q(lambda), in [0, 1): a fall or a reached
+    /// region also moves the greedy actions that led to it, `(gamma
+    /// lambda)^k` of the difference k decisions back within a phase; 0
+    /// (the paper) for the one-step eq. (1).
+    pub trace_lambda: f64,
     /// Walking: the least move of the ZMP toward the toe or the heel since
     /// the last decision (mm) that the state tells apart from standing
     /// still ([`crate::ZmpMotion`]), so that each label is three states; 0
@@ -259,6 +264,7 @@ impl Default for TrainConfig {
             epsilon: 0.05,
             epsilon_min: 0.0,
             risk: 0.0,
+            trace_lambda: 0.0,
             zmp_motion_mm: 0.0,
             first_step_stage: false,
             temperature: 100.0,
@@ -382,6 +388,12 @@ impl TrainConfig {
             "risk",
             self.risk,
             "a share of random actions in [0, 1]",
+        )?;
+        check(
+            (0.0..1.0).contains(&self.trace_lambda),
+            "trace_lambda",
+            self.trace_lambda,
+            "a trace decay in [0, 1)",
         )?;
         check(
             self.zmp_motion_mm >= 0.0
@@ -610,6 +622,7 @@ impl TrainConfig {
             gamma: self.gamma,
             chain_stages: self.chain_phases,
             risk: self.risk,
+            lambda: self.trace_lambda,
         }
     }
 

@@ -2,7 +2,7 @@
 //! a fall, the step limit or the end of the course; and the metrics the paper's figures are read by.
 
 pub use crate::record::{EpisodeRecord, Metrics, WalkRecord};
-use crate::{epsilon_greedy, IdealRegion, QTable, Reward, Successor, FALL_REWARD};
+use crate::{epsilon_greedy, IdealRegion, QTable, Reward, Successor, Trace, FALL_REWARD};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use robot::Zmp;
@@ -101,6 +101,11 @@ pub enum Policy {
         /// The share of random actions the looked-on value allows for
         /// ([`crate::QTable::state_value`]); 0 in the paper.
         risk: f64,
+        /// Lambda of Watkins's Q(lambda): each update's difference also
+        /// moves the entries acted on greedily before it within the
+        /// stage, by `(gamma lambda)^k` k decisions back ([`Trace`]); 0,
+        /// the paper's one-step eq. (1), for none.
+        lambda: f64,
     },
     /// The table's best action, no learning.
     Greedy,
@@ -143,6 +148,7 @@ pub fn run_episode<E: Environment + ?Sized>(
     if record_zmp {
         record.zmp.extend(now.zmp);
     }
+    let mut trace = Trace::default();
     for step in 1..=max_steps {
         let action = match policy {
             Policy::Learn { epsilon, .. } | Policy::Explore { epsilon } => {
@@ -173,6 +179,7 @@ pub fn run_episode<E: Environment + ?Sized>(
             gamma,
             chain_stages,
             risk,
+            lambda,
             ..
         } = policy
         {
@@ -184,7 +191,19 @@ pub fn run_episode<E: Environment + ?Sized>(
             } else {
                 Successor::NextStage { state, risk }
             };
-            table.update(now.state, action, r, future, &step, gamma);
+            if lambda > 0.0 && action != table.greedy(now.state) {
+                // Watkins: what follows an exploratory action says
+                // nothing of the greedy actions before it.
+                trace.clear();
+            }
+            let difference = table.update(now.state, action, r, future, &step, gamma);
+            if lambda > 0.0 {
+                table.credit(&trace, difference, &step);
+                match future {
+                    Successor::Within { .. } => trace.push(now.state, action, gamma * lambda),
+                    _ => trace.clear(),
+                }
+            }
         }
         record.steps = step;
         record.total_reward += r;

@@ -407,7 +407,9 @@ impl QTable {
     }
 
     /// Eq. (1): `Q(s,a) += alpha (r + gamma V(s') - Q(s,a))`, alpha by
-    /// `step` for this entry's visit, `V` as [`Successor`] says.
+    /// `step` for this entry's visit, `V` as [`Successor`] says. Returns
+    /// the temporal difference, `r + gamma V(s') - Q(s,a)` before the
+    /// update, which an eligibility trace passes back.
     pub fn update(
         &mut self,
         state: usize,
@@ -416,7 +418,7 @@ impl QTable {
         next: Successor,
         step: &StepSize,
         gamma: f64,
-    ) {
+    ) -> f64 {
         let future = match next {
             Successor::Terminal => 0.0,
             Successor::Within { state, risk } => self.state_value(state, risk),
@@ -431,7 +433,60 @@ impl QTable {
         *n = n.saturating_add(1);
         let alpha = step.rate(*n);
         let q = &mut self.values[[state, action]];
-        *q += alpha * (reward + gamma * future - *q);
+        let difference = reward + gamma * future - *q;
+        *q += alpha * difference;
+        difference
+    }
+
+    /// Passes a temporal difference back along `trace`: each earlier
+    /// entry moves by its own rate (by its visits so far, not counting
+    /// this as a visit) times `difference` times its eligibility.
+    pub fn credit(&mut self, trace: &Trace, difference: f64, step: &StepSize) {
+        for &(state, action, eligibility) in &trace.entries {
+            let alpha = step.rate(self.visits[[state, action]]);
+            self.values[[state, action]] += alpha * eligibility * difference;
+        }
+    }
+}
+
+/// The eligibility trace of Watkins's Q(lambda): the entries acted on
+/// since the last exploratory action or the start of the stage, each
+/// with the weight `(gamma lambda)^k` a later temporal difference k
+/// decisions on passes to it. One revisited is weighted afresh
+/// (replacing traces).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trace {
+    entries: Vec<(usize, usize, f64)>,
+}
+
+impl Trace {
+    /// Weights below this are dropped: 20 decisions back at
+    /// `gamma lambda` = 0.72.
+    const LEAST: f64 = 1e-3;
+
+    /// After the update of `(state, action)`: every weight decays by
+    /// `decay` (`gamma lambda`) and the entry joins with `decay`, the
+    /// weight the next decision's difference passes to it.
+    pub fn push(&mut self, state: usize, action: usize, decay: f64) {
+        self.entries.retain(|&(s, a, _)| (s, a) != (state, action));
+        for entry in &mut self.entries {
+            entry.2 *= decay;
+        }
+        self.entries.retain(|entry| entry.2 >= Trace::LEAST);
+        if decay >= Trace::LEAST {
+            self.entries.push((state, action, decay));
+        }
+    }
+
+    /// Forgets every entry: after an exploratory action, or at a stage's
+    /// end.
+    pub fn clear(&mut self) {
+        self.entries.clear();
+    }
+
+    /// Whether no entry would be credited.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
     }
 }
 
@@ -619,6 +674,43 @@ mod tests {
         table.values.row_mut(1).fill(-3.0);
         let q = looked_on(&mut table, next_stage(0.1));
         assert!((q + 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_trace_passes_a_fall_back_to_the_greedy_actions_before_it() {
+        let mut table = QTable::zeros(4, 2);
+        let half = StepSize::Constant { alpha: 0.5 };
+        let (gamma, lambda) = (0.9, 0.5);
+        let within = |state| Successor::Within { state, risk: 0.0 };
+        let mut trace = Trace::default();
+        // Two uneventful decisions, then a fall.
+        for (state, next) in [(0, 1), (1, 2)] {
+            let difference = table.update(state, 0, 0.0, within(next), &half, gamma);
+            assert_eq!(difference, 0.0);
+            table.credit(&trace, difference, &half);
+            trace.push(state, 0, gamma * lambda);
+        }
+        let difference = table.update(2, 0, -10.0, Successor::Terminal, &half, gamma);
+        assert_eq!(difference, -10.0);
+        table.credit(&trace, difference, &half);
+        // The falling entry by its rate, the one before by 0.45 of that,
+        // the first by 0.45 squared.
+        assert_eq!(table.values[[2, 0]], -5.0);
+        assert!((table.values[[1, 0]] - 0.5 * 0.45 * -10.0).abs() < 1e-12);
+        assert!((table.values[[0, 0]] - 0.5 * 0.45 * 0.45 * -10.0).abs() < 1e-12);
+        // A revisited entry is weighted afresh, not twice.
+        trace.push(1, 0, 0.45);
+        trace.push(1, 0, 0.45);
+        assert_eq!(
+            trace
+                .entries
+                .iter()
+                .filter(|e| (e.0, e.1) == (1, 0))
+                .count(),
+            1
+        );
+        trace.clear();
+        assert!(trace.is_empty());
     }
 
     #[test]

@@ -13,7 +13,7 @@ use std::str::FromStr;
 
 /// The parameters that make a learner: a configuration whose values of
 /// these differ from its named preset's is a `custom` learner.
-pub const LEARNER_KEYS: [&str; 14] = [
+pub const LEARNER_KEYS: [&str; 15] = [
     "alpha",
     "step_size",
     "alpha_power",
@@ -25,6 +25,7 @@ pub const LEARNER_KEYS: [&str; 14] = [
     "temperature",
     "epsilon_min",
     "risk",
+    "trace_lambda",
     "zmp_motion_mm",
     "first_step_stage",
     "initial_q",

@@ -247,6 +247,7 @@ fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
             gamma: 0.9,
             chain_stages,
             risk: 0.0,
+            lambda: 0.0,
         };
         let reward = Reward::Continuous { psi: 0.35 };
         let mut rng = episode_rng(0, 0, Stream::Actions);

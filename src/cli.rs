@@ -1,0 +1,81 @@
+//! What every subcommand shares: the model files embedded in the binary,
+//! the scene options, the common argument checks and printing a result as
+//! JSON or text. Nothing here depends on another subcommand's module.
+
+use crate::embedded;
+use anyhow::{bail, Result};
+use robot::{ModelFiles, Robot, RobotConfig, Terrain};
+
+/// The model files embedded in the binary.
+pub fn model_files() -> ModelFiles {
+    ModelFiles::new(
+        embedded::MODEL_FILES
+            .iter()
+            .map(|(n, t)| (n.to_string(), t.to_string())),
+    )
+}
+
+/// Options that choose the scene.
+#[derive(clap::Args)]
+pub struct SceneArgs {
+    /// plain, seesaw, slope:DEG, or the path of an MJCF scene that includes bioloid.xml.
+    #[arg(long, default_value = "plain")]
+    pub terrain: String,
+    /// Extra mass carried on the torso's back (kg); the paper's item is 0.2.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub payload_kg: f64,
+    /// Machine-readable output (JSON on stdout).
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl SceneArgs {
+    /// The robot of `--terrain` and `--payload-kg`.
+    pub fn robot(&self) -> Result<Robot> {
+        self.robot_with(RobotConfig::default())
+    }
+
+    /// The robot of `--terrain` and `--payload-kg`, with `config`'s other settings.
+    pub fn robot_with(&self, config: RobotConfig) -> Result<Robot> {
+        if !(self.payload_kg >= 0.0 && self.payload_kg <= 2.0) {
+            bail!(
+                "--payload-kg {}: expected a mass in [0, 2] kg",
+                self.payload_kg
+            );
+        }
+        let terrain: Terrain = self.terrain.parse().map_err(anyhow::Error::msg)?;
+        let config = RobotConfig {
+            payload_kg: self.payload_kg,
+            ..config
+        };
+        Ok(Robot::load(&model_files(), &terrain, config)?)
+    }
+}
+
+/// Refuses an `--epsilon` outside [0, 1], naming the value.
+///
+/// # Errors
+/// `epsilon` is not a probability.
+pub fn check_epsilon(epsilon: f64) -> anyhow::Result<()> {
+    if !(0.0..=1.0).contains(&epsilon) {
+        anyhow::bail!("--epsilon {epsilon}: expected a probability in [0, 1]");
+    }
+    Ok(())
+}
+
+/// Prints a command's result: `value` as JSON, or `text()` for a person.
+/// A closed pipe (`biped ... | head`) ends the output quietly.
+pub fn print(json: bool, value: &serde_json::Value, text: impl FnOnce() -> String) {
+    use std::io::Write;
+    let out = if json {
+        serde_json::to_string_pretty(value).unwrap_or_default()
+    } else {
+        text()
+    };
+    if let Err(error) = writeln!(std::io::stdout().lock(), "{out}") {
+        if error.kind() != std::io::ErrorKind::BrokenPipe {
+            eprintln!("error: writing the output: {error}");
+            std::process::exit(1);
+        }
+    }
+}
