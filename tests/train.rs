@@ -187,6 +187,7 @@ fn bad_parameters_are_refused_by_name() {
         ("--step-size", "adam", "step size"),
         ("--epsilon-min", "2", "epsilon_min"),
         ("--risk", "-0.1", "risk"),
+        ("--trace-lambda", "1", "trace_lambda"),
         ("--zmp-motion-mm", "-1", "zmp_motion_mm"),
         ("--alpha", "0", "alpha"),
         ("--gamma", "1", "gamma"),
@@ -339,10 +340,10 @@ fn a_learned_table_beats_the_random_policy() {
 fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
     let dir = scratch("learned-walk");
     let (out, paper) = (dir.join("run"), dir.join("paper"));
-    // 250 episodes of the default walk on seed 3: the default learner is
-    // stable by then (3 falls in its last 100, 0.46 m an episode; seeds 0
-    // to 2 fall 13 to 22 times, measured), the paper's still explores at
-    // eq. (5)'s epsilon of 0.4 to 0.5.
+    // 200 episodes of the default walk on seed 0: the default learner
+    // falls 5 times in its last 100 and walks 0.54 m an episode
+    // (measured), the paper's still explores at eq. (5)'s epsilon of 0.4
+    // to 0.5.
     let flags = |dir: &Path, learner: &str| -> Vec<String> {
         [
             "train",
@@ -351,11 +352,9 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
             "--learner",
             learner,
             "--episodes",
-            "250",
+            "200",
             "--seeds",
             "1",
-            "--first-seed",
-            "3",
             "--threads",
             "1",
             "--out",

@@ -96,6 +96,11 @@ pub struct ParamArgs {
     /// of acting randomly a tenth of the time (expected SARSA).
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) risk: Option<f64>,
+    /// Lambda of Watkins's Q(lambda), in [0, 1): how far back within a
+    /// phase a fall or a reached region moves the greedy actions that led
+    /// to it; 0 is the paper's one-step eq. (1).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) trace_lambda: Option<f64>,
     /// Walking: the least move of the ZMP toward the toe or the heel since
     /// the last decision (mm) that the state tells from none, so each
     /// label is three states; 0 (the paper) for the label alone.
@@ -179,6 +184,9 @@ impl ParamArgs {
         }
         if let Some(risk) = self.risk {
             config.risk = risk;
+        }
+        if let Some(lambda) = self.trace_lambda {
+            config.trace_lambda = lambda;
         }
         if let Some(dead_band) = self.zmp_motion_mm {
             config.zmp_motion_mm = dead_band;

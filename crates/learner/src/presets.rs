@@ -40,8 +40,8 @@ pub enum Learner {
     #[default]
     Paper,
     /// This project's default (`presets/default.toml`): for walking, a
-    /// learning rate that averages an entry's outcomes and a quicker
-    /// exploration; for balance, the paper's.
+    /// learning rate that averages an entry's outcomes, a quicker
+    /// exploration and an eligibility trace; for balance, the paper's.
     Default,
     /// A named preset with some of its learning parameters changed (by a
     /// `--config` file or a flag); never chosen by name.
