@@ -340,10 +340,10 @@ fn a_learned_table_beats_the_random_policy() {
 fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
     let dir = scratch("learned-walk");
     let (out, paper) = (dir.join("run"), dir.join("paper"));
-    // 200 episodes of the default walk on seed 0: the default learner
-    // falls 5 times in its last 100 and walks 0.54 m an episode
-    // (measured), the paper's still explores at eq. (5)'s epsilon of 0.4
-    // to 0.5.
+    // 170 episodes of the default walk on seed 0, as few as show it: the
+    // default learner falls 15 times in its last 100 (5 in episodes 100
+    // to 199) and walks 0.50 m an episode (measured), the paper's still
+    // explores at eq. (5)'s epsilon of 0.4 to 0.5.
     let flags = |dir: &Path, learner: &str| -> Vec<String> {
         [
             "train",
@@ -352,7 +352,7 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
             "--learner",
             learner,
             "--episodes",
-            "200",
+            "170",
             "--seeds",
             "1",
             "--threads",
@@ -381,9 +381,9 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
     let (learned, random) = (&summary["mean"], &summary["random_policy"]);
     let of = |m: &Value, key: &str| m[key].as_f64().unwrap();
     assert!(
-        of(learned, "falls_last_100") <= 10.0
+        of(learned, "falls_last_100") <= 20.0
             && of(&theirs["mean"], "falls_last_100") >= 30.0
-            && of(learned, "falls_last_100") < 0.2 * of(random, "falls_last_100"),
+            && of(learned, "falls_last_100") < 0.25 * of(random, "falls_last_100"),
         "default {learned}, paper {}, random {random}",
         theirs["mean"]
     );

@@ -149,8 +149,9 @@ pub struct TrainConfig {
     pub risk: f64,
     /// Lambda of Watkins's Q(lambda), in [0, 1): a fall or a reached
     /// region also moves the greedy actions that led to it, `(gamma
-    /// lambda)^k` of the difference k decisions back within a phase; 0
-    /// (the paper) for the one-step eq. (1).
+    /// lambda)^k` of the difference k decisions back within the task (a
+    /// phase, with phases not chained); 0 (the paper) for the one-step
+    /// eq. (1).
     pub trace_lambda: f64,
     /// Walking: the least move of the ZMP toward the toe or the heel since
     /// the last decision (mm) that the state tells apart from standing
