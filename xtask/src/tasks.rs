@@ -62,6 +62,7 @@ fn native_engine_tests() -> Result<()> {
             &["one_thread_and_two_threads_write_identical_tables"],
         ),
     ];
+    let mut ran = std::collections::BTreeSet::new();
     for test in workspace_tests()? {
         let Some((_, filter)) = filters.iter().find(|(package, filter)| {
             *package == test.package && (filter.is_empty() || test.target == "train")
@@ -85,7 +86,18 @@ fn native_engine_tests() -> Result<()> {
             test.target,
             test.package
         );
+        ran.insert(test.package);
     }
+    // A renamed package must not make this pass with nothing run.
+    let missing: Vec<&str> = filters
+        .iter()
+        .map(|(package, _)| *package)
+        .filter(|package| !ran.contains(*package))
+        .collect();
+    anyhow::ensure!(
+        missing.is_empty(),
+        "no test of {missing:?} ran on the native engine: `cargo test --workspace --no-run` listed none"
+    );
     eprintln!("test: the physics and learning tests passed on the native engine too");
     Ok(())
 }
