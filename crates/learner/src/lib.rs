@@ -468,11 +468,10 @@ impl Trace {
     /// `decay` (`gamma lambda`) and the entry joins with `decay`, the
     /// weight the next decision's difference passes to it.
     pub fn push(&mut self, state: usize, action: usize, decay: f64) {
-        self.entries.retain(|&(s, a, _)| (s, a) != (state, action));
-        for entry in &mut self.entries {
-            entry.2 *= decay;
-        }
-        self.entries.retain(|entry| entry.2 >= Trace::LEAST);
+        self.entries.retain_mut(|(s, a, weight)| {
+            *weight *= decay;
+            (*s, *a) != (state, action) && *weight >= Trace::LEAST
+        });
         if decay >= Trace::LEAST {
             self.entries.push((state, action, decay));
         }
@@ -482,11 +481,6 @@ impl Trace {
     /// end.
     pub fn clear(&mut self) {
         self.entries.clear();
-    }
-
-    /// Whether no entry would be credited.
-    pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
     }
 }
 
@@ -710,7 +704,7 @@ mod tests {
             1
         );
         trace.clear();
-        assert!(trace.is_empty());
+        assert!(trace.entries.is_empty());
     }
 
     #[test]
