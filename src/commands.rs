@@ -310,19 +310,17 @@ fn bench_table_walk(path: &Path) -> Result<serde_json::Value> {
         );
     };
     let table = file.table();
-    bench_walk(
-        &walk,
-        &format!("{} greedily", path.display()),
-        |_, state| table.greedy(state),
-    )
+    bench_walk(&walk, &format!("{} greedily", path.display()), |_, seen| {
+        table.own_choice(seen)
+    })
 }
 
-/// One 100-action episode of `walk` under `policy` (of the phase and the
-/// state), timed as a whole: where its simulated time goes.
+/// One 100-action episode of `walk` under `policy` (of the phase and what
+/// is seen), timed as a whole: where its simulated time goes.
 fn bench_walk(
     walk: &learner::walk::Walk,
     policy_name: &str,
-    policy: impl Fn(robot::gait::Phase, usize) -> usize,
+    policy: impl Fn(robot::gait::Phase, &learner::episode::Observation) -> usize,
 ) -> Result<serde_json::Value> {
     use learner::episode::Environment;
     let gait = walk.gait();
@@ -331,7 +329,7 @@ fn bench_walk(
     let (mut actions, mut entries, mut transfers) = (0usize, 0usize, 0usize);
     let start = Instant::now();
     while actions < 100 && seen.zmp.is_some() {
-        let reached = episode.act(policy(episode.phase(), seen.state))?;
+        let reached = episode.act(policy(episode.phase(), &seen))?;
         actions += 1;
         let phase = episode.phase();
         seen = if reached.zmp.is_some() {

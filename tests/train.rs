@@ -188,6 +188,7 @@ fn bad_parameters_are_refused_by_name() {
         ("--epsilon-min", "2", "epsilon_min"),
         ("--risk", "-0.1", "risk"),
         ("--trace-lambda", "1", "trace_lambda"),
+        ("--shield-visits", "many", "--shield-visits"),
         ("--zmp-motion-mm", "-1", "zmp_motion_mm"),
         ("--alpha", "0", "alpha"),
         ("--gamma", "1", "gamma"),

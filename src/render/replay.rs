@@ -34,7 +34,7 @@ pub(super) fn replay(q: &Path, args: &RenderArgs, options: &RecordOptions) -> Re
         if seen.zmp.is_none() {
             return Ok(ControlFlow::Break(()));
         }
-        balance.command(robot, table.greedy(seen.state));
+        balance.command(robot, table.own_choice(&seen));
         Ok(ControlFlow::Continue(()))
     })
 }
@@ -72,7 +72,7 @@ pub fn replay_walk(
     let mut regions = vec![(0, seen.region)];
     let mut taken = 0;
     while taken < actions && seen.zmp.is_some() {
-        let reached = episode.act(table.greedy(seen.state))?;
+        let reached = episode.act(table.own_choice(&seen))?;
         taken += 1;
         if reached.zmp.is_some() {
             let motion_starts = episode.robot.trace_len();

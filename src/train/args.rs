@@ -101,6 +101,11 @@ pub struct ParamArgs {
     /// to it; 0 is the paper's one-step eq. (1).
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) trace_lambda: Option<f64>,
+    /// A shield on the table's own choices: in a state updated fewer than
+    /// this many times in all, the centring action instead of the table's
+    /// best; 0 (the paper) for none.
+    #[arg(long)]
+    pub(crate) shield_visits: Option<u32>,
     /// Walking: the least move of the ZMP toward the toe or the heel since
     /// the last decision (mm) that the state tells from none, so each
     /// label is three states; 0 (the paper) for the label alone.
@@ -187,6 +192,9 @@ impl ParamArgs {
         }
         if let Some(lambda) = self.trace_lambda {
             config.trace_lambda = lambda;
+        }
+        if let Some(visits) = self.shield_visits {
+            config.shield_visits = visits;
         }
         if let Some(dead_band) = self.zmp_motion_mm {
             config.zmp_motion_mm = dead_band;

@@ -22,15 +22,10 @@ use learner::episode::{EpisodeRecord, Policy};
 use learner::qfile::QFile;
 use learner::task::Task;
 use learner::train::{run_policy, train_seed, SeedRun};
+use learner::walk::{STABLE_FALLS, STABLE_WINDOW as WINDOW};
 use rayon::prelude::*;
 use robot::{Robot, Terrain};
 use std::time::Instant;
-
-/// Episodes the summary's windows span (the paper's "last 100").
-const WINDOW: usize = 100;
-
-/// Falls a window may have for walking to count as stable: 2%.
-const STABLE_FALLS: usize = 2;
 
 /// Builds the scenario's robot and start states.
 pub(crate) fn scenario_for(config: &TrainConfig) -> Result<Task> {

@@ -32,8 +32,10 @@ pub const MIN_SEEDS_FOR_TEST: usize = 5;
 /// Significance of the rank test.
 pub const SIGNIFICANCE: f64 = 0.05;
 
-/// Falls a stable table may have under exploration (%).
-pub const STABLE_FALLS_PERCENT: f64 = 2.0;
+/// Falls a stable table may have under exploration (%): training's rule
+/// ([`learner::walk::STABLE_FALLS`] in a window) as a share.
+pub const STABLE_FALLS_PERCENT: f64 =
+    learner::walk::STABLE_FALLS as f64 / learner::walk::STABLE_WINDOW as f64 * 100.0;
 
 /// Whether a criterion holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

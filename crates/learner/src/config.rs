@@ -153,6 +153,14 @@ pub struct TrainConfig {
     /// phase, with phases not chained); 0 (the paper) for the one-step
     /// eq. (1).
     pub trace_lambda: f64,
+    /// A shield on the table's own choices: in a state whose entries were
+    /// updated fewer than this many times in all, the controller takes
+    /// the centring action (the ZMP straight at the ideal point, by the
+    /// foot sensors) instead of the table's best, so that the drift a
+    /// stray action starts is met by a steering controller where the
+    /// table knows little ([`crate::QTable::own_choice`]). Exploratory
+    /// actions are not shielded. 0 (the paper) for none.
+    pub shield_visits: u32,
     /// Walking: the least move of the ZMP toward the toe or the heel since
     /// the last decision (mm) that the state tells apart from standing
     /// still ([`crate::ZmpMotion`]), so that each label is three states; 0
@@ -266,6 +274,7 @@ impl Default for TrainConfig {
             epsilon_min: 0.0,
             risk: 0.0,
             trace_lambda: 0.0,
+            shield_visits: 0,
             zmp_motion_mm: 0.0,
             first_step_stage: false,
             temperature: 100.0,
@@ -590,10 +599,11 @@ impl TrainConfig {
         }
     }
 
-    /// `table` made ready for this run's learning: an action model when
-    /// fresh entries are valued by one (a transferred table's own, or an
-    /// empty one), none otherwise.
+    /// `table` made ready for this run's learning: this run's shield, and
+    /// an action model when fresh entries are valued by one (a transferred
+    /// table's own, or an empty one), none otherwise.
     pub fn prepare_table(&self, mut table: crate::QTable) -> crate::QTable {
+        table.shield_visits = self.shield_visits;
         table.effects = self.model_prior.then(|| {
             table.effects.take().unwrap_or_else(|| {
                 crate::model::ActionEffects::new(self.encoder().phases, table.values.ncols())

@@ -152,9 +152,9 @@ pub fn run_episode<E: Environment + ?Sized>(
     for step in 1..=max_steps {
         let action = match policy {
             Policy::Learn { epsilon, .. } | Policy::Explore { epsilon } => {
-                epsilon_greedy(table, rng, now.state, epsilon)
+                epsilon_greedy(table, rng, &now, epsilon)
             }
-            Policy::Greedy => table.greedy(now.state),
+            Policy::Greedy => table.own_choice(&now),
             Policy::Random => rng.random_range(0..table.values.ncols()),
         };
         let reached = env.act(action)?;
@@ -191,7 +191,7 @@ pub fn run_episode<E: Environment + ?Sized>(
             } else {
                 Successor::NextStage { state, risk }
             };
-            if lambda > 0.0 && action != table.greedy(now.state) {
+            if lambda > 0.0 && action != table.own_choice(&now) {
                 // Watkins: what follows an exploratory action says
                 // nothing of the greedy actions before it.
                 trace.clear();

@@ -361,6 +361,10 @@ pub struct QTable {
     /// The actions' ZMP shifts seen so far, when fresh entries are valued
     /// by them ([`model`]).
     pub effects: Option<model::ActionEffects>,
+    /// The shield's threshold: a state updated fewer times than this in
+    /// all is acted in by the centring action ([`QTable::own_choice`]);
+    /// 0 for no shield.
+    pub shield_visits: u32,
 }
 
 impl QTable {
@@ -375,6 +379,7 @@ impl QTable {
             values: Array2::from_elem((states, actions), value),
             visits: Array2::zeros((states, actions)),
             effects: None,
+            shield_visits: 0,
         }
     }
 
@@ -390,6 +395,35 @@ impl QTable {
     pub fn greedy(&self, state: usize) -> usize {
         let row = self.values.row(state);
         (0..row.len()).fold(0, |best, a| if row[a] > row[best] { a } else { best })
+    }
+
+    /// The controller's own action after `seen`: the table's best, or,
+    /// with a shield, where the state's entries were updated fewer than
+    /// `shield_visits` times in all, the centring table's action for the
+    /// ZMP's label ([`centring::centring_table`]: the label's centre
+    /// steered straight at the ideal point), so that a state the table
+    /// knows little is not acted in by whichever barely-learned entry
+    /// happens to lead.
+    pub fn own_choice(&self, seen: &episode::Observation) -> usize {
+        match seen.zmp {
+            Some(zmp) if self.shielded(seen.state) => {
+                let (row, column) = StateEncoder::label(&zmp);
+                centring::centring_action(&model::label_centre(row, column), &seen.region)
+            }
+            _ => self.greedy(seen.state),
+        }
+    }
+
+    /// Whether the shield acts in `state` ([`QTable::own_choice`]).
+    pub fn shielded(&self, state: usize) -> bool {
+        self.shield_visits > 0
+            && self
+                .visits
+                .row(state)
+                .iter()
+                .map(|&n| u64::from(n))
+                .sum::<u64>()
+                < u64::from(self.shield_visits)
     }
 
     /// The value eq. (1) looks on to from `state`: its best entry, less
@@ -511,12 +545,17 @@ pub enum Successor {
 }
 
 /// Epsilon-greedy choice: a random action with probability `epsilon`,
-/// else the table's best.
-pub fn epsilon_greedy(table: &QTable, rng: &mut ChaCha8Rng, state: usize, epsilon: f64) -> usize {
+/// else the controller's own ([`QTable::own_choice`]).
+pub fn epsilon_greedy(
+    table: &QTable,
+    rng: &mut ChaCha8Rng,
+    seen: &episode::Observation,
+    epsilon: f64,
+) -> usize {
     if rng.random::<f64>() < epsilon {
         rng.random_range(0..table.values.ncols())
     } else {
-        table.greedy(state)
+        table.own_choice(seen)
     }
 }
 
@@ -708,6 +747,40 @@ mod tests {
     }
 
     #[test]
+    fn the_shield_steers_where_the_table_knows_little_and_not_elsewhere() {
+        use robot::actions::Direction;
+        let mut table = QTable::filled(2, 24, -2.0);
+        // The table's best in state 0 is action 5, updated 4 times.
+        table.values[[0, 5]] = -1.0;
+        table.visits[[0, 5]] = 4;
+        // In the label 2 rows toward the toe of the sole's centre (its
+        // centre 25 mm from the sole's): the centring action is south,
+        // level 2.
+        let seen = episode::Observation {
+            state: 0,
+            zmp: Some(Zmp {
+                forward: 0.022,
+                right: 0.001,
+            }),
+            region: IdealRegion::sole_center(),
+            stage: 0,
+            free_foot_loaded: false,
+        };
+        let south = 8 + Direction::S as usize;
+        assert_eq!(table.own_choice(&seen), 5, "no shield");
+        table.shield_visits = 5;
+        assert!(table.shielded(0));
+        assert_eq!(table.own_choice(&seen), south);
+        table.visits[[0, 7]] = 1;
+        assert!(!table.shielded(0));
+        assert_eq!(table.own_choice(&seen), 5, "5 updates in the state");
+        // After a fall there is nothing to steer: the table's best.
+        table.visits[[0, 7]] = 0;
+        let fallen = episode::Observation { zmp: None, ..seen };
+        assert_eq!(table.own_choice(&fallen), 5);
+    }
+
+    #[test]
     fn eq_5_decays_from_one_half() {
         let schedule = Exploration::Logistic { temperature: 500.0 };
         assert_eq!(schedule.epsilon(0), 0.5);
@@ -734,8 +807,15 @@ mod tests {
         let picks = |seed, episode| {
             let mut rng = episode_rng(seed, episode, Stream::Actions);
             let table = QTable::zeros(3, 24);
+            let seen = episode::Observation {
+                state: 0,
+                zmp: Some(Zmp::default()),
+                region: IdealRegion::sole_center(),
+                stage: 0,
+                free_foot_loaded: false,
+            };
             (0..50)
-                .map(|_| epsilon_greedy(&table, &mut rng, 0, 0.5))
+                .map(|_| epsilon_greedy(&table, &mut rng, &seen, 0.5))
                 .collect::<Vec<_>>()
         };
         assert_eq!(picks(7, 3), picks(7, 3));

@@ -13,7 +13,7 @@ use std::str::FromStr;
 
 /// The parameters that make a learner: a configuration whose values of
 /// these differ from its named preset's is a `custom` learner.
-pub const LEARNER_KEYS: [&str; 15] = [
+pub const LEARNER_KEYS: [&str; 16] = [
     "alpha",
     "step_size",
     "alpha_power",
@@ -26,6 +26,7 @@ pub const LEARNER_KEYS: [&str; 15] = [
     "epsilon_min",
     "risk",
     "trace_lambda",
+    "shield_visits",
     "zmp_motion_mm",
     "first_step_stage",
     "initial_q",

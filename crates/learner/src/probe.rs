@@ -71,13 +71,13 @@ pub fn single_actions<E: Environment + Clone>(
         if now.zmp.is_none() || episode.finished() {
             break;
         }
-        let greedy = table.greedy(now.state);
+        let greedy = table.own_choice(&now);
         for (action, tried) in actions::table().iter().enumerate() {
             let mut copy = episode.clone();
             let mut seen = decide(&mut copy, action)?;
             let mut own = 0;
             while own < after && seen.zmp.is_some() && !copy.finished() {
-                seen = decide(&mut copy, table.greedy(seen.state))?;
+                seen = decide(&mut copy, table.own_choice(&seen))?;
                 own += 1;
             }
             trials.push(Trial {
@@ -140,7 +140,7 @@ pub fn outcome_determinism<E: Environment>(
             if now.zmp.is_none() || episode.finished() {
                 break;
             }
-            let action = epsilon_greedy(table, &mut rng, now.state, epsilon);
+            let action = epsilon_greedy(table, &mut rng, &now, epsilon);
             let seen = decide(&mut episode, action)?;
             *next_states
                 .entry((now.state, action))

@@ -227,6 +227,7 @@ impl QFile {
             visits: ndarray::Array2::from_shape_vec((rows, columns), visits)
                 .expect("checked by `parse`"),
             effects: self.effects.clone(),
+            shield_visits: self.config.shield_visits,
         }
     }
 

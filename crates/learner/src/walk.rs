@@ -534,6 +534,14 @@ impl WalkMetrics {
     }
 }
 
+/// The window of episodes stability is judged over (the paper's "last
+/// 100").
+pub const STABLE_WINDOW: usize = 100;
+
+/// The falls a window may have for walking to count as stable (2%): this
+/// project's rule, stricter than the paper's reading of Figure 21.
+pub const STABLE_FALLS: usize = 2;
+
 /// The first episode from which every later window of `window` episodes
 /// has at most `max_falls` falls (the paper's "stable walking"); `None` when
 /// no complete window follows such an episode.

@@ -608,3 +608,40 @@ fn with_the_first_step_a_stage_of_its_own_only_the_first_cycles_lift_is_in_it() 
         "{lifts:?}"
     );
 }
+
+#[test]
+fn a_shield_that_always_acts_walks_as_the_centring_table_and_one_that_never_does_as_the_table() {
+    use learner::centring::centring_table;
+    use learner::config::{Learner, RewardKind, Scenario, TrainConfig};
+    let config =
+        TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Default);
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let robot = Robot::load(&files, &Terrain::Plain, config.robot.clone()).expect("loads");
+    let task = learner::task::Task::new(&config, &robot).expect("the gait reaches phase 2");
+    let learner::task::Task::Walk(walk) = &task else {
+        unreachable!("a walking task")
+    };
+    // 16 actions at epsilon 0.05 from one seed, ZMPs recorded.
+    let walk_with = |table: &mut QTable| {
+        let mut rng = episode_rng(3, 0, Stream::Actions);
+        let policy = Policy::Explore { epsilon: 0.05 };
+        let reward = config.reward_fn();
+        let mut episode = walk.episode(false);
+        run_episode(&mut episode, table, policy, &reward, 16, &mut rng, true).unwrap()
+    };
+    let centring = walk_with(&mut centring_table(&task));
+    assert_eq!(centring.steps, 16, "the centring table walks on");
+    // A fresh table, the shield acting in every state (no state is
+    // updated u32::MAX times): the centring table's walk, ZMP for ZMP.
+    let mut shielded = QTable::filled(walk.encoder().state_count(), actions::ACTION_COUNT, -2.0);
+    shielded.shield_visits = u32::MAX;
+    assert_eq!(walk_with(&mut shielded), centring);
+    // One update in each state is enough for a threshold of 1: then the
+    // table's own best (every entry -2, so the first action) walks.
+    shielded.shield_visits = 1;
+    shielded.visits.fill(1);
+    let unshielded = walk_with(&mut shielded);
+    assert_ne!(unshielded.zmp, centring.zmp);
+    let mut plain = QTable::filled(walk.encoder().state_count(), actions::ACTION_COUNT, -2.0);
+    assert_eq!(walk_with(&mut plain), unshielded);
+}
