@@ -599,7 +599,7 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
         ]
         .concat(),
     );
-    let scratch_run = succeeds(
+    succeeds(
         &[
             &["train", "--out", from_zero.to_str().unwrap()][..],
             &base[..],
@@ -608,9 +608,6 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
         .concat(),
     );
     assert_ne!(table(&from_plain), table(&from_zero));
-    // Without a hip lead the seesaw run says which one was learned.
-    let note = String::from_utf8_lossy(&scratch_run.stderr);
-    assert!(note.contains("--shift-m 0.01"), "{note}");
     // A balance table is refused as a walking start, naming the file.
     let balance = dir.join("balance");
     succeeds(&[

@@ -73,7 +73,8 @@ struct EvalCli {
 /// The seesaw's gait: the hips lead the stance foot by 1 cm while the free
 /// foot swings. On the board's uphill half the robot stands tilted back
 /// with it, its ZMP about 9 mm further back than on the plain, and with the
-/// plain's gait (no lead) no seed learned the board (see the README).
+/// plain's gait (no lead) no seed learned the board at the coarse design
+/// of the first walks (docs/MEASUREMENTS.md, "The seesaw").
 const SEESAW_SHIFT_M: &str = "0.01";
 
 /// The gait's hip lead each terrain is walked with, whichever table walks it.

@@ -302,13 +302,6 @@ pub fn train(args: &TrainArgs) -> Result<()> {
 /// Learns as `biped train` does; what was written where, as text.
 fn run_training(args: &TrainArgs) -> Result<String> {
     let config = args.resolve()?;
-    if config.scenario == Scenario::Walk && config.terrain != "plain" && config.gait.shift_m == 0.0
-    {
-        eprintln!(
-            "note: walking on `{}` with no hip lead (--shift-m 0): on tilted ground the robot stands tilted with it, and the seesaw and 2.5-degree slopes were learned only with --shift-m 0.01 (README, walking section)",
-            config.terrain
-        );
-    }
     let threads = match args.threads {
         Some(0) => bail!("--threads 0: expected at least one thread"),
         Some(n) => n,

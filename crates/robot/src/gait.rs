@@ -108,7 +108,7 @@ impl Default for Gait {
     /// swing; a policy that looks one action ahead walks 100 actions, 25
     /// cycles, 1.84 m at 0.85 m/min. Transfers at 2.5 rad/s with a 0.1 s
     /// rest walk faster (0.96 m/min) but fewer seeds learn them (15 of
-    /// 20 against 10 of 10; see the README); transfers at 3 rad/s topple
+    /// 20 against 10 of 10; see docs/MEASUREMENTS.md); transfers at 3 rad/s topple
     /// the robot on the seesaw within 4 actions. Longer steps (4 cm and more) slip and
     /// lose headway; at 3 rad/s or with shorter rests the swing's sway
     /// makes the falls erratic; 1 rad/s with a 0.3 s rest after every key
