@@ -102,11 +102,20 @@ fn bad_input_is_named_and_exits_non_zero() {
 fn a_centring_table_measures_a_designs_grain_and_cost() {
     let dir = scratch("centring");
     let fine = dir.join("fine.json");
-    let design = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/designs/fine-walk.toml");
+    // The fine design of the first walks at the paper's grain.
+    let design = dir.join("fine-walk.toml");
+    std::fs::write(
+        &design,
+        "scenario = \"walk\"\n[robot]\ncontrol_interval_s = 0.15\n\
+         [gait]\nlean_rad = 0.15\nraise_m = 0.01\nspeed_rad_s = 2.5\n\
+         transfer_speed_rad_s = 2.5\nsettle_s = 0.15\ntransfer_settle_s = 0.15\n\
+         phase_end = \"unloaded\"\n[grain]\nlevel_scale = [0.3, 0.4, 0.5]\nregion_labels = 4\n",
+    )
+    .unwrap();
     succeeds(&[
         "centring-table",
         "--config",
-        design,
+        design.to_str().unwrap(),
         "--out",
         fine.to_str().unwrap(),
     ]);

@@ -763,9 +763,11 @@ fn reproduce_walks_with_a_given_design_and_refuses_a_bad_one_first() {
         &["bad.toml", "gait.lean_rad"],
     );
     assert!(!out.exists(), "a refused design wrote {}", out.display());
-    let design = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/designs/goal-walk.toml");
+    // Smaller actions than the default design's.
+    let design = dir.join("small-actions.toml");
+    std::fs::write(&design, "[grain]\nlevel_scale = [0.2, 0.3, 0.4]\n").unwrap();
     let mut with_design = tiny_reproduce(out_arg);
-    with_design.extend(["--walk-config", design]);
+    with_design.extend(["--walk-config", design.to_str().unwrap()]);
     succeeds(&with_design);
     // Every walking training takes the design's grain; balance keeps its own.
     for entry in std::fs::read_dir(&out).unwrap() {
@@ -777,18 +779,18 @@ fn reproduce_walks_with_a_given_design_and_refuses_a_bad_one_first() {
         let text = read(&config);
         let walking = text.contains("scenario = \"walk\"");
         assert_eq!(
-            text.contains("level_scale = [0.3, 0.4, 0.5]"),
+            text.contains("level_scale = [0.2, 0.3, 0.4]"),
             walking,
             "{}",
             config.display()
         );
     }
-    assert!(read(&out.join("report.md")).contains("goal-walk.toml` (`--walk-config`)"));
+    assert!(read(&out.join("report.md")).contains("small-actions.toml` (`--walk-config`)"));
     let summary: Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
     assert!(summary["walk_config"]
         .as_str()
         .unwrap()
-        .ends_with("docs/designs/goal-walk.toml"));
+        .ends_with("small-actions.toml"));
 }
 
 #[test]

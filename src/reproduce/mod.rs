@@ -49,9 +49,9 @@ pub struct ReproduceArgs {
     #[arg(long, default_value_t = 24)]
     clip_actions: usize,
     /// TOML design of every walking training (gait, grain, control
-    /// interval...; for example docs/designs/goal-walk.toml), as `biped
+    /// interval...; for example `[grain]` with smaller actions), as `biped
     /// train --config` takes it; the reproduction's own flags (episodes,
-    /// reward, terrain, hip lead, the fast schedule) override it. Default:
+    /// reward, terrain, hip lead, the learner) override it. Default:
     /// the default design.
     #[arg(long)]
     walk_config: Option<PathBuf>,

@@ -449,23 +449,24 @@ fn leaning_onto_the_free_foot_reads_off_the_stance_sole_and_holds_the_phase() {
     );
 }
 
-/// The parameters of a walking design of `docs/designs/`.
-fn design_config(file: &str) -> learner::config::TrainConfig {
-    let path = format!("{}/../../docs/designs/{file}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).expect("the design file is readable");
-    toml::from_str(&text).expect("it parses")
-}
-
-/// A walking design of `docs/designs/`, changed by `change`.
-fn design(
-    file: &str,
-    change: impl FnOnce(&mut learner::config::TrainConfig),
-) -> learner::task::Task {
-    let mut config = design_config(file);
+/// The default walking design (`crates/learner/designs/walk.toml`),
+/// changed by `change`.
+fn design(change: impl FnOnce(&mut learner::config::TrainConfig)) -> learner::task::Task {
+    use learner::config::{Learner, RewardKind, Scenario, TrainConfig};
+    let mut config =
+        TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Default);
     change(&mut config);
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
     let robot = Robot::load(&files, &Terrain::Plain, config.robot.clone()).expect("loads");
     learner::task::Task::new(&config, &robot).expect("the gait reaches phase 2")
+}
+
+/// The fine design of the first walks at the paper's grain: the default
+/// design with a fuller lean and short rests (0.15 s after every motion).
+fn fine(config: &mut learner::config::TrainConfig) {
+    config.gait.lean_rad = 0.15;
+    config.gait.settle_s = 0.15;
+    config.gait.transfer_settle_s = 0.15;
 }
 
 #[test]
@@ -475,7 +476,8 @@ fn on_the_fine_design_few_single_actions_topple_the_centring_table_unless_the_ac
     // Each of the 24 actions in place of the table's at each of the first
     // 12 decisions (a gait cycle), then 20 of the table's.
     let fatal = |level_scale: Option<[f64; 3]>| -> f64 {
-        let task = design("fine-walk.toml", |config| {
+        let task = design(|config| {
+            fine(config);
             if let Some(scale) = level_scale {
                 config.grain.level_scale = scale;
             }
@@ -500,7 +502,7 @@ fn on_the_fine_design_few_single_actions_topple_the_centring_table_unless_the_ac
 }
 
 #[test]
-fn on_the_settled_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_lean_is_short() {
+fn on_the_default_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_lean_is_short() {
     use learner::centring::centring_table;
     // How far across the stance sole the ZMP reads as each lift after the
     // first one hands over to its learned phase, over the centring
@@ -526,13 +528,13 @@ fn on_the_settled_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_le
         starts
     };
     let edge = robot::FOOT_WIDTH_M / 2.0;
-    let task = design("settled-walk.toml", |_| {});
+    let task = design(|_| {});
     let settled = lift_starts(&task);
     assert!(settled.len() >= 2, "{settled:?}");
     assert!(settled.iter().all(|&r| r < edge - 0.003), "{settled:?}");
     // With a lean of 0.12 rad the robot tips onto the sole's inner edge,
     // where the ZMP reads the same however far it tips.
-    let short = lift_starts(&design("settled-walk.toml", |config| {
+    let short = lift_starts(&design(|config| {
         config.gait.lean_rad = 0.12;
     }));
     assert!(short.iter().any(|&r| r > edge - 0.0005), "{short:?}");
@@ -557,25 +559,9 @@ fn on_the_settled_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_le
 }
 
 #[test]
-fn the_goal_design_is_the_settled_design_with_each_phase_its_own_goal() {
-    // docs/MEASUREMENTS.md compares the two over the same seeds.
-    let goal = design_config("goal-walk.toml");
-    let mut settled = design_config("settled-walk.toml");
-    assert!(settled.chain_phases && !goal.chain_phases);
-    settled.chain_phases = false;
-    assert_eq!(settled, goal);
-}
-
-#[test]
 fn with_the_first_step_a_stage_of_its_own_only_the_first_cycles_lift_is_in_it() {
     use learner::centring::centring_table;
-    use learner::config::{Learner, RewardKind, Scenario, TrainConfig};
-    let mut config =
-        TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Default);
-    config.first_step_stage = true;
-    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
-    let robot = Robot::load(&files, &Terrain::Plain, config.robot.clone()).expect("loads");
-    let task = learner::task::Task::new(&config, &robot).expect("the gait reaches phase 2");
+    let task = design(|config| config.first_step_stage = true);
     let learner::task::Task::Walk(walk) = &task else {
         unreachable!("a walking task")
     };
@@ -612,12 +598,7 @@ fn with_the_first_step_a_stage_of_its_own_only_the_first_cycles_lift_is_in_it() 
 #[test]
 fn a_shield_that_always_acts_walks_as_the_centring_table_and_one_that_never_does_as_the_table() {
     use learner::centring::centring_table;
-    use learner::config::{Learner, RewardKind, Scenario, TrainConfig};
-    let config =
-        TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Default);
-    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
-    let robot = Robot::load(&files, &Terrain::Plain, config.robot.clone()).expect("loads");
-    let task = learner::task::Task::new(&config, &robot).expect("the gait reaches phase 2");
+    let task = design(|_| {});
     let learner::task::Task::Walk(walk) = &task else {
         unreachable!("a walking task")
     };
@@ -625,9 +606,17 @@ fn a_shield_that_always_acts_walks_as_the_centring_table_and_one_that_never_does
     let walk_with = |table: &mut QTable| {
         let mut rng = episode_rng(3, 0, Stream::Actions);
         let policy = Policy::Explore { epsilon: 0.05 };
-        let reward = config.reward_fn();
         let mut episode = walk.episode(false);
-        run_episode(&mut episode, table, policy, &reward, 16, &mut rng, true).unwrap()
+        run_episode(
+            &mut episode,
+            table,
+            policy,
+            &Reward::Discrete,
+            16,
+            &mut rng,
+            true,
+        )
+        .unwrap()
     };
     let centring = walk_with(&mut centring_table(&task));
     assert_eq!(centring.steps, 16, "the centring table walks on");
