@@ -83,7 +83,7 @@ fn kept<T: serde::de::DeserializeOwned>(
     Ok(Some(value).filter(|v| fits(v)))
 }
 
-/// The exploration floor: Qp of the fast trainings (a table that walks the
+/// The exploration floor: Qp of the default learner's trainings (a table that walks the
 /// plain stably) walked with the paper's exploration rates mixed in. A
 /// training cannot fall less often than its own greedy walk does under the
 /// random actions it takes, so this is the lowest fall rate the paper's
@@ -94,7 +94,7 @@ pub(super) fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloo
         Some(floor) => floor,
         None => {
             eprintln!("reproduce: the exploration floor ({episodes} walks per rate)");
-            let table = args.qp_fast();
+            let table = args.qp_default();
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(args.threads.unwrap_or(0))
                 .build()?;
@@ -192,7 +192,7 @@ pub(super) fn tolerance(args: &ReproduceArgs) -> Result<(Tolerance, Figure)> {
         Some(kept) => kept,
         None => {
             eprintln!("reproduce: probing single actions ({decisions} decisions)");
-            let table = args.qp_fast();
+            let table = args.qp_default();
             let plot = args.out.join("probe.png");
             let decisions_text = decisions.to_string();
             let mut argv = on_the_plain("probe", &table)?;

@@ -184,8 +184,8 @@ impl ReproduceArgs {
             )
         };
         // Not the paper's: this project's default learner, at its own
-        // episode count (the `-fast` trainings).
-        let fast = |terrain: &str, extra: &[&str]| {
+        // episode count (the `-default` trainings).
+        let default_learner = |terrain: &str, extra: &[&str]| {
             let default = TrainConfig::defaults_for(
                 learner::config::Scenario::Walk,
                 learner::config::RewardKind::Continuous,
@@ -199,7 +199,7 @@ impl ReproduceArgs {
                 &flags,
             )
         };
-        let qp_fast = self.qp_fast().display().to_string();
+        let qp_default = self.qp_default().display().to_string();
         let training = |name, flags| Training { name, flags };
         vec![
             training("balance", balancing(&[])),
@@ -212,11 +212,11 @@ impl ReproduceArgs {
                 "seesaw-from-qp",
                 walking("continuous", "seesaw", &["--init-q", &qp]),
             ),
-            training("plain-continuous-fast", fast("plain", &[])),
-            training("seesaw-continuous-fast", fast("seesaw", &[])),
+            training("plain-continuous-default", default_learner("plain", &[])),
+            training("seesaw-continuous-default", default_learner("seesaw", &[])),
             training(
-                "seesaw-from-qp-fast",
-                fast("seesaw", &["--init-q", &qp_fast]),
+                "seesaw-from-qp-default",
+                default_learner("seesaw", &["--init-q", &qp_default]),
             ),
         ]
     }
@@ -236,21 +236,22 @@ impl ReproduceArgs {
         self.out.join("seesaw-continuous/qtables/seed-0000.json")
     }
 
-    /// Qs of the fast trainings.
-    fn qs_fast(&self) -> PathBuf {
+    /// Qs of the default learner's trainings.
+    fn qs_default(&self) -> PathBuf {
         self.out
-            .join("seesaw-continuous-fast/qtables/seed-0000.json")
+            .join("seesaw-continuous-default/qtables/seed-0000.json")
     }
 
-    /// Qp of the fast trainings.
-    fn qp_fast(&self) -> PathBuf {
+    /// Qp of the default learner's trainings.
+    fn qp_default(&self) -> PathBuf {
         self.out
-            .join("plain-continuous-fast/qtables/seed-0000.json")
+            .join("plain-continuous-default/qtables/seed-0000.json")
     }
 
-    /// Qp' of the fast trainings.
-    fn qp_prime_fast(&self) -> PathBuf {
-        self.out.join("seesaw-from-qp-fast/qtables/seed-0000.json")
+    /// Qp' of the default learner's trainings.
+    fn qp_prime_default(&self) -> PathBuf {
+        self.out
+            .join("seesaw-from-qp-default/qtables/seed-0000.json")
     }
 }
 
@@ -305,10 +306,10 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         ("qp-seesaw", args.qp(), "seesaw"),
         ("qp-prime-plain", args.qp_prime(), "plain"),
         ("qs-seesaw", args.qs(), "seesaw"),
-        ("qp-fast-plain", args.qp_fast(), "plain"),
-        ("qp-fast-seesaw", args.qp_fast(), "seesaw"),
-        ("qp-prime-fast-plain", args.qp_prime_fast(), "plain"),
-        ("qs-fast-seesaw", args.qs_fast(), "seesaw"),
+        ("qp-default-plain", args.qp_default(), "plain"),
+        ("qp-default-seesaw", args.qp_default(), "seesaw"),
+        ("qp-prime-default-plain", args.qp_prime_default(), "plain"),
+        ("qs-default-seesaw", args.qs_default(), "seesaw"),
     ];
     let mut evals = Walks::new();
     for (name, table, terrain) in walks {
