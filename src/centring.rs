@@ -29,7 +29,7 @@ pub fn centring(args: &CentringArgs) -> Result<()> {
     QFile::new(&table, &task.encoder(), &config, 0, 0).save(&args.out)?;
     let out = args.out.display();
     println!(
-        "wrote the centring table of this {} design to {out}; measure it with `biped probe --q {out}` or `biped eval --q {out}`",
+        "wrote the centring table of this {} design to {out}; measure it with `biped lab probe --q {out}` or `biped eval --q {out}`",
         config.scenario
     );
     Ok(())

@@ -52,12 +52,9 @@ enum Command {
     Train(Box<train::TrainArgs>),
     /// Run a saved Q-table greedily against a random policy on the same starts.
     Eval(train::EvalArgs),
-    /// How often one action other than a table's own leads to a fall (the single-action tolerance test).
-    Probe(probe::ProbeArgs),
-    /// Write a hand-made table that steers the ZMP straight at each ideal point, for judging a design by `probe` and `eval`.
-    CentringTable(centring::CentringArgs),
-    /// Walking learners side by side on the same seeds and gait: learning curves, stability, tolerance, grain, pace and cost.
-    Compare(Box<compare::CompareArgs>),
+    /// The research instruments: the single-action probe, the centring table, the learner comparison.
+    #[command(subcommand)]
+    Lab(Lab),
     /// Run every simulation experiment of the paper and write a report against its numbers.
     Reproduce(reproduce::ReproduceArgs),
     /// Walking trainings over many terrains, from scratch and from one
@@ -70,6 +67,18 @@ enum Command {
     Emulate(hardware_cli::EmulateArgs),
 }
 
+/// `biped lab`: the instruments a learner or a design is studied with
+/// (docs/LAB.md).
+#[derive(Subcommand)]
+enum Lab {
+    /// How often one action other than a table's own leads to a fall (the single-action tolerance test).
+    Probe(probe::ProbeArgs),
+    /// Write a hand-made table that steers the ZMP straight at each ideal point, for judging a design by `probe` and `eval`.
+    CentringTable(Box<centring::CentringArgs>),
+    /// Walking learners side by side on the same seeds and gait: learning curves, stability, tolerance, grain, pace and cost.
+    Compare(Box<compare::CompareArgs>),
+}
+
 fn main() {
     let cli = Cli::parse();
     let result: Result<()> = match cli.command {
@@ -79,11 +88,11 @@ fn main() {
         Command::Bench(args) => commands::bench(&args),
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => train::eval(&args),
-        Command::Probe(args) => probe::probe(&args),
-        Command::CentringTable(args) => centring::centring(&args),
+        Command::Lab(Lab::Probe(args)) => probe::probe(&args),
+        Command::Lab(Lab::CentringTable(args)) => centring::centring(&args),
+        Command::Lab(Lab::Compare(args)) => compare::compare(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
         Command::Study(args) => study::study(&args),
-        Command::Compare(args) => compare::compare(&args),
         Command::Robot(args) => hardware_cli::robot(&args),
         Command::Emulate(args) => hardware_cli::emulate(&args),
         Command::Render(args) => render::render(&args),

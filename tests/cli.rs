@@ -113,6 +113,7 @@ fn a_centring_table_measures_a_designs_grain_and_cost() {
     )
     .unwrap();
     succeeds(&[
+        "lab",
         "centring-table",
         "--config",
         design.to_str().unwrap(),
@@ -135,7 +136,7 @@ fn a_centring_table_measures_a_designs_grain_and_cost() {
     assert!(steps(&walk) < 0.4 * steps(&default), "{walk} vs {default}");
     // A balance table has no walk to time.
     let balance = dir.join("balance.json");
-    succeeds(&["centring-table", "--out", balance.to_str().unwrap()]);
+    succeeds(&["lab", "centring-table", "--out", balance.to_str().unwrap()]);
     fails_naming(
         biped(&["bench", "--steps", "200", "--q", balance.to_str().unwrap()]),
         "a balance table",

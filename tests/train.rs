@@ -801,6 +801,7 @@ fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
     let q = q.to_str().unwrap();
     let plot = dir.join("probe.png");
     let probe = json(&[
+        "lab",
         "probe",
         "--q",
         q,
@@ -853,15 +854,24 @@ fn probe_tries_every_action_at_each_decision_and_refuses_bad_input() {
     let share = outcomes["modal_share"].as_f64().expect("a modal share");
     assert!(share > 0.0 && share <= 1.0, "{outcomes}");
     fails_naming(
-        biped(&["probe", "--q", q, "--decisions", "0"]),
+        biped(&["lab", "probe", "--q", q, "--decisions", "0"]),
         "--decisions 0",
     );
     fails_naming(
-        biped(&["probe", "--q", q, "--outcome-walks", "1", "--epsilon", "2"]),
+        biped(&[
+            "lab",
+            "probe",
+            "--q",
+            q,
+            "--outcome-walks",
+            "1",
+            "--epsilon",
+            "2",
+        ]),
         "--epsilon 2",
     );
     fails_naming(
-        biped(&["probe", "--q", "/nonexistent/table.json"]),
+        biped(&["lab", "probe", "--q", "/nonexistent/table.json"]),
         "/nonexistent/table.json",
     );
 }
@@ -929,6 +939,7 @@ fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
     let out = dir.join("run");
     let learners = format!("paper,default,{}", averaged.display());
     let args = [
+        "lab",
         "compare",
         "--out",
         out.to_str().unwrap(),
@@ -995,6 +1006,7 @@ fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
         ("paper", Some(&tuned), "initial_q"),
     ] {
         let mut args = vec![
+            "lab",
             "compare",
             "--out",
             refused.to_str().unwrap(),

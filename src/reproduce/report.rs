@@ -247,7 +247,7 @@ pub(super) fn comparison(
             false,
         ),
         claim(
-            "A stable table tolerates single random actions (this project's check; the default learner's Qp, `biped probe`)",
+            "A stable table tolerates single random actions (this project's check; the default learner's Qp, `biped lab probe`)",
             "-",
             verdicts::single_action_tolerance(&walk("qp-default-plain")?, probe.fatal_percent, probe.trials),
             false,
