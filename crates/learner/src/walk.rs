@@ -142,7 +142,7 @@ impl Walk {
         }
     }
 
-    /// The ideal region of each stage, in [`Walk::stage`] order.
+    /// The ideal region of each stage, in the order of the stage indices.
     pub fn ideal_regions(&self) -> Vec<IdealRegion> {
         let mut regions: Vec<IdealRegion> = Phase::LEARNED
             .iter()
