@@ -13,19 +13,22 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+mod config;
 mod error;
+mod monitor;
 mod real;
 pub mod sensor;
 pub mod servos;
 pub mod signals;
 
+pub use config::{
+    FallCheck, FallTest, HardwareConfig, SafetyConfig, DEFAULT_MOTION_STEP_S, DEFAULT_SENSOR_BAUD,
+};
 /// The Dynamixel protocol, calibration files and foot-sensor frames.
 pub use dynamixel;
 pub use error::HardwareError;
-pub use real::{
-    open_port, FallCheck, FallTest, HardwareConfig, HardwareRobot, SafetyConfig, StopHandle,
-    DEFAULT_MOTION_STEP_S, DEFAULT_SENSOR_BAUD,
-};
+pub use monitor::StopHandle;
+pub use real::{open_port, HardwareRobot};
 pub use sensor::{LinkStats, SensorReader};
 /// The serial-port crate the links are opened with ([`open_port`]).
 pub use serialport;

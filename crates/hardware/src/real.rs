@@ -3,378 +3,19 @@
 
 use std::io::Read;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError, Weak};
+use std::sync::{Arc, Mutex, Weak};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use bioloid::posture::Posture;
-use dynamixel::{Bus, BusConfig, FootCalibration, Port, RobotCalibration, SensorFrame};
+use dynamixel::{Bus, Port, RobotCalibration, SensorFrame};
 
-use crate::sensor::{read_some, LinkStats, SensorReader};
+use crate::config::*;
+use crate::monitor::*;
+use crate::sensor::{LinkStats, SensorReader};
 use crate::servos::{self, BoxedPort};
 use crate::{signals, HardwareError};
 use bioloid::Backend;
-
-/// The foot sensors' default baud rate.
-pub const DEFAULT_SENSOR_BAUD: u32 = 115_200;
-
-/// A custom fall test: given the 8 filtered forces (N), whether the robot fell.
-pub type FallTest = Arc<dyn Fn(&[f64; 8]) -> bool + Send + Sync>;
-
-/// How a fall is recognised from the filtered foot forces.
-#[derive(Clone)]
-pub enum FallCheck {
-    /// Never: only the controller decides.
-    Disabled,
-    /// Fallen when both feet together carry less than `min_total_n`
-    /// newtons for `hold` without a break (the robot lies on its side, or
-    /// was lifted).
-    Unloaded {
-        /// Least total force of a standing robot (N).
-        min_total_n: f64,
-        /// How long the force must stay below it.
-        hold: Duration,
-    },
-    /// Fallen when the function, given the 8 filtered forces (N) after each
-    /// frame, returns true.
-    Custom(FallTest),
-}
-
-impl std::fmt::Debug for FallCheck {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Disabled => f.write_str("Disabled"),
-            Self::Unloaded { min_total_n, hold } => f
-                .debug_struct("Unloaded")
-                .field("min_total_n", min_total_n)
-                .field("hold", hold)
-                .finish(),
-            Self::Custom(_) => f.write_str("Custom(..)"),
-        }
-    }
-}
-
-impl Default for FallCheck {
-    /// [`FallCheck::Unloaded`] below 3 N (the robot weighs about 17 N) for 0.3 s.
-    fn default() -> Self {
-        Self::Unloaded {
-            min_total_n: 3.0,
-            hold: Duration::from_millis(300),
-        }
-    }
-}
-
-/// When the torque goes off by itself.
-#[derive(Debug, Clone)]
-pub struct SafetyConfig {
-    /// The sensor link may stay without a valid frame this long (also the
-    /// wait for the first frame at connection).
-    pub sensor_timeout: Duration,
-    /// The fall check, armed while torque is on.
-    pub fall: FallCheck,
-    /// Install the SIGINT/SIGTERM handling of [`crate::signals`].
-    pub handle_signals: bool,
-    /// Turn torque off when the robot is dropped (a controller that ends
-    /// leaves the servos limp: hold the robot).
-    pub torque_off_on_drop: bool,
-}
-
-impl Default for SafetyConfig {
-    /// A 0.5 s sensor timeout, the default fall check, signals handled,
-    /// torque off on drop.
-    fn default() -> Self {
-        Self {
-            sensor_timeout: Duration::from_millis(500),
-            fall: FallCheck::default(),
-            handle_signals: true,
-            torque_off_on_drop: true,
-        }
-    }
-}
-
-/// The servo update period of a scripted motion (s): three of the
-/// simulation's physics steps, one SYNC_WRITE of about 100 bytes each, a
-/// millisecond of the bus at 1 Mbps.
-pub const DEFAULT_MOTION_STEP_S: f64 = 0.024;
-
-/// Everything [`HardwareRobot::connect`] needs besides the two ports.
-#[derive(Debug, Clone)]
-pub struct HardwareConfig {
-    /// Which servo drives which joint, directions, offsets, limits, speed,
-    /// torque limit, baud rate.
-    pub calibration: RobotCalibration,
-    /// Foot sensor counts to newtons.
-    pub foot: FootCalibration,
-    /// Baud rate of the servo bus; `None` takes the calibration's.
-    pub servo_baud: Option<u32>,
-    /// Baud rate of the sensor link.
-    pub sensor_baud: u32,
-    /// Time between two decisions (s of the robot's own time).
-    pub control_interval_s: f64,
-    /// Time between two goal updates of a scripted motion, such as the
-    /// gait's paradigm motion (s of the robot's own time).
-    pub motion_step_s: f64,
-    /// The robot's seconds per wall-clock second: 1 on the real robot; the
-    /// emulator's speed when it runs faster than real time.
-    pub time_scale: f64,
-    /// Bus timeouts, retries and status return level.
-    pub bus: BusConfig,
-    /// When the torque goes off by itself.
-    pub safety: SafetyConfig,
-    /// Enable torque at connection (false: only read the robot).
-    pub enable_torque: bool,
-}
-
-impl Default for HardwareConfig {
-    /// Default calibrations, the sensors at [`DEFAULT_SENSOR_BAUD`], the
-    /// simulation's control interval, default bus and safety settings, torque on.
-    fn default() -> Self {
-        Self {
-            calibration: RobotCalibration::default(),
-            foot: FootCalibration::default(),
-            servo_baud: None,
-            sensor_baud: DEFAULT_SENSOR_BAUD,
-            control_interval_s: bioloid::DEFAULT_CONTROL_INTERVAL_S,
-            motion_step_s: DEFAULT_MOTION_STEP_S,
-            time_scale: 1.0,
-            bus: BusConfig::default(),
-            safety: SafetyConfig::default(),
-            enable_torque: true,
-        }
-    }
-}
-
-impl HardwareConfig {
-    /// Checks the settings.
-    ///
-    /// # Errors
-    /// [`HardwareError::Config`] naming the first bad one.
-    pub fn validate(&self) -> Result<(), HardwareError> {
-        self.calibration
-            .validate()
-            .map_err(|e| HardwareError::Config(format!("robot calibration: {e}")))?;
-        if !(self.control_interval_s > 0.0 && self.control_interval_s <= 10.0) {
-            return Err(HardwareError::Config(format!(
-                "control_interval_s = {}: expected a time in (0, 10] s",
-                self.control_interval_s
-            )));
-        }
-        if !(self.motion_step_s > 0.0 && self.motion_step_s <= self.control_interval_s) {
-            return Err(HardwareError::Config(format!(
-                "motion_step_s = {}: expected a time in (0, control_interval_s = {}] s",
-                self.motion_step_s, self.control_interval_s
-            )));
-        }
-        if !(self.time_scale > 0.0 && self.time_scale <= 100.0) {
-            return Err(HardwareError::Config(format!(
-                "time_scale = {}: expected a factor in (0, 100]",
-                self.time_scale
-            )));
-        }
-        if self.sensor_baud == 0 || self.servo_baud == Some(0) {
-            return Err(HardwareError::Config(
-                "baud rate 0: expected a positive baud rate".into(),
-            ));
-        }
-        if self.safety.sensor_timeout.is_zero() {
-            return Err(HardwareError::Config(
-                "sensor_timeout = 0: expected a positive duration".into(),
-            ));
-        }
-        if let FallCheck::Unloaded { min_total_n, .. } = self.safety.fall {
-            if !min_total_n.is_finite() || min_total_n < 0.0 {
-                return Err(HardwareError::Config(format!(
-                    "fall check min_total_n = {min_total_n}: expected a force >= 0 N"
-                )));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// Why the torque went off, latched until [`HardwareRobot::rearm`].
-#[derive(Debug, Clone)]
-enum Stop {
-    Servo(String),
-    Silent {
-        silent: Duration,
-        limit: Duration,
-    },
-    Fallen(String),
-    Interrupted(String),
-    Link(String),
-    /// The controller called [`Backend::torque_off`].
-    TorqueOff,
-}
-
-impl Stop {
-    fn error(&self, sensor_port: &str) -> HardwareError {
-        match self {
-            Self::Servo(m) => HardwareError::Halted(m.clone()),
-            Self::TorqueOff => {
-                HardwareError::Halted("the controller turned the torque off; rearm to go on".into())
-            }
-            Self::Link(m) => HardwareError::Port {
-                port: sensor_port.to_owned(),
-                message: m.clone(),
-            },
-            Self::Silent { silent, limit } => HardwareError::SensorSilent {
-                port: sensor_port.to_owned(),
-                silent: *silent,
-                limit: *limit,
-            },
-            Self::Fallen(m) => HardwareError::Fallen(format!(
-                "{m}; torque is off: stand the robot up and rearm it"
-            )),
-            Self::Interrupted(m) => HardwareError::Interrupted(m.clone()),
-        }
-    }
-
-    fn describe(&self, sensor_port: &str) -> String {
-        match self {
-            Self::Servo(m) => m.clone(),
-            other => other.error(sensor_port).to_string(),
-        }
-    }
-}
-
-struct Monitor {
-    reader: SensorReader,
-    stop: Option<Stop>,
-    silence_armed: bool,
-    fall_armed: bool,
-    unloaded_since: Option<Instant>,
-    fallen: bool,
-}
-
-struct Shared {
-    servo_port: String,
-    sensor_port: String,
-    bus: Mutex<Bus<BoxedPort>>,
-    monitor: Mutex<Monitor>,
-    quit: AtomicBool,
-}
-
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(PoisonError::into_inner)
-}
-
-impl Shared {
-    /// Latches `stop` (the first one wins) and turns the torque off.
-    fn trip(&self, stop: Stop) {
-        {
-            let mut m = lock(&self.monitor);
-            m.fall_armed = false;
-            m.silence_armed = false;
-            if let Stop::Fallen(_) = stop {
-                m.fallen = true;
-            }
-            // why: a signal is final, even after another stop (no rearm then).
-            if m.stop.is_none() || matches!(stop, Stop::Interrupted(_)) {
-                m.stop = Some(stop);
-            }
-        }
-        if let Err(e) = servos::torque_off(&mut lock(&self.bus)) {
-            eprintln!(
-                "warning: servo bus {}: could not send torque off: {e}",
-                self.servo_port
-            );
-        }
-    }
-
-    fn stopped(&self) -> Option<Stop> {
-        lock(&self.monitor).stop.clone()
-    }
-}
-
-impl signals::Stop for Shared {
-    fn stop(&self, reason: &str) {
-        self.trip(Stop::Interrupted(reason.to_owned()));
-    }
-}
-
-/// Stops a [`HardwareRobot`] from another thread: torque off, and its next
-/// [`Backend::step_control`] returns [`HardwareError::Interrupted`].
-#[derive(Clone)]
-pub struct StopHandle(Weak<Shared>);
-
-impl StopHandle {
-    /// Stops the robot, if it still exists, recording `reason`.
-    pub fn stop(&self, reason: &str) {
-        if let Some(shared) = self.0.upgrade() {
-            shared.trip(Stop::Interrupted(reason.to_owned()));
-        }
-    }
-}
-
-/// The sensor thread: reads frames, and trips on silence, a fall, or a
-/// failed link.
-fn monitor_loop(shared: Arc<Shared>, mut port: Box<dyn Read + Send>, safety: SafetyConfig) {
-    let mut buf = [0u8; 512];
-    while !shared.quit.load(Ordering::SeqCst) {
-        let started = Instant::now();
-        let n = match read_some(port.as_mut(), &mut buf) {
-            Ok(n) => n,
-            Err(e) => {
-                shared.trip(Stop::Link(format!("reading the sensor link failed: {e}")));
-                std::thread::sleep(Duration::from_millis(20));
-                continue;
-            }
-        };
-        if n == 0 && started.elapsed() < Duration::from_millis(1) {
-            // A port that returns at once with nothing would spin.
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        let now = Instant::now();
-        let trip = {
-            let mut m = lock(&shared.monitor);
-            let frames = m.reader.push(&buf[..n], now);
-            check(&mut m, frames, now, &safety)
-        };
-        if let Some(stop) = trip {
-            shared.trip(stop);
-        }
-    }
-}
-
-fn check(m: &mut Monitor, frames: usize, now: Instant, safety: &SafetyConfig) -> Option<Stop> {
-    if m.stop.is_some() {
-        return None;
-    }
-    if m.silence_armed {
-        let silent = m.reader.silent_for(now).unwrap_or_default();
-        if silent > safety.sensor_timeout {
-            return Some(Stop::Silent {
-                silent,
-                limit: safety.sensor_timeout,
-            });
-        }
-    }
-    if !m.fall_armed || frames == 0 {
-        return None;
-    }
-    let forces = m.reader.forces();
-    match &safety.fall {
-        FallCheck::Disabled => None,
-        FallCheck::Custom(fallen) => {
-            fallen(&forces).then(|| Stop::Fallen("the fall check fired on the foot forces".into()))
-        }
-        FallCheck::Unloaded { min_total_n, hold } => {
-            let total: f64 = forces.iter().sum();
-            if total >= *min_total_n {
-                m.unloaded_since = None;
-                return None;
-            }
-            let since = *m.unloaded_since.get_or_insert(now);
-            (now.duration_since(since) >= *hold).then(|| {
-                Stop::Fallen(format!(
-                    "the feet carry {total:.1} N in all, below {min_total_n} N for {} ms",
-                    hold.as_millis()
-                ))
-            })
-        }
-    }
-}
 
 /// The real robot. [`HardwareRobot::connect`] opens both links, prepares the
 /// servos (see [`crate::servos`]), waits for the first sensor frame, and
@@ -574,7 +215,7 @@ impl HardwareRobot {
 
     /// Waits until the median window holds [`dynamixel::foot::MEDIAN_WINDOW`]
     /// frames (so the first forces are a full median), at most the sensor timeout.
-    fn wait_first_frame(&mut self) -> Result<(), HardwareError> {
+    pub(crate) fn wait_first_frame(&mut self) -> Result<(), HardwareError> {
         let started = Instant::now();
         loop {
             {
@@ -598,7 +239,7 @@ impl HardwareRobot {
         }
     }
 
-    fn torque_on(&mut self) -> Result<(), HardwareError> {
+    pub(crate) fn torque_on(&mut self) -> Result<(), HardwareError> {
         let result = servos::enable_torque(
             &mut lock(&self.shared.bus),
             &self.calibration,
@@ -685,7 +326,11 @@ impl HardwareRobot {
     /// Sends the goal, waits `wall` on the wall clock watching for a stop,
     /// takes the filtered forces and, with `read_angles`, reads every
     /// servo's present position (which also checks its error bits).
-    fn wait_with_goal(&mut self, wall: Duration, read_angles: bool) -> Result<(), HardwareError> {
+    pub(crate) fn wait_with_goal(
+        &mut self,
+        wall: Duration,
+        read_angles: bool,
+    ) -> Result<(), HardwareError> {
         self.latched()?;
         if let Some(message) = self.goal_error.take() {
             return Err(HardwareError::Config(message));
@@ -735,7 +380,7 @@ impl HardwareRobot {
         self.interval_stop().map(drop)
     }
 
-    fn latched(&self) -> Result<(), HardwareError> {
+    pub(crate) fn latched(&self) -> Result<(), HardwareError> {
         match self.shared.stopped() {
             None => Ok(()),
             Some(stop) => Err(stop.error(&self.shared.sensor_port)),
@@ -744,7 +389,7 @@ impl HardwareRobot {
 
     /// A stop that arrived during this interval: a fall is reported through
     /// [`Backend::fallen`], anything else as the error.
-    fn interval_stop(&self) -> Result<bool, HardwareError> {
+    pub(crate) fn interval_stop(&self) -> Result<bool, HardwareError> {
         match self.shared.stopped() {
             None => Ok(false),
             Some(Stop::Fallen(_)) => Ok(true),
