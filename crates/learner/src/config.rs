@@ -339,8 +339,8 @@ impl TrainConfig {
 #[derive(Debug, thiserror::Error)]
 #[error("{field} = {value}: expected {expected}")]
 pub struct ConfigError {
-    /// The parameter.
-    pub field: &'static str,
+    /// The parameter (a `[table]`'s key as `table.key`).
+    pub field: String,
     /// Its value.
     pub value: String,
     /// What is allowed.
@@ -363,7 +363,7 @@ impl TrainConfig {
                 Ok(())
             } else {
                 Err(ConfigError {
-                    field,
+                    field: field.into(),
                     value: value.to_string(),
                     expected: expected.into(),
                 })
@@ -474,71 +474,11 @@ impl TrainConfig {
             self.checkpoint_every,
             "at least 1 episode",
         )?;
-        let gait = &self.gait;
-        check(
-            (0.10..=0.15).contains(&gait.height_m),
-            "gait.height_m",
-            gait.height_m,
-            "a hip height in [0.10, 0.15] m (the legs are 0.152 m long)",
-        )?;
-        let reach = (robot::gait::THIGH_M + robot::gait::SHANK_M).powi(2) - gait.height_m.powi(2);
-        check(
-            gait.step_m >= 0.0 && gait.step_m < reach.sqrt(),
-            "gait.step_m",
-            gait.step_m,
-            &format!(
-                "a step in [0, {:.3}) m, within the legs' reach",
-                reach.sqrt()
-            ),
-        )?;
-        check(
-            (0.0..=0.05).contains(&gait.raise_m),
-            "gait.raise_m",
-            gait.raise_m,
-            "a raise in [0, 0.05] m",
-        )?;
-        check(
-            (0.0..=5.0).contains(&gait.settle_s),
-            "gait.settle_s",
-            gait.settle_s,
-            "a rest in [0, 5] s",
-        )?;
-        check(
-            (0.0..=0.05).contains(&gait.lift_m),
-            "gait.lift_m",
-            gait.lift_m,
-            "a lift in [0, 0.05] m",
-        )?;
-        check(
-            gait.lean_rad.abs() <= 0.5,
-            "gait.lean_rad",
-            gait.lean_rad,
-            "a lean in [-0.5, 0.5] rad",
-        )?;
-        check(
-            gait.speed_rad_s > 0.0 && gait.speed_rad_s <= 6.2,
-            "gait.speed_rad_s",
-            gait.speed_rad_s,
-            "a speed in (0, 6.2] rad/s (the servos' limit)",
-        )?;
-        check(
-            gait.transfer_speed_rad_s > 0.0 && gait.transfer_speed_rad_s <= 6.2,
-            "gait.transfer_speed_rad_s",
-            gait.transfer_speed_rad_s,
-            "a speed in (0, 6.2] rad/s (the servos' limit)",
-        )?;
-        check(
-            (0.0..=5.0).contains(&gait.transfer_settle_s),
-            "gait.transfer_settle_s",
-            gait.transfer_settle_s,
-            "a rest in [0, 5] s",
-        )?;
-        check(
-            (-0.05..=0.05).contains(&gait.shift_m),
-            "gait.shift_m",
-            gait.shift_m,
-            "a lead of the hips in [-0.05, 0.05] m",
-        )?;
+        self.gait.validate().map_err(|error| ConfigError {
+            field: format!("gait.{}", error.field),
+            value: error.value,
+            expected: error.expected,
+        })?;
         let [l1, l2, l3] = self.grain.level_scale;
         check(
             l1 > 0.0 && l1 < l2 && l2 < l3 && l3 <= 4.0,
@@ -554,7 +494,7 @@ impl TrainConfig {
         )?;
         if self.terrain.parse::<Terrain>().is_err() {
             return Err(ConfigError {
-                field: "terrain",
+                field: "terrain".into(),
                 value: self.terrain.clone(),
                 expected: Terrain::EXPECTED.into(),
             });
@@ -565,12 +505,12 @@ impl TrainConfig {
                 value,
                 expected,
             } => ConfigError {
-                field,
+                field: field.into(),
                 value: value.to_string(),
-                expected: expected.trim_start_matches("expected ").into(),
+                expected: expected.into(),
             },
             other => ConfigError {
-                field: "robot",
+                field: "robot".into(),
                 value: String::new(),
                 expected: other.to_string(),
             },

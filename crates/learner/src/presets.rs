@@ -118,7 +118,7 @@ impl FromStr for Learner {
             .into_iter()
             .find(|l| l.to_string() == s)
             .ok_or_else(|| ConfigError {
-                field: "learner",
+                field: "learner".into(),
                 value: s.into(),
                 expected: "one of paper, default".into(),
             })

@@ -212,7 +212,98 @@ impl Phase {
     }
 }
 
+/// A gait setting out of its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field} = {value}: expected {expected}")]
+pub struct GaitError {
+    /// The setting (a field of [`Gait`]).
+    pub field: &'static str,
+    /// Its value.
+    pub value: String,
+    /// What is allowed.
+    pub expected: String,
+}
+
 impl Gait {
+    /// Checks every setting against what the legs and servos can do.
+    ///
+    /// # Errors
+    /// The first bad one, named.
+    pub fn validate(&self) -> Result<(), GaitError> {
+        let check = |ok: bool, field, value: f64, expected: &str| {
+            if ok {
+                Ok(())
+            } else {
+                Err(GaitError {
+                    field,
+                    value: value.to_string(),
+                    expected: expected.into(),
+                })
+            }
+        };
+        check(
+            (0.10..=0.15).contains(&self.height_m),
+            "height_m",
+            self.height_m,
+            "a hip height in [0.10, 0.15] m (the legs are 0.152 m long)",
+        )?;
+        let reach = ((THIGH_M + SHANK_M).powi(2) - self.height_m.powi(2)).sqrt();
+        check(
+            self.step_m >= 0.0 && self.step_m < reach,
+            "step_m",
+            self.step_m,
+            &format!("a step in [0, {reach:.3}) m, within the legs' reach"),
+        )?;
+        check(
+            (0.0..=0.05).contains(&self.raise_m),
+            "raise_m",
+            self.raise_m,
+            "a raise in [0, 0.05] m",
+        )?;
+        check(
+            (0.0..=5.0).contains(&self.settle_s),
+            "settle_s",
+            self.settle_s,
+            "a rest in [0, 5] s",
+        )?;
+        check(
+            (0.0..=0.05).contains(&self.lift_m),
+            "lift_m",
+            self.lift_m,
+            "a lift in [0, 0.05] m",
+        )?;
+        check(
+            self.lean_rad.abs() <= 0.5,
+            "lean_rad",
+            self.lean_rad,
+            "a lean in [-0.5, 0.5] rad",
+        )?;
+        check(
+            self.speed_rad_s > 0.0 && self.speed_rad_s <= 6.2,
+            "speed_rad_s",
+            self.speed_rad_s,
+            "a speed in (0, 6.2] rad/s (the servos' limit)",
+        )?;
+        check(
+            self.transfer_speed_rad_s > 0.0 && self.transfer_speed_rad_s <= 6.2,
+            "transfer_speed_rad_s",
+            self.transfer_speed_rad_s,
+            "a speed in (0, 6.2] rad/s (the servos' limit)",
+        )?;
+        check(
+            (0.0..=5.0).contains(&self.transfer_settle_s),
+            "transfer_settle_s",
+            self.transfer_settle_s,
+            "a rest in [0, 5] s",
+        )?;
+        check(
+            (-0.05..=0.05).contains(&self.shift_m),
+            "shift_m",
+            self.shift_m,
+            "a lead of the hips in [-0.05, 0.05] m",
+        )
+    }
+
     /// The lean that puts the hips right over the supporting foot.
     pub fn hips_over_foot_rad(&self) -> f64 {
         (HIP_HALF_SPACING_M / self.height_m).asin()

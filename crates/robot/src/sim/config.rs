@@ -60,14 +60,14 @@ impl RobotConfig {
             return bad(
                 "control_interval_s",
                 self.control_interval_s,
-                "expected a time in (0, 10] s",
+                "a time in (0, 10] s",
             );
         }
         if !(self.servo_max_speed_rad_s > 0.0 && self.servo_max_speed_rad_s.is_finite()) {
             return bad(
                 "servo_max_speed_rad_s",
                 self.servo_max_speed_rad_s,
-                "expected a positive speed",
+                "a positive speed",
             );
         }
         if !(self.moving_speed_rad_s > 0.0 && self.moving_speed_rad_s <= self.servo_max_speed_rad_s)
@@ -75,21 +75,21 @@ impl RobotConfig {
             return bad(
                 "moving_speed_rad_s",
                 self.moving_speed_rad_s,
-                "expected a speed in (0, servo_max_speed_rad_s]",
+                "a speed in (0, servo_max_speed_rad_s]",
             );
         }
         if self.median_window == 0 || self.median_window > 1000 {
             return bad(
                 "median_window",
                 self.median_window as f64,
-                "expected 1 to 1000 samples",
+                "1 to 1000 samples",
             );
         }
         if !(self.payload_kg >= 0.0 && self.payload_kg <= 2.0) {
             return bad(
                 "payload_kg",
                 self.payload_kg,
-                "expected a mass in [0, 2] kg",
+                "a mass in [0, 2] kg",
             );
         }
         Ok(())

@@ -35,7 +35,7 @@ pub enum RobotError {
     #[error("{0}")]
     Scene(String),
     /// A setting out of its range.
-    #[error("{field} = {value}: {expected}")]
+    #[error("{field} = {value}: expected {expected}")]
     Setting {
         /// The setting.
         field: &'static str,
