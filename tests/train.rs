@@ -188,7 +188,6 @@ fn bad_parameters_are_refused_by_name() {
         ("--epsilon-min", "2", "epsilon_min"),
         ("--risk", "-0.1", "risk"),
         ("--trace-lambda", "1", "trace_lambda"),
-        ("--shield-visits", "many", "--shield-visits"),
         ("--zmp-motion-mm", "-1", "zmp_motion_mm"),
         ("--alpha", "0", "alpha"),
         ("--gamma", "1", "gamma"),
@@ -217,6 +216,11 @@ fn bad_parameters_are_refused_by_name() {
     fails_naming(
         biped(&["train", "--out", out, "--config", toml.to_str().unwrap()]),
         "learning_rate",
+    );
+    std::fs::write(&toml, "shield_visits = -1\n").unwrap();
+    fails_naming(
+        biped(&["train", "--out", out, "--config", toml.to_str().unwrap()]),
+        "shield_visits",
     );
     std::fs::write(&toml, "reward = \"dense\"\n").unwrap();
     fails_naming(
