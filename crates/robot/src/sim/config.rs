@@ -86,11 +86,7 @@ impl RobotConfig {
             );
         }
         if !(self.payload_kg >= 0.0 && self.payload_kg <= 2.0) {
-            return bad(
-                "payload_kg",
-                self.payload_kg,
-                "a mass in [0, 2] kg",
-            );
+            return bad("payload_kg", self.payload_kg, "a mass in [0, 2] kg");
         }
         Ok(())
     }
