@@ -16,17 +16,10 @@ const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 /// and moves it into place once whole, so that an interrupted run leaves
 /// the old figure or the new one, never half of one.
 pub(crate) fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let temp = learner::qfile::temp_beside(path)
-        .with_context(|| path.display().to_string())?
-        .with_extension("png");
-    let drawn = draw(&temp).and_then(|()| {
-        std::fs::rename(&temp, path)
-            .with_context(|| format!("moving {} to {}", temp.display(), path.display()))
-    });
-    if drawn.is_err() {
-        let _ = std::fs::remove_file(&temp);
-    }
-    drawn
+    let temp = learner::qfile::temp_beside(path).with_context(|| path.display().to_string())?;
+    draw(&temp)?;
+    let moving = format!("moving {} to {}", temp.display(), path.display());
+    learner::qfile::persist(temp, path).context(moving)
 }
 
 /// The category whose tick is at `x` on an axis of categories at 0, 1,

@@ -232,7 +232,7 @@ fn snapshot_binary(dir: &Path) -> Result<PathBuf> {
         let temp = learner::qfile::temp_beside(&target)?;
         std::fs::copy(&exe, &temp)
             .with_context(|| format!("copying {} to {}", exe.display(), temp.display()))?;
-        std::fs::rename(&temp, &target)?;
+        learner::qfile::persist(temp, &target)?;
     }
     Ok(target)
 }

@@ -16,11 +16,12 @@ fn text(path: &Path) -> &str {
     path.to_str().unwrap()
 }
 
-/// No temporary file is left beside the outputs.
+/// No temporary file (`.NAME.` and random characters,
+/// `learner::qfile::temp_beside`) is left beside the outputs.
 fn no_leftovers(dir: &Path) {
     for entry in std::fs::read_dir(dir).unwrap() {
         let name = entry.unwrap().file_name().to_string_lossy().into_owned();
-        assert!(!name.contains(".partial-"), "left behind: {name}");
+        assert!(!name.starts_with('.'), "left behind: {name}");
     }
 }
 

@@ -8,6 +8,7 @@ use std::fs::File;
 use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
+use tempfile::TempPath;
 
 /// The output format, from the path given.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -46,20 +47,26 @@ impl Format {
     }
 }
 
-/// A temporary path beside `path` ([`learner::qfile::temp_beside`]).
-pub(super) fn temp_beside(path: &Path) -> Result<PathBuf> {
+/// A temporary path beside `path` ([`learner::qfile::temp_beside`]),
+/// removed when dropped.
+pub(super) fn temp_beside(path: &Path) -> Result<TempPath> {
     learner::qfile::temp_beside(path).with_context(|| path.display().to_string())
 }
 
-pub(super) fn rename_into_place(temp: &Path, path: &Path) -> Result<()> {
-    std::fs::rename(temp, path)
-        .with_context(|| format!("moving {} to {}", temp.display(), path.display()))
+/// Puts `temp` in place at `path` (the sink's `temp`, once: later calls
+/// say the file is already finished).
+pub(super) fn rename_into_place(temp: &mut Option<TempPath>, path: &Path) -> Result<()> {
+    let temp = temp
+        .take()
+        .ok_or_else(|| anyhow!("{}: already finished", path.display()))?;
+    let moving = format!("moving {} to {}", temp.display(), path.display());
+    learner::qfile::persist(temp, path).context(moving)
 }
 
 /// MP4 through Debian's `ffmpeg`, raw RGB frames on its standard input.
 pub(super) struct Mp4Sink {
     path: PathBuf,
-    temp: PathBuf,
+    temp: Option<TempPath>,
     child: Option<Child>,
     stdin: Option<ChildStdin>,
     stderr: Option<std::thread::JoinHandle<String>>,
@@ -111,7 +118,7 @@ impl Mp4Sink {
         });
         Ok(Mp4Sink {
             path: path.to_path_buf(),
-            temp,
+            temp: Some(temp),
             child: Some(child),
             stdin,
             stderr,
@@ -160,25 +167,25 @@ impl FrameSink for Mp4Sink {
 
     fn finish(&mut self) -> Result<()> {
         self.wait()?;
-        rename_into_place(&self.temp, &self.path)
+        rename_into_place(&mut self.temp, &self.path)
     }
 }
 
 impl Drop for Mp4Sink {
+    /// Stops ffmpeg; the unfinished file goes with `temp`.
     fn drop(&mut self) {
         drop(self.stdin.take());
         if let Some(mut child) = self.child.take() {
             let _ = child.kill();
             let _ = child.wait();
         }
-        let _ = std::fs::remove_file(&self.temp);
     }
 }
 
 /// An animated GIF (each frame quantised to its own 256 colours), looping.
 pub(super) struct GifSink {
     path: PathBuf,
-    temp: PathBuf,
+    temp: Option<TempPath>,
     encoder: Option<gif::Encoder<BufWriter<File>>>,
     delay_cs: u16,
 }
@@ -195,7 +202,7 @@ impl GifSink {
             .map_err(gif_error)?;
         Ok(GifSink {
             path: path.to_path_buf(),
-            temp,
+            temp: Some(temp),
             encoder: Some(encoder),
             // GIF delays are in hundredths of a second.
             delay_cs: (100.0 / f64::from(fps)).round().max(1.0) as u16,
@@ -218,7 +225,7 @@ impl FrameSink for GifSink {
         gif_frame.delay = self.delay_cs;
         encoder
             .write_frame(&gif_frame)
-            .map_err(|e| anyhow!("writing {}: {e}", self.temp.display()))
+            .map_err(|e| anyhow!("writing {}: {e}", self.path.display()))
     }
 
     fn finish(&mut self) -> Result<()> {
@@ -228,21 +235,13 @@ impl FrameSink for GifSink {
             .ok_or_else(|| anyhow!("{}: the GIF is already finished", self.path.display()))?;
         let writer = encoder
             .into_inner()
-            .map_err(|e| anyhow!("writing {}: {e}", self.temp.display()))?;
+            .map_err(|e| anyhow!("writing {}: {e}", self.path.display()))?;
         writer
             .into_inner()
-            .map_err(|e| anyhow!("writing {}: {}", self.temp.display(), e.error()))?
+            .map_err(|e| anyhow!("writing {}: {}", self.path.display(), e.error()))?
             .sync_all()
-            .with_context(|| format!("writing {}", self.temp.display()))?;
-        rename_into_place(&self.temp, &self.path)
-    }
-}
-
-impl Drop for GifSink {
-    fn drop(&mut self) {
-        if self.encoder.take().is_some() {
-            let _ = std::fs::remove_file(&self.temp);
-        }
+            .with_context(|| format!("writing {}", self.path.display()))?;
+        rename_into_place(&mut self.temp, &self.path)
     }
 }
 
@@ -283,11 +282,9 @@ impl FrameSink for PngDirSink {
             writer.finish()?;
             Ok(())
         };
-        if let Err(e) = write() {
-            let _ = std::fs::remove_file(&temp);
-            return Err(e.context(format!("writing {}", path.display())));
-        }
-        rename_into_place(&temp, &path)?;
+        // A frame that fails is removed with `temp`.
+        write().with_context(|| format!("writing {}", path.display()))?;
+        rename_into_place(&mut Some(temp), &path)?;
         self.next += 1;
         Ok(())
     }

@@ -363,28 +363,32 @@ impl QFile {
 
 /// Writes `bytes` to a temporary file beside `path` ([`temp_beside`]),
 /// then renames it over `path`: a reader (or a run killed mid-write) sees
-/// the old file or the new one, never half of one.
+/// the old file or the new one, never half of one, and a failed write
+/// leaves no temporary file behind.
 ///
 /// # Errors
 /// The file cannot be written or renamed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
-    let tmp = temp_beside(path)?;
-    let mut file = std::fs::File::create(&tmp)?;
+    let temp = temp_beside(path)?;
+    let mut file = std::fs::File::create(&temp)?;
     file.write_all(bytes)?;
     file.sync_all()?;
     drop(file);
-    std::fs::rename(&tmp, path)
+    persist(temp, path)
 }
 
-/// Where a file on its way to `path` is written first, `.NAME.partial-PID`
-/// in the same directory, so that the rename that puts it in place stays
-/// on one file system and is atomic. Every file the project writes whole
-/// goes through it (`biped render`'s videos too).
+/// Where a file on its way to `path` is written first: a fresh name in the
+/// same directory (`.NAME.` then random characters, and `path`'s
+/// extension, for writers that choose a format by it), so that the rename
+/// that puts it in place stays on one file system and is atomic. The file
+/// is removed when the returned path is dropped without [`persist`]. Every
+/// file the project writes whole goes through it (`biped render`'s videos
+/// too).
 ///
 /// # Errors
 /// `path` has no file name, or its directory does not exist.
-pub fn temp_beside(path: &Path) -> std::io::Result<std::path::PathBuf> {
+pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::TempPath> {
     use std::io::{Error, ErrorKind};
     let name = path
         .file_name()
@@ -399,9 +403,72 @@ pub fn temp_beside(path: &Path) -> std::io::Result<std::path::PathBuf> {
             format!("the directory {} does not exist", dir.display()),
         ));
     }
-    Ok(dir.join(format!(
-        ".{}.partial-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    )))
+    let suffix = path
+        .extension()
+        .map(|ext| format!(".{}", ext.to_string_lossy()))
+        .unwrap_or_default();
+    // 0o666 less the umask, as `File::create` makes a file (tempfile's
+    // default, 0o600, would hide a run's outputs from the other users of a
+    // shared cluster).
+    use std::os::unix::fs::PermissionsExt;
+    Ok(tempfile::Builder::new()
+        .prefix(&format!(".{}.", name.to_string_lossy()))
+        .suffix(&suffix)
+        .permissions(std::fs::Permissions::from_mode(0o666))
+        .tempfile_in(dir)?
+        .into_temp_path())
+}
+
+/// Puts the temporary file `temp` ([`temp_beside`]) in place at `path`.
+///
+/// # Errors
+/// The rename fails; the temporary file is removed then.
+pub fn persist(temp: tempfile::TempPath, path: &Path) -> std::io::Result<()> {
+    temp.persist(path).map_err(|e| e.error)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_is_written_whole_through_a_temporary_that_does_not_stay() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("table.json");
+        let names = || -> Vec<String> {
+            let mut names: Vec<_> = std::fs::read_dir(dir.path())
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            names.sort();
+            names
+        };
+        // A temporary beside the target keeps its extension and goes when
+        // dropped.
+        let temp = temp_beside(&target).unwrap();
+        assert_eq!(temp.parent(), Some(dir.path()));
+        assert_eq!(temp.extension().unwrap(), "json");
+        assert!(temp
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with(".table.json."));
+        drop(temp);
+        assert!(names().is_empty(), "{:?}", names());
+        write_atomic(&target, b"[1]").unwrap();
+        write_atomic(&target, b"[2]").unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"[2]");
+        assert_eq!(names(), ["table.json"]);
+        // Readable by others, as a file `File::create` makes (umask 022).
+        use std::os::unix::fs::PermissionsExt;
+        let created = dir.path().join("created.json");
+        std::fs::write(&created, b"x").unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&target), mode(&created));
+        std::fs::remove_file(&created).unwrap();
+        // A directory that is not there is named.
+        let missing = dir.path().join("nowhere").join("t.json");
+        let error = write_atomic(&missing, b"x").unwrap_err().to_string();
+        assert!(error.contains("nowhere"), "{error}");
+    }
 }
