@@ -1,7 +1,7 @@
 //! The local executor: a study's tasks as `biped train` subprocesses, a
 //! few at a time, each logging to `DIR/logs/local/`.
 
-use super::{Study, Task};
+use super::{SeedJob, Study};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -9,7 +9,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 /// The log of a task run by this executor.
-pub(super) fn log_path(study: &Study, task: &Task) -> PathBuf {
+pub(super) fn log_path(study: &Study, task: &SeedJob) -> PathBuf {
     study
         .dir
         .join("logs")
@@ -24,25 +24,26 @@ pub(super) fn log_path(study: &Study, task: &Task) -> PathBuf {
 pub(super) fn run(study: &Study, jobs: usize) -> Result<()> {
     let exe = std::env::current_exe().context("finding the biped executable")?;
     std::fs::create_dir_all(study.dir.join("logs").join("local"))?;
-    let mut waiting: Vec<Task> = study.tasks().into_iter().filter(|t| !t.done()).collect();
+    let mut waiting: Vec<SeedJob> = study.tasks().into_iter().filter(|t| !t.done()).collect();
     let bar = ProgressBar::new(waiting.len() as u64).with_style(
         ProgressStyle::with_template(
             "study [{elapsed_precise}] {wide_bar} {pos}/{len} tasks {msg}",
         )
         .expect("a valid template"),
     );
-    let mut running: Vec<(Task, Child)> = Vec::new();
-    let mut failed: Vec<Task> = Vec::new();
+    let mut running: Vec<(SeedJob, Child)> = Vec::new();
+    let mut failed: Vec<SeedJob> = Vec::new();
     loop {
         // A task whose prerequisite failed cannot start: it stays unfinished.
-        let blocked = |task: &Task| {
+        let blocked = |task: &SeedJob| {
             study.prerequisite(task).is_some_and(|p| {
                 failed
                     .iter()
                     .any(|f| f.terrain == p.terrain && f.seed == p.seed && f.start == p.start)
             })
         };
-        let (dropped, kept): (Vec<Task>, Vec<Task>) = waiting.drain(..).partition(|t| blocked(t));
+        let (dropped, kept): (Vec<SeedJob>, Vec<SeedJob>) =
+            waiting.drain(..).partition(|t| blocked(t));
         waiting = kept;
         for task in dropped {
             bar.inc(1);

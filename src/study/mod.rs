@@ -141,9 +141,10 @@ impl StudyTerrain {
     }
 }
 
-/// One task: one seed of one run.
+/// One seed of one run: a task of the study (a subprocess, or an element
+/// of a Slurm job array).
 #[derive(Clone, Debug)]
-struct Task {
+struct SeedJob {
     /// Index of the terrain in the study's list.
     terrain: usize,
     start: Start,
@@ -152,7 +153,7 @@ struct Task {
     run: PathBuf,
 }
 
-impl Task {
+impl SeedJob {
     /// `slope+2/transfer/seed-0003`: how logs and reports name it.
     fn id(&self, study: &Study) -> String {
         format!(
@@ -345,13 +346,13 @@ impl Study {
     }
 
     /// Every task, the transfer-from terrain's first.
-    fn tasks(&self) -> Vec<Task> {
+    fn tasks(&self) -> Vec<SeedJob> {
         let seeds: Vec<u64> = self.spec.config.seed_list().collect();
         self.runs()
             .into_iter()
             .flat_map(|(terrain, start)| {
                 let run = self.run_dir(terrain, start);
-                seeds.iter().map(move |&seed| Task {
+                seeds.iter().map(move |&seed| SeedJob {
                     terrain,
                     start,
                     seed,
@@ -363,9 +364,9 @@ impl Study {
 
     /// The task that must be done before `task` starts: its seed on the
     /// transfer-from terrain.
-    fn prerequisite(&self, task: &Task) -> Option<Task> {
+    fn prerequisite(&self, task: &SeedJob) -> Option<SeedJob> {
         let from = self.from?;
-        (task.start == Start::Transfer).then(|| Task {
+        (task.start == Start::Transfer).then(|| SeedJob {
             terrain: from,
             start: Start::Scratch,
             seed: task.seed,
@@ -433,7 +434,7 @@ pub fn study(args: &StudyArgs) -> Result<()> {
 /// Submits the unfinished tasks and the report's job; with `wait`, waits
 /// for them and says how the study ended.
 fn run_on_slurm(study: &Study, slurm: &Slurm, wait: bool) -> Result<()> {
-    let todo: Vec<Task> = study.tasks().into_iter().filter(|t| !t.done()).collect();
+    let todo: Vec<SeedJob> = study.tasks().into_iter().filter(|t| !t.done()).collect();
     if todo.is_empty() {
         eprintln!("study: every task is done; writing the report");
         return report::finish(study);

@@ -2,7 +2,7 @@
 //! every table on every terrain, the transfer verdict per terrain, and
 //! `study.json`, `report.md` and the figures.
 
-use super::{figures, local, Start, Study, Task};
+use super::{figures, local, SeedJob, Start, Study};
 use crate::slurm::{log_tail, Jobs};
 use crate::summary::RunSummary;
 use crate::verdicts::{mann_whitney_less, SIGNIFICANCE};
@@ -265,7 +265,7 @@ fn heat_map(study: &Study, finished: &[(usize, Start)]) -> Result<Vec<HeatRow>> 
         let per_seed: Vec<Vec<usize>> = seeds
             .iter()
             .map(|&seed| -> Result<Vec<usize>> {
-                let task = Task {
+                let task = SeedJob {
                     terrain,
                     start,
                     seed,
@@ -324,7 +324,7 @@ pub(super) fn write(study: &Study) -> Result<Vec<Unfinished>> {
         for start in study.starts(index) {
             let run = study.run_dir(index, start);
             let done = study.spec.config.seed_list().all(|seed| {
-                Task {
+                SeedJob {
                     terrain: index,
                     start,
                     seed,
