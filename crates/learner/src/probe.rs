@@ -31,7 +31,8 @@ pub struct Trial {
     pub action: usize,
     /// Its level, 1 (smallest) to 3.
     pub level: usize,
-    /// Whether it is the greedy action itself.
+    /// Whether it is the controller's own action ([`crate::QTable::own_choice`]:
+    /// the greedy one, or the shield's).
     pub greedy: bool,
     /// Whether the robot fell within the trial.
     pub fell: bool,
