@@ -18,8 +18,7 @@ const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 pub(crate) fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let temp = learner::qfile::temp_beside(path).with_context(|| path.display().to_string())?;
     draw(&temp)?;
-    let moving = format!("moving {} to {}", temp.display(), path.display());
-    learner::qfile::persist(temp, path).context(moving)
+    Ok(learner::qfile::persist(temp, path)?)
 }
 
 /// The category whose tick is at `x` on an axis of categories at 0, 1,

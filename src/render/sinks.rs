@@ -59,8 +59,7 @@ pub(super) fn rename_into_place(temp: &mut Option<TempPath>, path: &Path) -> Res
     let temp = temp
         .take()
         .ok_or_else(|| anyhow!("{}: already finished", path.display()))?;
-    let moving = format!("moving {} to {}", temp.display(), path.display());
-    learner::qfile::persist(temp, path).context(moving)
+    Ok(learner::qfile::persist(temp, path)?)
 }
 
 /// MP4 through Debian's `ffmpeg`, raw RGB frames on its standard input.
@@ -284,7 +283,7 @@ impl FrameSink for PngDirSink {
         };
         // A frame that fails is removed with `temp`.
         write().with_context(|| format!("writing {}", path.display()))?;
-        rename_into_place(&mut Some(temp), &path)?;
+        learner::qfile::persist(temp, &path)?;
         self.next += 1;
         Ok(())
     }

@@ -83,11 +83,11 @@ fn kept<T: serde::de::DeserializeOwned>(
     Ok(Some(value).filter(|v| fits(v)))
 }
 
-/// The exploration floor: Qp of the default learner's trainings (a table that walks the
-/// plain stably) walked with the paper's exploration rates mixed in. A
-/// training cannot fall less often than its own greedy walk does under the
-/// random actions it takes, so this is the lowest fall rate the paper's
-/// schedules allow. Kept in `exploration-floor.json` and reused.
+/// The exploration floor: Qp of the default learner's trainings (a table
+/// that walks the plain stably) walked with the paper's exploration rates
+/// mixed in. A training cannot fall less often than its own greedy walk
+/// does under the random actions it takes, so this is the lowest fall rate
+/// the paper's schedules allow. Kept in `exploration-floor.json` and reused.
 pub(super) fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloor, Figure)> {
     let (file, episodes) = (args.out.join("exploration-floor.json"), args.episodes(100));
     let floor = match kept(&file, |f: &ExplorationFloor| f.episodes == episodes)? {

@@ -347,6 +347,29 @@ pub struct ConfigError {
     pub expected: String,
 }
 
+impl ConfigError {
+    /// The robot crate's refusal of a setting, its field named as the
+    /// configuration names it (`prefix`, `gait.` say, then the field).
+    fn of_setting(prefix: &str, error: robot::RobotError) -> ConfigError {
+        match error {
+            robot::RobotError::Setting {
+                field,
+                value,
+                expected,
+            } => ConfigError {
+                field: format!("{prefix}{field}"),
+                value: value.to_string(),
+                expected,
+            },
+            other => ConfigError {
+                field: "robot".into(),
+                value: String::new(),
+                expected: other.to_string(),
+            },
+        }
+    }
+}
+
 impl TrainConfig {
     /// Checks every parameter.
     ///
@@ -474,11 +497,9 @@ impl TrainConfig {
             self.checkpoint_every,
             "at least 1 episode",
         )?;
-        self.gait.validate().map_err(|error| ConfigError {
-            field: format!("gait.{}", error.field),
-            value: error.value,
-            expected: error.expected,
-        })?;
+        self.gait
+            .validate()
+            .map_err(|error| ConfigError::of_setting("gait.", error))?;
         let [l1, l2, l3] = self.grain.level_scale;
         check(
             l1 > 0.0 && l1 < l2 && l2 < l3 && l3 <= 4.0,
@@ -499,22 +520,9 @@ impl TrainConfig {
                 expected: Terrain::EXPECTED.into(),
             });
         }
-        self.robot.validate().map_err(|error| match error {
-            robot::RobotError::Setting {
-                field,
-                value,
-                expected,
-            } => ConfigError {
-                field: field.into(),
-                value: value.to_string(),
-                expected: expected.into(),
-            },
-            other => ConfigError {
-                field: "robot".into(),
-                value: String::new(),
-                expected: other.to_string(),
-            },
-        })
+        self.robot
+            .validate()
+            .map_err(|error| ConfigError::of_setting("", error))
     }
 
     /// The reward function.

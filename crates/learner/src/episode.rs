@@ -150,11 +150,12 @@ pub fn run_episode<E: Environment + ?Sized>(
     }
     let mut trace = Trace::default();
     for step in 1..=max_steps {
+        let own = table.own_choice(&now);
         let action = match policy {
             Policy::Learn { epsilon, .. } | Policy::Explore { epsilon } => {
-                epsilon_greedy(table, rng, &now, epsilon)
+                epsilon_greedy(table, rng, own, epsilon)
             }
-            Policy::Greedy => table.own_choice(&now),
+            Policy::Greedy => own,
             Policy::Random => rng.random_range(0..table.values.ncols()),
         };
         let reached = env.act(action)?;
@@ -191,7 +192,7 @@ pub fn run_episode<E: Environment + ?Sized>(
             } else {
                 Successor::NextStage { state, risk }
             };
-            if lambda > 0.0 && action != table.own_choice(&now) {
+            if lambda > 0.0 && action != own {
                 // Watkins: what follows an exploratory action says
                 // nothing of the greedy actions before it.
                 trace.clear();

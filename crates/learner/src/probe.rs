@@ -141,7 +141,7 @@ pub fn outcome_determinism<E: Environment>(
             if now.zmp.is_none() || episode.finished() {
                 break;
             }
-            let action = epsilon_greedy(table, &mut rng, &now, epsilon);
+            let action = epsilon_greedy(table, &mut rng, table.own_choice(&now), epsilon);
             let seen = decide(&mut episode, action)?;
             *next_states
                 .entry((now.state, action))

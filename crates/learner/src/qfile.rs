@@ -422,9 +422,11 @@ pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::TempPath> {
 /// Puts the temporary file `temp` ([`temp_beside`]) in place at `path`.
 ///
 /// # Errors
-/// The rename fails; the temporary file is removed then.
+/// The rename fails, naming both paths; the temporary file is removed then.
 pub fn persist(temp: tempfile::TempPath, path: &Path) -> std::io::Result<()> {
-    temp.persist(path).map_err(|e| e.error)
+    let moving = format!("moving {} to {}", temp.display(), path.display());
+    temp.persist(path)
+        .map_err(|e| std::io::Error::new(e.error.kind(), format!("{moving}: {}", e.error)))
 }
 
 #[cfg(test)]

@@ -267,18 +267,14 @@ pub enum Successor {
     },
 }
 
-/// Epsilon-greedy choice: a random action with probability `epsilon`,
-/// else the controller's own ([`QTable::own_choice`]).
-pub fn epsilon_greedy(
-    table: &QTable,
-    rng: &mut ChaCha8Rng,
-    seen: &episode::Observation,
-    epsilon: f64,
-) -> usize {
+/// Epsilon-greedy choice: a random one of `table`'s actions with
+/// probability `epsilon`, else `own`, the controller's own
+/// ([`QTable::own_choice`]).
+pub fn epsilon_greedy(table: &QTable, rng: &mut ChaCha8Rng, own: usize, epsilon: f64) -> usize {
     if rng.random::<f64>() < epsilon {
         rng.random_range(0..table.values.ncols())
     } else {
-        table.own_choice(seen)
+        own
     }
 }
 
@@ -478,15 +474,8 @@ mod tests {
         let picks = |seed, episode| {
             let mut rng = episode_rng(seed, episode, Stream::Actions);
             let table = QTable::zeros(3, 24);
-            let seen = episode::Observation {
-                state: 0,
-                zmp: Some(Zmp::default()),
-                region: IdealRegion::sole_center(),
-                stage: 0,
-                free_foot_loaded: false,
-            };
             (0..50)
-                .map(|_| epsilon_greedy(&table, &mut rng, &seen, 0.5))
+                .map(|_| epsilon_greedy(&table, &mut rng, 0, 0.5))
                 .collect::<Vec<_>>()
         };
         assert_eq!(picks(7, 3), picks(7, 3));

@@ -26,7 +26,7 @@
 //! learner crate, and its tests).
 
 use crate::posture::{Posture, Side, HOME};
-use crate::Foot;
+use crate::{Foot, RobotError};
 
 /// Thigh length, hip pitch to knee (m), as in `models/bioloid.xml`.
 pub const THIGH_M: f64 = 0.076;
@@ -212,31 +212,20 @@ impl Phase {
     }
 }
 
-/// A gait setting out of its range.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field} = {value}: expected {expected}")]
-pub struct GaitError {
-    /// The setting (a field of [`Gait`]).
-    pub field: &'static str,
-    /// Its value.
-    pub value: String,
-    /// What is allowed.
-    pub expected: String,
-}
-
 impl Gait {
     /// Checks every setting against what the legs and servos can do.
     ///
     /// # Errors
-    /// The first bad one, named.
-    pub fn validate(&self) -> Result<(), GaitError> {
+    /// [`RobotError::Setting`] naming the first bad one (a field of
+    /// [`Gait`]).
+    pub fn validate(&self) -> Result<(), RobotError> {
         let check = |ok: bool, field, value: f64, expected: &str| {
             if ok {
                 Ok(())
             } else {
-                Err(GaitError {
+                Err(RobotError::Setting {
                     field,
-                    value: value.to_string(),
+                    value,
                     expected: expected.into(),
                 })
             }

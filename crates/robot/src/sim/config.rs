@@ -49,11 +49,11 @@ impl RobotConfig {
     /// # Errors
     /// [`RobotError::Setting`] naming the first bad one.
     pub fn validate(&self) -> Result<(), RobotError> {
-        let bad = |field, value, expected| {
+        let bad = |field, value, expected: &str| {
             Err(RobotError::Setting {
                 field,
                 value,
-                expected,
+                expected: expected.into(),
             })
         };
         if !(self.control_interval_s > 0.0 && self.control_interval_s <= 10.0) {

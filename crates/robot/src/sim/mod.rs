@@ -34,7 +34,7 @@ pub enum RobotError {
     /// A scene that cannot be built (unknown file, bad slope).
     #[error("{0}")]
     Scene(String),
-    /// A setting out of its range.
+    /// A setting out of its range (the robot's or the gait's).
     #[error("{field} = {value}: expected {expected}")]
     Setting {
         /// The setting.
@@ -42,7 +42,7 @@ pub enum RobotError {
         /// Its value.
         value: f64,
         /// What is allowed.
-        expected: &'static str,
+        expected: String,
     },
 }
 
