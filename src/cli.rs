@@ -4,7 +4,8 @@
 
 use crate::embedded;
 use anyhow::{bail, Result};
-use robot::{ModelFiles, Robot, RobotConfig, Terrain};
+use bioloid::{RobotConfig, Terrain};
+use robot::{ModelFiles, Robot};
 
 /// The model files embedded in the binary.
 pub fn model_files() -> ModelFiles {

@@ -3,10 +3,9 @@
 use crate::cli::{model_files, print, SceneArgs};
 use crate::plots;
 use anyhow::{bail, Context, Result};
+use bioloid::{posture, Foot, RobotConfig, Terrain, FOOT_LENGTH_M, FOOT_WIDTH_M, FORCE_SENSORS};
 use learner::task::Task;
-use robot::{
-    actions, posture, Foot, Robot, RobotConfig, Terrain, FOOT_LENGTH_M, FOOT_WIDTH_M, FORCE_SENSORS,
-};
+use robot::Robot;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -152,7 +151,7 @@ pub struct CalibrateArgs {
 /// `biped calibrate`.
 pub fn calibrate(args: &CalibrateArgs) -> Result<()> {
     let robot = args.scene.robot()?;
-    let shifts = actions::calibrate(&robot)?;
+    let shifts = robot::calibration::calibrate(&robot)?;
     if let Some(path) = &args.plot {
         plots::action_shifts(path, &shifts)
             .with_context(|| format!("writing {}", path.display()))?;
@@ -280,8 +279,8 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
 /// middle east action on the right foot, the middle west one on the left,
 /// which walks it), timed as a whole.
 fn bench_default_walk(robot: &Robot) -> Result<serde_json::Value> {
-    use robot::actions::{self, Direction};
-    let walk = learner::walk::Walk::new(robot, robot::gait::Gait::default())?;
+    use bioloid::actions::{self, Direction};
+    let walk = learner::walk::Walk::new(robot, bioloid::gait::Gait::default())?;
     let table = actions::table();
     let middle = |direction| {
         table
@@ -294,7 +293,7 @@ fn bench_default_walk(robot: &Robot) -> Result<serde_json::Value> {
         &walk,
         "E2 standing on the right foot, W2 on the left",
         |phase, _| match phase.stance() {
-            Some(robot::Foot::Right) => east,
+            Some(bioloid::Foot::Right) => east,
             _ => west,
         },
     )
@@ -318,9 +317,9 @@ fn bench_table_walk(path: &Path) -> Result<serde_json::Value> {
 /// One 100-action episode of `walk` under `policy` (of the phase and what
 /// is seen), timed as a whole: where its simulated time goes.
 fn bench_walk(
-    walk: &learner::walk::Walk,
+    walk: &learner::walk::Walk<Robot>,
     policy_name: &str,
-    policy: impl Fn(robot::gait::Phase, &learner::episode::Observation) -> usize,
+    policy: impl Fn(bioloid::gait::Phase, &learner::episode::Observation) -> usize,
 ) -> Result<serde_json::Value> {
     use learner::episode::Environment;
     let gait = walk.gait();

@@ -207,7 +207,10 @@ impl CompareArgs {
 fn read_table(path: &Path) -> Result<toml::Table> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    let mut table: toml::Table =
+        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    learner::config::upgrade(&mut table);
+    Ok(table)
 }
 
 /// `biped compare`.
@@ -358,7 +361,7 @@ fn row(
     let config = read_table(&dir.join("config.toml"))?;
     let timestep = {
         let config: TrainConfig = config.try_into().context("config.toml")?;
-        let terrain: robot::Terrain = config.terrain.parse().map_err(anyhow::Error::msg)?;
+        let terrain: bioloid::Terrain = config.terrain.parse().map_err(anyhow::Error::msg)?;
         robot::Robot::load(&crate::cli::model_files(), &terrain, config.robot)?.timestep()
     };
     let mean = |values: Vec<f64>| crate::summary::mean(values);
@@ -505,7 +508,7 @@ fn learning_curves(
             let length = smoothed.iter().map(Vec::len).min().unwrap_or(0);
             let quantile = |e: usize, q: f64| {
                 let at: Vec<f64> = smoothed.iter().map(|c| c[e]).collect();
-                robot::stats::quantile(&at, q).unwrap_or(f64::NAN)
+                bioloid::stats::quantile(&at, q).unwrap_or(f64::NAN)
             };
             let band: Vec<(f64, f64)> = (0..length)
                 .map(|e| (e as f64, quantile(e, 0.75)))

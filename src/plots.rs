@@ -5,7 +5,7 @@ use learner::episode::EpisodeRecord;
 use learner::train::GreedyCheck;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
-use robot::actions::MeasuredShift;
+use robot::calibration::MeasuredShift;
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -106,7 +106,10 @@ fn sole_outline<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let (half_l, half_w) = (robot::FOOT_LENGTH_M * 500.0, robot::FOOT_WIDTH_M * 500.0);
+    let (half_l, half_w) = (
+        bioloid::FOOT_LENGTH_M * 500.0,
+        bioloid::FOOT_WIDTH_M * 500.0,
+    );
     let (rl, rw) = (region.half_length_m * 1e3, region.half_width_m * 1e3);
     chart.draw_series([Rectangle::new(
         [(-half_w, -half_l), (half_w, half_l)],
@@ -142,7 +145,10 @@ pub fn zmp_scatter(
         register_font()?;
         let root = BitMapBackend::new(path, (560, 800)).into_drawing_area();
         root.fill(&WHITE)?;
-        let (half_l, half_w) = (robot::FOOT_LENGTH_M * 500.0, robot::FOOT_WIDTH_M * 500.0);
+        let (half_l, half_w) = (
+            bioloid::FOOT_LENGTH_M * 500.0,
+            bioloid::FOOT_WIDTH_M * 500.0,
+        );
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 15))
             .margin(15)
@@ -155,7 +161,7 @@ pub fn zmp_scatter(
             .y_desc("toward the toe (mm)")
             .draw()?;
         sole_outline(&mut chart, region)?;
-        let point = |z: &robot::Zmp| (z.right * 1e3, z.forward * 1e3);
+        let point = |z: &bioloid::Zmp| (z.right * 1e3, z.forward * 1e3);
         let colours = [
             BLUE,
             RGBColor(200, 120, 0),

@@ -13,7 +13,7 @@ use learner::probe::{
 use learner::qfile::QFile;
 use learner::task::Task;
 use learner::QTable;
-use robot::gait::Phase;
+use robot::Robot;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 
@@ -114,12 +114,15 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
         .collect();
     if walking {
         bars.extend(
-            Phase::LEARNED.iter().enumerate().map(|(stage, phase)| {
-                group(format!("phase {}", *phase as u8), &|t| t.stage == stage)
-            }),
+            learner::walk::LEARNED_PHASES
+                .iter()
+                .enumerate()
+                .map(|(stage, phase)| {
+                    group(format!("phase {}", *phase as u8), &|t| t.stage == stage)
+                }),
         );
         if config.first_step_stage {
-            let stage = Phase::LEARNED.len();
+            let stage = learner::walk::LEARNED_PHASES.len();
             bars.push(group("first phase 2".into(), &|t| t.stage == stage));
         }
     }
@@ -208,7 +211,7 @@ pub fn measure(args: &ProbeArgs) -> Result<(Value, String)> {
 /// [`outcome_determinism`] over `args.outcome_walks` walks (balance:
 /// episodes from each start in turn).
 fn outcomes(
-    task: &Task,
+    task: &Task<Robot>,
     table: &QTable,
     args: &ProbeArgs,
     max_steps: usize,

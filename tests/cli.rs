@@ -106,10 +106,10 @@ fn a_centring_table_measures_a_designs_grain_and_cost() {
     let design = dir.join("fine-walk.toml");
     std::fs::write(
         &design,
-        "scenario = \"walk\"\n[robot]\ncontrol_interval_s = 0.15\n\
+        "scenario = \"walk\"\nphase_end = \"unloaded\"\n[robot]\ncontrol_interval_s = 0.15\n\
          [gait]\nlean_rad = 0.15\nraise_m = 0.01\nspeed_rad_s = 2.5\n\
          transfer_speed_rad_s = 2.5\nsettle_s = 0.15\ntransfer_settle_s = 0.15\n\
-         phase_end = \"unloaded\"\n[grain]\nlevel_scale = [0.3, 0.4, 0.5]\nregion_labels = 4\n",
+         [grain]\nlevel_scale = [0.3, 0.4, 0.5]\nregion_labels = 4\n",
     )
     .unwrap();
     succeeds(&[

@@ -12,12 +12,13 @@ use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bioloid::Backend;
+use bioloid::{posture, Foot, RobotConfig, Terrain};
 use emulator::{serve, EmulatorConfig, EmulatorHandle, SensorMode};
 use hardware::dynamixel::{
     ChannelCalibration, Fault, FootCalibration, RobotCalibration, StatusErrors, CHANNEL_NAMES,
 };
 use hardware::{HardwareConfig, HardwareRobot};
-use robot::{posture, Foot, ModelFiles, Robot, RobotConfig, Terrain};
+use robot::{ModelFiles, Robot};
 use serde_json::Value;
 
 /// The servo bus's answer timeout in these tests (ms): the emulator shares
@@ -544,6 +545,10 @@ fn the_robot_learns_through_the_emulator_from_a_simulated_table() {
     std::fs::write(&explore, "exploration = \"constant\"\nepsilon = 1.0\n").unwrap();
     let mut args = learning_on_the_robot(&robot_run, &q, &explore, "2", "4");
     args.extend(emu.link_flags("4"));
+    // The robot's controller loads no scene: one that does not exist is
+    // never read (the ground is the robot's own).
+    let missing = dir.join("no-such-scene.xml");
+    args.extend(["--terrain", missing.to_str().unwrap()]);
     let out = run(&args);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
@@ -594,14 +599,14 @@ fn learning_on_the_robot<'a>(
 }
 
 /// The coarse walk the east-west table walks (Figure 6's actions, 0.3 s
-/// decisions, the lean of [`robot::gait::Gait::default`]), not the
+/// decisions, the lean of [`bioloid::gait::Gait::default`]), not the
 /// default design, whose actions are a third to a half of those.
 fn coarse_walk() -> learner::config::TrainConfig {
     use learner::config::{Grain, Learner, RewardKind, Scenario, TrainConfig};
     TrainConfig {
-        gait: robot::gait::Gait::default(),
+        gait: bioloid::gait::Gait::default(),
         grain: Grain::default(),
-        robot: robot::RobotConfig::default(),
+        robot: bioloid::RobotConfig::default(),
         chain_phases: true,
         ..TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Paper)
     }
@@ -613,10 +618,9 @@ fn coarse_walk() -> learner::config::TrainConfig {
 /// positions and sensor counts (E2/W2 walks a cycle less in 24 actions
 /// there).
 fn east_west_table(dir: &Path) -> PathBuf {
-    use robot::actions::{self, Direction};
-    use robot::gait::Phase;
+    use bioloid::actions::{self, Direction};
     let config = coarse_walk();
-    let encoder = learner::StateEncoder::labels(Phase::LEARNED.len());
+    let encoder = learner::StateEncoder::labels(learner::walk::LEARNED_PHASES.len());
     let mut table = learner::QTable::zeros(encoder.state_count(), actions::ACTION_COUNT);
     let level_3 = |d: Direction| {
         actions::table()
@@ -624,12 +628,12 @@ fn east_west_table(dir: &Path) -> PathBuf {
             .position(|a| a.direction == d && a.level == 3)
             .unwrap()
     };
-    for phase in Phase::LEARNED {
+    for phase in learner::walk::LEARNED_PHASES {
         let toward_stance = match phase.stance() {
             Some(Foot::Right) => level_3(Direction::E),
             _ => level_3(Direction::W),
         };
-        let first = phase.learned_index().unwrap() * 100;
+        let first = learner::walk::learned_index(phase).unwrap() * 100;
         for state in first..first + 100 {
             table.values[[state, toward_stance]] = 1.0;
         }

@@ -5,9 +5,10 @@
 mod common;
 use common::*;
 
+use bioloid::posture::{Side, HOME};
+use bioloid::{Foot, RobotConfig, Terrain};
 use mujoco::render::{Camera, Image, Renderer};
-use robot::posture::{Side, HOME};
-use robot::{Foot, ModelFiles, Robot, RobotConfig, Terrain};
+use robot::{ModelFiles, Robot};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Command;

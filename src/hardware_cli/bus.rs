@@ -6,9 +6,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use bioloid::Backend;
+use bioloid::{posture, Foot, RobotConfig};
 use dynamixel::{ax12, Bus, Port, RobotCalibration, CHANNEL_NAMES, JOINT_NAMES};
 use hardware::servos;
-use robot::{posture, Foot, RobotConfig};
 use serde_json::{json, Value};
 
 use crate::cli::print;

@@ -7,9 +7,10 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
+use bioloid::{RobotConfig, Terrain};
 use dynamixel::{Fault, FootCalibration, RobotCalibration, StatusErrors, CHANNEL_COUNT};
 use emulator::{EmulatorConfig, EmulatorHandle, SensorMode};
-use robot::{Robot, RobotConfig, Terrain};
+use robot::Robot;
 use serde_json::{json, Value};
 
 use crate::cli::model_files;

@@ -14,6 +14,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::{anyhow, bail, Context, Result};
+use bioloid::{RobotConfig, Terrain};
 use dynamixel::protocol::to_hex;
 use dynamixel::{
     ax12, Bus, BusConfig, DryRunPort, FootCalibration, Port, RobotCalibration, JOINT_NAMES,
@@ -22,7 +23,7 @@ use hardware::serialport;
 use hardware::servos;
 use hardware::{HardwareConfig, HardwareRobot, DEFAULT_SENSOR_BAUD};
 use learner::qfile::write_atomic;
-use robot::{Robot, RobotConfig, Terrain};
+use robot::Robot;
 use serde_json::{json, Value};
 
 use crate::cli::{model_files, print};

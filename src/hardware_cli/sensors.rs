@@ -128,7 +128,7 @@ pub(super) fn calibrate_sensors(args: &CalibrateSensorsArgs) -> Result<()> {
             .map(|f| f64::from(f.counts[channel]))
             .collect();
         // At least 3 frames: fewer are refused above.
-        let median = robot::stats::median(&counts).unwrap_or(0.0);
+        let median = bioloid::stats::median(&counts).unwrap_or(0.0);
         // why: a median of u16 counts lies in 0..=65535.
         samples[channel].push((median.round() as u16, newtons));
         eprintln!("    {name}: {median} counts");

@@ -3,10 +3,11 @@
 
 use super::RecordOptions;
 use anyhow::{anyhow, Result};
+use bioloid::{Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 use learner::IdealRegion;
 use mujoco::render::{Image, Marker, Renderer};
 use plotters::prelude::*;
-use robot::{Foot, Robot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
+use robot::Robot;
 
 /// The stance foot: the one carrying more of the weight, but with `current`
 /// kept until the other carries half as much again, so that standing on

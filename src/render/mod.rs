@@ -23,9 +23,10 @@ use sinks::{sink_for, Format};
 
 use crate::cli::SceneArgs;
 use anyhow::{bail, Result};
+use bioloid::{posture, Foot, RobotConfig};
 use learner::IdealRegion;
 use mujoco::render::{Camera, Image, RenderSettings, Renderer};
-use robot::{posture, Foot, Robot, RobotConfig};
+use robot::Robot;
 use serde_json::json;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};

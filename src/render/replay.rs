@@ -15,7 +15,7 @@ pub(super) fn replay(q: &Path, args: &RenderArgs, options: &RecordOptions) -> Re
     if file.config.scenario == learner::config::Scenario::Walk {
         return replay_walk(&file, robot, args.steps, &args.out, options);
     }
-    let balance = learner::balance::Balance::with_grain(&robot, file.config.grain)?;
+    let balance = learner::balance::Balance::place(&robot, file.config.grain)?;
     if args.start >= balance.start_count() {
         bail!(
             "--start {}: expected a start posture from 0 to {}",
@@ -61,7 +61,12 @@ pub fn replay_walk(
     };
     options.validate()?;
     let started = Instant::now();
-    let walk = learner::walk::Walk::with_grain(&robot, file.config.gait, file.config.grain)?;
+    let walk = learner::walk::Walk::place(
+        &robot,
+        file.config.gait,
+        file.config.grain,
+        file.config.phase_end,
+    )?;
     let table = file.table();
     let mut episode = walk.episode(false);
     let per_frame = frame_steps(&episode.robot, options);

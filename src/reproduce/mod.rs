@@ -20,10 +20,11 @@ use crate::slurm::{Executor, ExecutorArgs};
 use crate::summary::RunSummary;
 use crate::{plots, render, train};
 use anyhow::{bail, Context, Result};
+use bioloid::{RobotConfig, Terrain};
 use clap::Parser;
 use learner::config::{Learner, TrainConfig};
 use learner::qfile::write_atomic;
-use robot::{Robot, RobotConfig, Terrain};
+use robot::Robot;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -418,7 +419,7 @@ fn clips(args: &ReproduceArgs) -> Result<Vec<String>> {
 fn calibration(out: &Path) -> Result<Figure> {
     let file = "fig06_actions.png";
     let robot = Robot::load(&model_files(), &Terrain::Plain, RobotConfig::default())?;
-    let shifts = robot::actions::calibrate(&robot)?;
+    let shifts = robot::calibration::calibrate(&robot)?;
     plots::action_shifts(&out.join(file), &shifts)?;
     let worst = shifts
         .iter()

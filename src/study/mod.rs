@@ -16,9 +16,10 @@ use crate::cli::model_files;
 use crate::slurm::{Executor, ExecutorArgs, Slurm, SlurmTask};
 use crate::train::{differing_fields, ParamArgs};
 use anyhow::{bail, Context, Result};
+use bioloid::Terrain;
 use learner::config::TrainConfig;
 use learner::qfile::write_atomic;
-use robot::{Robot, Terrain};
+use robot::Robot;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

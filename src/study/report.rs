@@ -49,7 +49,8 @@ pub(super) struct Spread {
 impl Spread {
     /// The quantiles of `values`, `f64::INFINITY` for "never".
     pub(super) fn of(values: &[f64]) -> Spread {
-        let quantile = |q: f64| robot::stats::quantile(values, q).filter(|value| value.is_finite());
+        let quantile =
+            |q: f64| bioloid::stats::quantile(values, q).filter(|value| value.is_finite());
         Spread {
             median: quantile(0.5),
             q1: quantile(0.25),
@@ -248,7 +249,10 @@ fn summary_of(run: &Path) -> Result<RunSummary> {
 fn heat_map(study: &Study, finished: &[(usize, Start)]) -> Result<Vec<HeatRow>> {
     let mut config = study.spec.config.clone();
     config.max_steps = HEAT_MAP_ACTIONS;
-    let terrains: Vec<(learner::config::TrainConfig, learner::task::Task)> = study
+    let terrains: Vec<(
+        learner::config::TrainConfig,
+        learner::task::Task<robot::Robot>,
+    )> = study
         .terrains
         .iter()
         .map(|t| {
@@ -299,7 +303,7 @@ fn heat_map(study: &Study, finished: &[(usize, Start)]) -> Result<Vec<HeatRow>> 
         let median_actions = (0..terrains.len())
             .map(|c| {
                 let column: Vec<f64> = per_seed.iter().map(|r| r[c] as f64).collect();
-                robot::stats::median(&column)
+                bioloid::stats::median(&column)
             })
             .collect();
         rows.push(HeatRow {

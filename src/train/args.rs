@@ -144,7 +144,7 @@ impl ParamArgs {
     /// The scenario's and reward's defaults, then the file, then the
     /// flags; validated.
     pub(crate) fn resolve(&self) -> Result<TrainConfig> {
-        let file: toml::Table = match &self.config {
+        let mut file: toml::Table = match &self.config {
             Some(path) => {
                 let text = std::fs::read_to_string(path)
                     .with_context(|| format!("reading {}", path.display()))?;
@@ -152,6 +152,7 @@ impl ParamArgs {
             }
             None => toml::Table::new(),
         };
+        learner::config::upgrade(&mut file);
         let named = |flag: &Option<String>, key: &str| -> Option<String> {
             flag.clone()
                 .or_else(|| file.get(key).and_then(|v| v.as_str()).map(String::from))

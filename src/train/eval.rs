@@ -55,18 +55,19 @@ pub struct EvalArgs {
     link: crate::hardware_cli::LinkArgs,
 }
 
-/// Runs the table with `policy` on the real robot (or the emulator), from the
-/// same start postures as in simulation, until the episodes are done or
-/// the robot falls (a fallen robot must be stood up by hand).
+/// Runs the table with `policy` on the real robot (or the emulator), from
+/// the start postures it finds itself (balance) or the gait's start, until
+/// the episodes are done or the robot falls (a fallen robot must be stood
+/// up by hand). No simulation is involved.
 pub(super) fn eval_on_hardware(
     args: &EvalArgs,
     config: &TrainConfig,
-    task: &Task,
     table: &learner::QTable,
     policy: Policy,
     episodes: usize,
 ) -> Result<Vec<EpisodeRecord>> {
     let mut robot = args.link.connect(config.robot.control_interval_s)?;
+    let task = Task::on_robot(config, &mut robot, config.robot.nominal_weight_n())?;
     let mut records = Vec::new();
     for episode in 0..episodes {
         let record = task.run_on(
@@ -166,11 +167,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
             0..episodes,
             false,
         )?,
-        BackendArg::Hardware => {
-            eval_on_hardware(args, &config, &scenario, &table, policy, episodes)?
-        }
+        BackendArg::Hardware => eval_on_hardware(args, &config, &table, policy, episodes)?,
     };
-    // The baseline runs in simulation, on the same start postures.
+    // The baseline runs in simulation, on the simulation's start postures.
     let random = run_policy(
         &scenario,
         &table,

@@ -16,6 +16,7 @@ use run_dir::{Checkpoint, RunDir};
 
 use crate::cli::model_files;
 use anyhow::{bail, Context, Result};
+use bioloid::Terrain;
 use indicatif::{ProgressBar, ProgressStyle};
 use learner::config::{Scenario, TrainConfig};
 use learner::episode::{EpisodeRecord, Policy};
@@ -24,11 +25,11 @@ use learner::task::Task;
 use learner::train::{run_policy, train_seed, SeedRun};
 use learner::walk::{STABLE_FALLS, STABLE_WINDOW as WINDOW};
 use rayon::prelude::*;
-use robot::{Robot, Terrain};
+use robot::Robot;
 use std::time::Instant;
 
 /// Builds the scenario's robot and start states.
-pub(crate) fn scenario_for(config: &TrainConfig) -> Result<Task> {
+pub(crate) fn scenario_for(config: &TrainConfig) -> Result<Task<Robot>> {
     let terrain: Terrain = config.terrain.parse().map_err(anyhow::Error::msg)?;
     let robot = Robot::load(&model_files(), &terrain, config.robot.clone())?;
     Ok(Task::new(config, &robot)?)
@@ -43,14 +44,14 @@ fn last_window(episodes: usize) -> std::ops::Range<usize> {
 /// postures are those the learner met there); with `open_loop`, the
 /// walking gait without balance actions instead.
 fn baseline(
-    scenario: &Task,
+    scenario: &Task<Robot>,
     config: &TrainConfig,
     seed: u64,
     open_loop: bool,
 ) -> Result<Vec<EpisodeRecord>> {
     let unused = learner::QTable::zeros(
         scenario.encoder().state_count(),
-        robot::actions::ACTION_COUNT,
+        bioloid::actions::ACTION_COUNT,
     );
     Ok(run_policy(
         scenario,
@@ -63,13 +64,17 @@ fn baseline(
     )?)
 }
 
-fn random_baseline(scenario: &Task, config: &TrainConfig, seed: u64) -> Result<Vec<EpisodeRecord>> {
+fn random_baseline(
+    scenario: &Task<Robot>,
+    config: &TrainConfig,
+    seed: u64,
+) -> Result<Vec<EpisodeRecord>> {
     baseline(scenario, config, seed, false)
 }
 
 /// The open-loop gait's episodes, for walking only.
 fn open_loop_baseline(
-    scenario: &Task,
+    scenario: &Task<Robot>,
     config: &TrainConfig,
     seed: u64,
 ) -> Result<Option<Vec<EpisodeRecord>>> {
@@ -80,7 +85,7 @@ fn open_loop_baseline(
 }
 
 /// A seed's run before its first episode: every value `initial_q`, or the `init_q` table.
-fn fresh_run(config: &TrainConfig, seed: u64, scenario: &Task) -> Result<SeedRun> {
+fn fresh_run<S>(config: &TrainConfig, seed: u64, scenario: &Task<S>) -> Result<SeedRun> {
     let mut run = SeedRun::new(seed, scenario, config.initial_q);
     if let Some(path) = config.init_table_for(seed) {
         let file = QFile::load(&path, &scenario.encoder())
@@ -113,7 +118,7 @@ pub(crate) fn same_actions(
 fn run_seed(
     dir: &RunDir,
     config: &TrainConfig,
-    scenario: Task,
+    scenario: Task<Robot>,
     seed: u64,
     record_zmp: bool,
     bar: &ProgressBar,
@@ -183,7 +188,10 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
         );
     }
     let seed = config.first_seed;
-    let task = scenario_for(config)?;
+    // The robot's own scenario: no simulation (balance finds its start
+    // postures on the robot).
+    let mut robot = args.link.connect(config.robot.control_interval_s)?;
+    let task = Task::on_robot(config, &mut robot, config.robot.nominal_weight_n())?;
     let encoder = task.encoder();
     let mut run = fresh_run(config, seed, &task)?;
     let mut earlier_s = 0.0;
@@ -192,7 +200,6 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
         run.records = checkpoint.records;
         earlier_s = checkpoint.seconds;
     }
-    let mut robot = args.link.connect(config.robot.control_interval_s)?;
     let started = Instant::now();
     while run.records.len() < config.episodes {
         let episode = run.records.len();
@@ -228,12 +235,11 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
             );
         }
     }
-    // The baseline runs in simulation, on the same start postures.
-    let random = random_baseline(&task, config, seed)?;
+    // No random baseline: random actions would fell the robot.
     let done = Checkpoint {
         qtable: QFile::new(&run.table, &encoder, config, seed, run.records.len()),
         records: run.records,
-        random: Some(random),
+        random: None,
         open_loop: None,
         greedy: Vec::new(),
         seconds: earlier_s + started.elapsed().as_secs_f64(),
@@ -335,7 +341,7 @@ fn run_training(args: &TrainArgs) -> Result<String> {
     );
     bar.set_message(format!("{} seeds", seed_list.len()));
     let started = Instant::now();
-    let seeds: Vec<(u64, Task)> = seed_list.iter().map(|&s| (s, task.clone())).collect();
+    let seeds: Vec<(u64, Task<Robot>)> = seed_list.iter().map(|&s| (s, task.clone())).collect();
     let results: Vec<(Checkpoint, usize)> = pool.install(|| {
         seeds
             .into_par_iter()

@@ -62,8 +62,10 @@ impl RunDir {
             }
             let text = std::fs::read_to_string(&stored)
                 .with_context(|| format!("reading {}", stored.display()))?;
-            let before: TrainConfig =
-                toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", stored.display()))?;
+            let unreadable = |e: toml::de::Error| anyhow::anyhow!("{}: {e}", stored.display());
+            let mut table: toml::Table = toml::from_str(&text).map_err(unreadable)?;
+            learner::config::upgrade(&mut table);
+            let before: TrainConfig = table.try_into().map_err(unreadable)?;
             if &before != config {
                 let differing = differing_fields(&before, config);
                 bail!(
@@ -99,7 +101,11 @@ impl RunDir {
             .with_context(|| format!("writing {}", stored.display()))
     }
 
-    pub(super) fn load_checkpoint(&self, seed: u64, scenario: &Task) -> Result<Option<Checkpoint>> {
+    pub(super) fn load_checkpoint<S>(
+        &self,
+        seed: u64,
+        scenario: &Task<S>,
+    ) -> Result<Option<Checkpoint>> {
         let path = self.checkpoint(seed);
         if !path.exists() {
             return Ok(None);

@@ -242,7 +242,7 @@ pub fn earlier(earlier: &RunSummary, later: &RunSummary) -> Verdict {
     let (a, b) = (episodes(earlier), episodes(later));
     let describe = |v: &[f64]| {
         let stable = v.iter().filter(|e| e.is_finite()).count();
-        let median = match robot::stats::median(v) {
+        let median = match bioloid::stats::median(v) {
             Some(m) if m.is_finite() => format!("median {m:.0}"),
             _ => "median never".into(),
         };

@@ -28,7 +28,7 @@ pub struct GroundTruth {
 pub trait Backend {
     /// Why the robot could not go on: the simulation's failure, or on
     /// hardware a safety stop (with the torque turned off).
-    type Error: std::error::Error + Send + Sync + 'static;
+    type Error: std::error::Error + Send + Sync + 'static + From<NotStanding>;
 
     /// A short name for reports: `"sim"` or `"hardware"`.
     fn name(&self) -> &'static str;
@@ -114,6 +114,41 @@ pub trait Backend {
     /// On hardware, the bus could not be written.
     fn torque_off(&mut self) -> Result<(), Self::Error>;
 }
+
+/// A posture or a motion the robot does not stand in: it falls, or loses
+/// the foot it should stand on. Every backend's error can carry one, so a
+/// scenario built on any backend says why its start does not stand.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct NotStanding(pub String);
+
+/// A backend whose state can be set directly and copied: the simulation.
+/// A scenario settles its start states on one once and copies them for
+/// every episode; the real robot moves to its start instead.
+pub trait Simulated: Backend + Clone {
+    /// Resets to `posture` at rest, placed on the ground on the `stance`
+    /// foot (`None`: both feet), the goal `posture`.
+    ///
+    /// # Errors
+    /// The simulation fails.
+    fn reset_to(&mut self, posture: &Posture, stance: Option<Foot>) -> Result<(), Self::Error>;
+
+    /// Runs with the goal held for `seconds` (whole physics steps).
+    ///
+    /// # Errors
+    /// The simulation fails.
+    fn wait(&mut self, seconds: f64) -> Result<(), Self::Error>;
+
+    /// The robot's weight, payload included (N).
+    fn weight_n(&self) -> f64;
+}
+
+/// The Bioloid's mass without a payload (kg), as `models/bioloid.xml` has
+/// it: what the real robot's controller takes its weight from.
+pub const MASS_KG: f64 = 1.768;
+
+/// Standard gravity (m/s^2), MuJoCo's default and the scenes'.
+pub const GRAVITY_M_S2: f64 = 9.81;
 
 /// A borrowed backend is one too, so a controller can drive a robot it
 /// does not own (the real robot across many episodes).

@@ -35,12 +35,13 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use bioloid::posture::Posture;
+use bioloid::{Foot, Zmp};
 use dynamixel::{
     ax12, Fault, FootCalibration, JointCalibration, RobotCalibration, SensorFrame, ServoEmulator,
     CHANNEL_COUNT, JOINT_COUNT,
 };
-use robot::posture::Posture;
-use robot::{Foot, Robot, RobotError, Zmp};
+use robot::{Robot, RobotError};
 use thiserror::Error;
 
 use crate::pty::Pty;
@@ -205,7 +206,7 @@ fn speed_register(joint: &JointCalibration, rad_s: f64) -> u16 {
 }
 
 /// Starts the emulator around `robot` (built with the default
-/// [`robot::RobotConfig`], whose servo speed is the AX-12A's maximum: the
+/// [`bioloid::RobotConfig`], whose servo speed is the AX-12A's maximum: the
 /// emulated servos then set the pace).
 ///
 /// # Errors

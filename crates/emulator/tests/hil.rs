@@ -5,12 +5,13 @@
 
 use std::time::{Duration, Instant};
 
+use bioloid::posture::{self, Posture};
 use bioloid::Backend;
+use bioloid::{Foot, RobotConfig, Terrain};
 use dynamixel::{ax12, Bus, BusConfig, Fault, RobotCalibration, ServoError, StatusErrors};
 use emulator::{serve, EmulatorConfig, EmulatorHandle, SensorMode};
 use hardware::{FallCheck, HardwareConfig, HardwareError, HardwareRobot, SafetyConfig};
-use robot::posture::{self, Posture};
-use robot::{Foot, ModelFiles, Robot, RobotConfig, Terrain};
+use robot::{ModelFiles, Robot};
 
 fn sim() -> Robot {
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");

@@ -44,6 +44,9 @@ pub enum HardwareError {
         /// What failed.
         message: String,
     },
+    /// A posture the robot did not stand in (a balance start, say).
+    #[error(transparent)]
+    NotStanding(#[from] bioloid::NotStanding),
     /// No valid sensor frame arrived for too long.
     #[error("sensor link {port}: no valid frame for {:.0} ms (limit {:.0} ms)", silent.as_secs_f64() * 1e3, limit.as_secs_f64() * 1e3)]
     SensorSilent {

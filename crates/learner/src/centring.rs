@@ -8,8 +8,8 @@
 use crate::model::label_centre;
 use crate::task::Task;
 use crate::{IdealRegion, QTable, GRID};
-use robot::actions::{Direction, ACTION_COUNT};
-use robot::{Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
+use bioloid::actions::{Direction, ACTION_COUNT};
+use bioloid::{Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 
 /// Distances from the ideal point, in labels, beyond which the centring
 /// table takes a level-2 and a level-3 action.
@@ -37,7 +37,7 @@ pub fn centring_action(zmp: &Zmp, region: &IdealRegion) -> usize {
 
 /// The centring table of `task`: in each stage, every label's
 /// [`centring_action`] valued 1 and every other action 0.
-pub fn centring_table(task: &Task) -> QTable {
+pub fn centring_table<S>(task: &Task<S>) -> QTable {
     let encoder = task.encoder();
     let mut table = QTable::zeros(encoder.state_count(), ACTION_COUNT);
     for (stage, region) in task.ideal_regions().iter().enumerate() {

@@ -1,13 +1,17 @@
 //! Every parameter of a training run, as read from TOML and the command
 //! line, and its validation.
 
+mod validate;
+
 pub use crate::presets::Learner;
+use crate::walk::PhaseEnd;
 use crate::{Exploration, Reward, StepSize};
-use robot::gait::Gait;
-use robot::{RobotConfig, Terrain};
+use bioloid::gait::Gait;
+use bioloid::RobotConfig;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
+pub use validate::ConfigError;
 
 /// Which task is learned.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -117,6 +121,12 @@ pub struct TrainConfig {
     /// the region as that phase's goal (`false`, each learned phase its
     /// own balance task, as one-leg balance is). No effect on balance.
     pub chain_phases: bool,
+    /// Walking: what ends a learned phase, the stance foot's ZMP in the
+    /// phase's region (`zmp`, the paper) or the robot standing on the
+    /// stance foot alone with its ZMP there (`unloaded`). No effect on
+    /// balance.
+    #[serde(default)]
+    pub phase_end: PhaseEnd,
     /// The value every Q-table entry starts from when no `init_q` is
     /// given (the paper: "initial Q(s,a) arbitrarily"). 0, the best any
     /// reward gives, makes every untried action look best, so a table
@@ -216,7 +226,7 @@ pub struct Grain {
 impl Default for Grain {
     fn default() -> Self {
         Grain {
-            level_scale: robot::actions::LEVEL_SCALE,
+            level_scale: bioloid::actions::LEVEL_SCALE,
             region_labels: 4,
         }
     }
@@ -237,8 +247,8 @@ impl Grain {
     }
 
     /// The 24 joint actions at these levels.
-    pub fn actions(&self) -> [robot::actions::JointAction; robot::actions::ACTION_COUNT] {
-        robot::actions::table_scaled(self.level_scale)
+    pub fn actions(&self) -> [bioloid::actions::JointAction; bioloid::actions::ACTION_COUNT] {
+        bioloid::actions::table_scaled(self.level_scale)
     }
 
     /// The ideal region at the sole's centre.
@@ -266,6 +276,7 @@ impl Default for TrainConfig {
             model_prior: false,
             gamma: 0.9,
             chain_phases: true,
+            phase_end: PhaseEnd::Zmp,
             initial_q: 0.0,
             episodes: 1000,
             max_steps: 100,
@@ -293,6 +304,19 @@ impl Default for TrainConfig {
 /// The default walking design (`crates/learner/designs/walk.toml`): the
 /// gait, grain and control interval `biped train --scenario walk` learns.
 pub const WALK_DESIGN: &str = include_str!("../designs/walk.toml");
+
+/// Brings a configuration table written by an earlier version to today's
+/// keys: `phase_end` was the gait's (`[gait] phase_end`) and is now the
+/// walk's, at the top level.
+pub fn upgrade(table: &mut toml::Table) {
+    let moved = table
+        .get_mut("gait")
+        .and_then(toml::Value::as_table_mut)
+        .and_then(|gait| gait.remove("phase_end"));
+    if let Some(phase_end) = moved {
+        table.entry("phase_end").or_insert(phase_end);
+    }
+}
 
 /// Puts `over`'s keys into `base`, table into table.
 pub fn overlay(base: &mut toml::Table, over: toml::Table) {
@@ -335,196 +359,7 @@ impl TrainConfig {
     }
 }
 
-/// A parameter out of its range.
-#[derive(Debug, thiserror::Error)]
-#[error("{field} = {value}: expected {expected}")]
-pub struct ConfigError {
-    /// The parameter (a `[table]`'s key as `table.key`).
-    pub field: String,
-    /// Its value.
-    pub value: String,
-    /// What is allowed.
-    pub expected: String,
-}
-
-impl ConfigError {
-    /// The robot crate's refusal of a setting, its field named as the
-    /// configuration names it (`prefix`, `gait.` say, then the field).
-    fn of_setting(prefix: &str, error: robot::RobotError) -> ConfigError {
-        match error {
-            robot::RobotError::Setting {
-                field,
-                value,
-                expected,
-            } => ConfigError {
-                field: format!("{prefix}{field}"),
-                value: value.to_string(),
-                expected,
-            },
-            other => ConfigError {
-                field: "robot".into(),
-                value: String::new(),
-                expected: other.to_string(),
-            },
-        }
-    }
-}
-
 impl TrainConfig {
-    /// Checks every parameter.
-    ///
-    /// # Errors
-    /// The first bad one, named.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        fn check(
-            ok: bool,
-            field: &'static str,
-            value: impl fmt::Display,
-            expected: &str,
-        ) -> Result<(), ConfigError> {
-            if ok {
-                Ok(())
-            } else {
-                Err(ConfigError {
-                    field: field.into(),
-                    value: value.to_string(),
-                    expected: expected.into(),
-                })
-            }
-        }
-        check(
-            self.alpha > 0.0 && self.alpha <= 1.0,
-            "alpha",
-            self.alpha,
-            "a learning rate in (0, 1]",
-        )?;
-        check(
-            self.alpha_power > 0.0 && self.alpha_power <= 2.0,
-            "alpha_power",
-            self.alpha_power,
-            "a decay exponent in (0, 2]",
-        )?;
-        check(
-            self.alpha_min >= 0.0 && self.alpha_min <= self.alpha,
-            "alpha_min",
-            self.alpha_min,
-            "a least learning rate in [0, alpha]",
-        )?;
-        check(
-            (0.0..=1.0).contains(&self.epsilon_min),
-            "epsilon_min",
-            self.epsilon_min,
-            "a probability in [0, 1]",
-        )?;
-        check(
-            (0.0..=1.0).contains(&self.risk),
-            "risk",
-            self.risk,
-            "a share of random actions in [0, 1]",
-        )?;
-        check(
-            (0.0..1.0).contains(&self.trace_lambda),
-            "trace_lambda",
-            self.trace_lambda,
-            "a trace decay in [0, 1)",
-        )?;
-        check(
-            self.zmp_motion_mm >= 0.0
-                && self.zmp_motion_mm.is_finite()
-                && (self.zmp_motion_mm == 0.0 || self.scenario == Scenario::Walk),
-            "zmp_motion_mm",
-            self.zmp_motion_mm,
-            "a dead band in mm, at least 0, and 0 for balance",
-        )?;
-        check(
-            !self.first_step_stage || self.scenario == Scenario::Walk,
-            "first_step_stage",
-            self.first_step_stage,
-            "false for balance, which has no steps",
-        )?;
-        check(
-            self.gamma >= 0.0 && self.gamma < 1.0,
-            "gamma",
-            self.gamma,
-            "a discount in [0, 1)",
-        )?;
-        check(
-            self.psi_per_cm > 0.0 && self.psi_per_cm.is_finite(),
-            "psi_per_cm",
-            self.psi_per_cm,
-            "a positive penalty per cm",
-        )?;
-        check(
-            self.initial_q.is_finite(),
-            "initial_q",
-            self.initial_q,
-            "a finite value",
-        )?;
-        check(self.episodes > 0, "episodes", self.episodes, "at least 1")?;
-        check(
-            (1..=100_000).contains(&self.max_steps),
-            "max_steps",
-            self.max_steps,
-            "1 to 100000 actions",
-        )?;
-        check(
-            (0.0..=1.0).contains(&self.epsilon),
-            "epsilon",
-            self.epsilon,
-            "a probability in [0, 1]",
-        )?;
-        check(
-            self.temperature > 0.0 && self.temperature.is_finite(),
-            "temperature",
-            self.temperature,
-            "a positive number of episodes",
-        )?;
-        check(
-            (1..=10_000).contains(&self.seeds),
-            "seeds",
-            self.seeds,
-            "1 to 10000 runs",
-        )?;
-        check(
-            self.first_seed.checked_add(self.seeds as u64).is_some(),
-            "first_seed",
-            self.first_seed,
-            "a seed that leaves room for every run",
-        )?;
-        check(
-            self.checkpoint_every > 0,
-            "checkpoint_every",
-            self.checkpoint_every,
-            "at least 1 episode",
-        )?;
-        self.gait
-            .validate()
-            .map_err(|error| ConfigError::of_setting("gait.", error))?;
-        let [l1, l2, l3] = self.grain.level_scale;
-        check(
-            l1 > 0.0 && l1 < l2 && l2 < l3 && l3 <= 4.0,
-            "grain.level_scale",
-            format!("{:?}", self.grain.level_scale),
-            "three multiples of the actions' angles, growing with the level, in (0, 4]",
-        )?;
-        check(
-            (1..=10).contains(&self.grain.region_labels),
-            "grain.region_labels",
-            self.grain.region_labels,
-            "a region side of 1 to 10 labels",
-        )?;
-        if self.terrain.parse::<Terrain>().is_err() {
-            return Err(ConfigError {
-                field: "terrain".into(),
-                value: self.terrain.clone(),
-                expected: Terrain::EXPECTED.into(),
-            });
-        }
-        self.robot
-            .validate()
-            .map_err(|error| ConfigError::of_setting("", error))
-    }
-
     /// The reward function.
     pub fn reward_fn(&self) -> Reward {
         match self.reward {
@@ -616,105 +451,4 @@ impl TrainConfig {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_defaults_are_valid_and_survive_toml() {
-        let config = TrainConfig::default();
-        config.validate().unwrap();
-        let text = toml::to_string(&config).unwrap();
-        assert_eq!(toml::from_str::<TrainConfig>(&text).unwrap(), config);
-    }
-
-    #[test]
-    fn the_grain_sets_the_regions_and_defaults_to_the_central_4_by_4_labels() {
-        let grain = Grain::default();
-        assert_eq!(grain.center_region(), crate::IdealRegion::sole_center());
-        assert_eq!(grain.actions(), robot::actions::table());
-        let fine = Grain {
-            region_labels: 2,
-            ..grain
-        };
-        let (centre, front) = (fine.center_region(), fine.front_region());
-        assert!((centre.half_length_m - 0.1 * robot::FOOT_LENGTH_M).abs() < 1e-15);
-        assert!((centre.half_width_m - 0.1 * robot::FOOT_WIDTH_M).abs() < 1e-15);
-        assert_eq!(front.half_length_m, centre.half_length_m);
-        assert!((front.center.forward - 0.25 * robot::FOOT_LENGTH_M).abs() < 1e-15);
-        // A configuration without a [grain] table (an older run's) reads
-        // as the defaults.
-        let config: TrainConfig = toml::from_str("alpha = 0.5\n").unwrap();
-        assert_eq!(config.grain, grain);
-    }
-
-    #[test]
-    fn walking_defaults_are_the_papers_table_2() {
-        let discrete =
-            TrainConfig::defaults_for(Scenario::Walk, RewardKind::Discrete, Learner::Paper);
-        assert_eq!(discrete.episodes, 3000);
-        assert_eq!(discrete.schedule(), Exploration::Constant { epsilon: 0.05 });
-        let continuous =
-            TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Paper);
-        assert_eq!(
-            continuous.schedule(),
-            Exploration::Logistic { temperature: 500.0 }
-        );
-        assert_eq!(continuous.encoder().state_count(), 401);
-        let balance =
-            TrainConfig::defaults_for(Scenario::Balance, RewardKind::Discrete, Learner::Paper);
-        assert_eq!(
-            (balance.episodes, balance.reward),
-            (1000, RewardKind::Discrete)
-        );
-        let mut bad = continuous;
-        bad.gait.step_m = 0.2;
-        assert_eq!(bad.validate().unwrap_err().field, "gait.step_m");
-    }
-
-    #[test]
-    fn out_of_range_values_are_named() {
-        let field = |change: fn(&mut TrainConfig)| {
-            let mut config = TrainConfig::default();
-            change(&mut config);
-            config.validate().unwrap_err().field
-        };
-        assert_eq!(field(|c| c.alpha = 0.0), "alpha");
-        assert_eq!(field(|c| c.alpha = 1.01), "alpha");
-        assert_eq!(field(|c| c.initial_q = f64::NAN), "initial_q");
-        assert_eq!(
-            field(|c| c.gait.transfer_speed_rad_s = 0.0),
-            "gait.transfer_speed_rad_s"
-        );
-        assert_eq!(
-            field(|c| c.gait.transfer_settle_s = -1.0),
-            "gait.transfer_settle_s"
-        );
-        assert_eq!(field(|c| c.gait.shift_m = 0.2), "gait.shift_m");
-        assert_eq!(field(|c| c.gamma = 1.0), "gamma");
-        assert_eq!(field(|c| c.gamma = -0.1), "gamma");
-        assert_eq!(field(|c| c.episodes = 0), "episodes");
-        assert_eq!(field(|c| c.epsilon = 2.0), "epsilon");
-        assert_eq!(field(|c| c.temperature = 0.0), "temperature");
-        assert_eq!(field(|c| c.terrain = "moon".into()), "terrain");
-        assert_eq!(field(|c| c.robot.payload_kg = -1.0), "payload_kg");
-        assert_eq!(field(|c| c.seeds = 0), "seeds");
-        assert_eq!(
-            field(|c| c.grain.level_scale = [1.0, 0.5, 2.0]),
-            "grain.level_scale"
-        );
-        assert_eq!(
-            field(|c| c.grain.level_scale = [0.0, 0.5, 1.0]),
-            "grain.level_scale"
-        );
-        assert_eq!(field(|c| c.grain.region_labels = 0), "grain.region_labels");
-        assert_eq!(field(|c| c.grain.region_labels = 11), "grain.region_labels");
-        assert!("sparse"
-            .parse::<RewardKind>()
-            .unwrap_err()
-            .contains("discrete, continuous"));
-        assert_eq!(
-            "continuous".parse::<RewardKind>(),
-            Ok(RewardKind::Continuous)
-        );
-    }
-}
+mod tests;

@@ -3,9 +3,9 @@
 
 pub use crate::record::{EpisodeRecord, Metrics, WalkRecord};
 use crate::{epsilon_greedy, IdealRegion, QTable, Reward, Successor, Trace, FALL_REWARD};
+use bioloid::Zmp;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
-use robot::Zmp;
 
 /// What the controller sees after each action.
 #[derive(Clone, Copy, Debug, PartialEq)]

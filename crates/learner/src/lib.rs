@@ -50,7 +50,7 @@ pub use table::{
 /// down: the one-leg stance is lost (balance), or a phase would carry a
 /// loaded foot (walking); either ends the episode as a fall, unless the
 /// gait's phases end only on an unloaded free foot
-/// ([`robot::gait::PhaseEnd::Unloaded`]).
+/// ([`walk::PhaseEnd::Unloaded`]).
 pub const FREE_FOOT_LOAD_FRACTION: f64 = 0.1;
 
 /// Seconds of each stage of a robot's move to an episode's start
@@ -68,13 +68,13 @@ pub const TRANSITION_S: f64 = 3.0;
 /// As [`bioloid::Backend::step_control`].
 pub fn glide_to<B: bioloid::Backend>(
     robot: &mut B,
-    target: &robot::posture::Posture,
+    target: &bioloid::posture::Posture,
 ) -> Result<(), B::Error> {
     let steps = (TRANSITION_S / robot.control_interval_s()).ceil().max(1.0) as usize;
     let from = *robot.goal();
     for k in 1..=steps {
         let t = k as f64 / steps as f64;
-        let goal: robot::posture::Posture =
+        let goal: bioloid::posture::Posture =
             std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
         robot.set_goal(&goal);
         robot.step_control()?;

@@ -15,7 +15,7 @@
 //! where the prediction is wrong.
 
 use crate::{IdealRegion, QTable, Reward, StateEncoder, GRID};
-use robot::{Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
+use bioloid::{Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 use serde::{Deserialize, Serialize};
 
 /// Per stage and action: how often its shift was seen, and the sums of

@@ -16,7 +16,7 @@
 
 use crate::episode::{Environment, Observation};
 use crate::{episode_rng, epsilon_greedy, QTable, Stream};
-use robot::actions;
+use bioloid::actions;
 use serde::Serialize;
 use std::collections::HashMap;
 

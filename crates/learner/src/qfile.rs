@@ -18,7 +18,7 @@
 
 use crate::config::{Scenario, TrainConfig};
 use crate::{QTable, StateEncoder, GRID};
-use robot::actions::{self, ActionAngles};
+use bioloid::actions::{self, ActionAngles};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -264,6 +264,8 @@ impl QFile {
                 )))
             }
         }
+        let mut value = value;
+        upgrade(&mut value);
         let file: QFile = serde_json::from_value(value).map_err(|e| malformed(e.to_string()))?;
         let states = StateSpace::of(encoder);
         if file.state_space != states {
@@ -343,7 +345,10 @@ impl QFile {
         })?;
         let encoder = serde_json::from_str::<serde_json::Value>(&text)
             .ok()
-            .and_then(|v| serde_json::from_value::<TrainConfig>(v["config"].clone()).ok())
+            .and_then(|mut v| {
+                upgrade(&mut v);
+                serde_json::from_value::<TrainConfig>(v["config"].clone()).ok()
+            })
             .map_or(StateEncoder::labels(1), |config| config.encoder());
         QFile::parse(&text, &name, &encoder)
     }
@@ -358,6 +363,21 @@ impl QFile {
             path: path.display().to_string(),
             source,
         })
+    }
+}
+
+/// Brings a table file of an earlier version's configuration to today's
+/// keys (as [`crate::config::upgrade`] does a TOML configuration).
+fn upgrade(file: &mut serde_json::Value) {
+    let Some(config) = file.get_mut("config").and_then(|c| c.as_object_mut()) else {
+        return;
+    };
+    let moved = config
+        .get_mut("gait")
+        .and_then(serde_json::Value::as_object_mut)
+        .and_then(|gait| gait.remove("phase_end"));
+    if let Some(phase_end) = moved {
+        config.entry("phase_end").or_insert(phase_end);
     }
 }
 

@@ -3,7 +3,7 @@
 //! window of them. The runner ([`crate::episode`]) writes them and every
 //! scenario reads them; this module imports neither.
 
-use robot::Zmp;
+use bioloid::Zmp;
 use serde::{Deserialize, Serialize};
 
 /// What happened in one episode.

@@ -2,7 +2,7 @@
 //! fall's.
 
 use crate::IdealRegion;
-use robot::Zmp;
+use bioloid::Zmp;
 
 /// The rewards of eq. (3) and eq. (4).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -2,7 +2,7 @@
 //! learned stage and class of the ZMP's motion, plus one terminal fallen
 //! state; and the ideal regions the rewards are measured against.
 
-use robot::{Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
+use bioloid::{Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 
 /// Labels along each axis of the sole (the paper's 100 labels are 10 x 10).
 pub const GRID: usize = 10;
@@ -167,7 +167,7 @@ impl IdealRegion {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use robot::Zmp;
+    use bioloid::Zmp;
 
     #[test]
     fn labels_cover_the_sole_and_clamp_outside() {

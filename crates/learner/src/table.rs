@@ -301,7 +301,7 @@ pub fn episode_rng(seed: u64, episode: usize, stream: Stream) -> ChaCha8Rng {
 mod tests {
     use super::*;
     use crate::IdealRegion;
-    use robot::Zmp;
+    use bioloid::Zmp;
 
     #[test]
     fn a_filled_table_starts_every_entry_at_its_value() {
@@ -415,7 +415,7 @@ mod tests {
 
     #[test]
     fn the_shield_steers_where_the_table_knows_little_and_not_elsewhere() {
-        use robot::actions::Direction;
+        use bioloid::actions::Direction;
         let mut table = QTable::filled(2, 24, -2.0);
         // The table's best in state 0 is action 5, updated 4 times.
         table.values[[0, 5]] = -1.0;

@@ -4,37 +4,101 @@
 use crate::balance::Balance;
 use crate::config::{Scenario, TrainConfig};
 use crate::episode::{run_episode, Environment, EpisodeRecord, Policy};
-use crate::walk::Walk;
+use crate::walk::{Unplaced, Walk};
 use crate::{episode_rng, QTable, StateEncoder, Stream};
-use bioloid::Backend;
+use bioloid::{Backend, Simulated};
 use rand::RngExt;
-use robot::{Robot, RobotError};
 
-/// A scenario, its start states settled and ready to clone per episode.
+/// A scenario: on a simulation `S` its start states settled and ready to
+/// copy per episode ([`Task::new`]); on the real robot, which moves to its
+/// starts itself, none ([`Task::on_robot`]).
 #[derive(Clone)]
-pub enum Task {
+pub enum Task<S> {
     /// One-leg balance from 8 start postures.
-    Balance(Box<Balance>),
+    Balance(Box<Balance<S>>),
     /// Walking the gait.
-    Walk(Box<Walk>),
+    Walk(Box<Walk<S>>),
 }
 
-impl Task {
+impl<S: Simulated> Task<S> {
     /// Builds `config`'s scenario on `robot` (its scene and payload).
     ///
     /// # Errors
-    /// As [`Balance::new`] or [`Walk::new`].
-    pub fn new(config: &TrainConfig, robot: &Robot) -> Result<Task, RobotError> {
+    /// As [`Balance::place`] or [`Walk::place`].
+    pub fn new(config: &TrainConfig, robot: &S) -> Result<Task<S>, S::Error> {
         Ok(match config.scenario {
-            Scenario::Balance => Task::Balance(Box::new(Balance::with_grain(robot, config.grain)?)),
+            Scenario::Balance => Task::Balance(Box::new(Balance::place(robot, config.grain)?)),
             Scenario::Walk => Task::Walk(Box::new(
-                Walk::with_grain(robot, config.gait, config.grain)?
+                Walk::place(robot, config.gait, config.grain, config.phase_end)?
                     .with_zmp_motion(config.zmp_motion_mm)
                     .with_first_step_stage(config.first_step_stage),
             )),
         })
     }
 
+    /// Runs episode `episode` of `seed` with `policy` from its start (the
+    /// same for every policy), with `config`'s reward and step limit.
+    /// `open_loop` runs the walking gait without balance actions (no
+    /// effect on balance).
+    ///
+    /// # Errors
+    /// The simulation fails.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run(
+        &self,
+        table: &mut QTable,
+        policy: Policy,
+        config: &TrainConfig,
+        seed: u64,
+        episode: usize,
+        record_zmp: bool,
+        open_loop: bool,
+    ) -> Result<EpisodeRecord, S::Error> {
+        let start = start_of(seed, episode, self.start_count());
+        let mut env: Box<dyn Environment<Error = S::Error> + '_> = match self {
+            Task::Balance(balance) => Box::new(balance.episode(start)),
+            Task::Walk(walk) => Box::new(walk.episode(open_loop)),
+        };
+        self.value_fresh_entries(table, policy, config);
+        run_placed(
+            env.as_mut(),
+            start,
+            table,
+            policy,
+            config,
+            (seed, episode),
+            record_zmp,
+        )
+    }
+}
+
+impl Task<Unplaced> {
+    /// Builds `config`'s scenario for `robot`, a robot of `weight_n`
+    /// newtons that moves to its starts itself (the real one): for
+    /// balance it first finds the start postures on the robot
+    /// ([`Balance::find_on`]).
+    ///
+    /// # Errors
+    /// As [`Balance::find_on`].
+    pub fn on_robot<B: Backend>(
+        config: &TrainConfig,
+        robot: &mut B,
+        weight_n: f64,
+    ) -> Result<Task<Unplaced>, B::Error> {
+        Ok(match config.scenario {
+            Scenario::Balance => {
+                Task::Balance(Box::new(Balance::find_on(robot, config.grain, weight_n)?))
+            }
+            Scenario::Walk => Task::Walk(Box::new(
+                Walk::for_robot(config.gait, config.grain, config.phase_end, weight_n)
+                    .with_zmp_motion(config.zmp_motion_mm)
+                    .with_first_step_stage(config.first_step_stage),
+            )),
+        })
+    }
+}
+
+impl<S> Task<S> {
     /// The state encoder (one phase for balance, four for walking).
     pub fn encoder(&self) -> StateEncoder {
         match self {
@@ -61,7 +125,7 @@ impl Task {
     }
 
     /// The one-leg balance scenario, if that is the task.
-    pub fn balance(&self) -> Option<&Balance> {
+    pub fn balance(&self) -> Option<&Balance<S>> {
         match self {
             Task::Balance(balance) => Some(balance),
             Task::Walk(_) => None,
@@ -82,41 +146,6 @@ impl Task {
                 config.initial_q,
             );
         }
-    }
-
-    /// Runs episode `episode` of `seed` with `policy` from its start (the
-    /// same for every policy), with `config`'s reward and step limit.
-    /// `open_loop` runs the walking gait without balance actions (no
-    /// effect on balance).
-    ///
-    /// # Errors
-    /// The simulation fails.
-    #[allow(clippy::too_many_arguments)]
-    pub fn run(
-        &self,
-        table: &mut QTable,
-        policy: Policy,
-        config: &TrainConfig,
-        seed: u64,
-        episode: usize,
-        record_zmp: bool,
-        open_loop: bool,
-    ) -> Result<EpisodeRecord, RobotError> {
-        let start = start_of(seed, episode, self.start_count());
-        let mut env: Box<dyn Environment<Error = RobotError> + '_> = match self {
-            Task::Balance(balance) => Box::new(balance.episode(start)),
-            Task::Walk(walk) => Box::new(walk.episode(open_loop)),
-        };
-        self.value_fresh_entries(table, policy, config);
-        run_placed(
-            env.as_mut(),
-            start,
-            table,
-            policy,
-            config,
-            (seed, episode),
-            record_zmp,
-        )
     }
 
     /// Runs episode `episode` of `seed` on `robot`, any backend (the real

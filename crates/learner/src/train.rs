@@ -5,7 +5,7 @@ use crate::config::TrainConfig;
 use crate::episode::{EpisodeRecord, Policy};
 use crate::task::Task;
 use crate::QTable;
-use robot::RobotError;
+use bioloid::Simulated;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 
@@ -55,11 +55,11 @@ pub fn greedy_stable_from(checks: &[GreedyCheck], max_steps: usize, step_m: f64)
 
 impl SeedRun {
     /// A run that has not started: every value `initial_q`.
-    pub fn new(seed: u64, scenario: &Task, initial_q: f64) -> SeedRun {
+    pub fn new<S>(seed: u64, scenario: &Task<S>, initial_q: f64) -> SeedRun {
         let states = scenario.encoder().state_count();
         SeedRun {
             seed,
-            table: QTable::filled(states, robot::actions::ACTION_COUNT, initial_q),
+            table: QTable::filled(states, bioloid::actions::ACTION_COUNT, initial_q),
             records: Vec::new(),
             greedy: Vec::new(),
         }
@@ -74,8 +74,8 @@ impl SeedRun {
 ///
 /// # Errors
 /// The simulation fails, or `after_episode` does.
-pub fn train_seed<E: From<RobotError>>(
-    scenario: &Task,
+pub fn train_seed<S: Simulated, E: From<S::Error>>(
+    scenario: &Task<S>,
     config: &TrainConfig,
     run: &mut SeedRun,
     record_zmp: bool,
@@ -120,15 +120,15 @@ pub fn train_seed<E: From<RobotError>>(
 ///
 /// # Errors
 /// The simulation fails.
-pub fn run_policy(
-    scenario: &Task,
+pub fn run_policy<S: Simulated>(
+    scenario: &Task<S>,
     table: &QTable,
     policy: Policy,
     config: &TrainConfig,
     seed: u64,
     episodes: Range<usize>,
     open_loop: bool,
-) -> Result<Vec<EpisodeRecord>, RobotError> {
+) -> Result<Vec<EpisodeRecord>, S::Error> {
     let mut table = table.clone();
     let policy = match policy {
         Policy::Learn { .. } => Policy::Greedy,

@@ -1,15 +1,16 @@
 //! The one-leg balance scenario in the real MuJoCo model: its start
 //! postures, the episode runner and the Q-table file.
 
+use bioloid::{RobotConfig, Terrain};
 use learner::balance::{Balance, CENTRING_TOLERANCE_M, STANCE, START_POSTURES, START_SETTLE_S};
 use learner::config::{Grain, RewardKind, Scenario, TrainConfig};
 use learner::episode::{Environment, Metrics, Policy};
 use learner::qfile::{QFile, QFileError};
 use learner::task::Task;
 use learner::train::{run_policy, train_seed, SeedRun};
-use robot::{ModelFiles, Robot, RobotConfig, RobotError, Terrain};
+use robot::{ModelFiles, Robot, RobotError};
 
-fn scenario(config: RobotConfig) -> Balance {
+fn scenario(config: RobotConfig) -> Balance<Robot> {
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
     let robot = Robot::load(&files, &Terrain::Plain, config).expect("the plain loads");
     Balance::new(&robot).expect("every start posture stands")
@@ -58,7 +59,7 @@ fn from_no_start_does_one_action_of_balances_grain_reach_the_centre() {
     // The starts each of the 24 actions, applied once, brings into the
     // centre region.
     let reached_in_one = |grain: Grain| -> Vec<usize> {
-        let scenario = Balance::with_grain(&robot, grain).expect("the starts stand");
+        let scenario = Balance::place(&robot, grain).expect("the starts stand");
         (0..scenario.start_count())
             .filter(|&start| {
                 (0..24).any(|action| {
@@ -109,7 +110,7 @@ fn a_learned_table_falls_less_and_centres_faster_than_random() {
     };
     let task = Task::Balance(Box::new(balance));
     let mut run = SeedRun::new(3, &task, 0.0);
-    train_seed::<RobotError>(&task, &config, &mut run, false, |_| Ok(())).unwrap();
+    train_seed::<_, RobotError>(&task, &config, &mut run, false, |_| Ok(())).unwrap();
     let later = 200..230;
     let greedy = run_policy(
         &task,
@@ -141,7 +142,7 @@ fn a_table_file_reads_back_bit_for_bit_and_refuses_damage() {
     let encoder = balance.encoder();
     let task = Task::Balance(Box::new(balance));
     let mut run = SeedRun::new(1, &task, 0.0);
-    train_seed::<RobotError>(&task, &config, &mut run, false, |_| Ok(())).unwrap();
+    train_seed::<_, RobotError>(&task, &config, &mut run, false, |_| Ok(())).unwrap();
     assert!(run
         .table
         .values
@@ -166,7 +167,7 @@ fn a_table_file_reads_back_bit_for_bit_and_refuses_damage() {
 /// A table that, from every label, moves the ZMP toward the sole's centre
 /// by a level-1 action: a hand-made balance that holds the centre.
 fn centring_table() -> learner::QTable {
-    use robot::actions::{Direction, ACTION_COUNT};
+    use bioloid::actions::{Direction, ACTION_COUNT};
     let encoder = learner::StateEncoder::labels(1);
     let mut table = learner::QTable::zeros(encoder.state_count(), ACTION_COUNT);
     for row in 0..10 {
@@ -198,7 +199,7 @@ fn one_action_from_a_centred_stance_is_fatal_only_in_a_coarse_action_set() {
     // Each of the 24 actions in place of the table's at each of the first
     // 3 decisions from the centred stance, then 20 of the table's.
     let fatal = |grain: Grain| -> f64 {
-        let balance = Balance::with_grain(&robot, grain).expect("the starts stand");
+        let balance = Balance::place(&robot, grain).expect("the starts stand");
         let mut stance = robot.clone();
         stance.reset_to(balance.stance(), Some(STANCE)).unwrap();
         stance.wait(START_SETTLE_S).unwrap();

@@ -1,15 +1,18 @@
 //! The walking scenario in the real MuJoCo model: what the gait does with
 //! and without balance actions.
 
+use bioloid::actions::{self, Direction};
+use bioloid::gait::{Gait, Phase};
+use bioloid::{Foot, RobotConfig, Terrain};
+use learner::config::Grain;
 use learner::episode::{run_episode, Environment, Policy};
 use learner::train::{greedy_stable_from, walked, GreedyCheck};
+use learner::walk::PhaseEnd;
 use learner::walk::{episodes_to_stable, Walk, WalkRecord};
 use learner::{episode_rng, QTable, Reward, Stream};
-use robot::actions::{self, Direction};
-use robot::gait::{Gait, Phase, PhaseEnd};
-use robot::{Foot, ModelFiles, Robot, RobotConfig, Terrain};
+use robot::{ModelFiles, Robot};
 
-fn walk(terrain: Terrain) -> Walk {
+fn walk(terrain: Terrain) -> Walk<Robot> {
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
     let robot = Robot::load(&files, &terrain, RobotConfig::default()).expect("the scene loads");
     Walk::new(&robot, Gait::default()).expect("the gait reaches phase 2")
@@ -236,7 +239,7 @@ fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
         let mut table = QTable::zeros(encoder.state_count(), actions::ACTION_COUNT);
         // Phase 3's states look bad; the greedy first action is E2, which
         // brings phase 2's ZMP into the centre region (see above).
-        let phase_3 = Phase::RightSwing.learned_index().unwrap();
+        let phase_3 = learner::walk::learned_index(Phase::RightSwing).unwrap();
         for label in 0..100 {
             table.values.row_mut(phase_3 * 100 + label).fill(-50.0);
         }
@@ -273,7 +276,7 @@ fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
 
 /// The fixed policy "E2 on the right foot, W2 on the left" as a table:
 /// it walks the plain, and the seesaw with the hips leading by 1 cm.
-fn east_west(walk: &Walk) -> QTable {
+fn east_west(walk: &Walk<Robot>) -> QTable {
     let mut table = QTable::zeros(walk.encoder().state_count(), actions::ACTION_COUNT);
     let level_2 = |d: Direction| {
         actions::table()
@@ -281,12 +284,12 @@ fn east_west(walk: &Walk) -> QTable {
             .position(|a| a.direction == d && a.level == 2)
             .unwrap()
     };
-    for phase in Phase::LEARNED {
+    for phase in learner::walk::LEARNED_PHASES {
         let toward_stance = match phase.stance() {
             Some(Foot::Right) => level_2(Direction::E),
             _ => level_2(Direction::W),
         };
-        let first_state = phase.learned_index().unwrap() * 100;
+        let first_state = learner::walk::learned_index(phase).unwrap() * 100;
         for state in first_state..first_state + 100 {
             table.values[[state, toward_stance]] = 1.0;
         }
@@ -408,11 +411,13 @@ fn the_probe_finds_the_single_actions_that_topple_a_walk() {
 fn leaning_onto_the_free_foot_reads_off_the_stance_sole_and_holds_the_phase() {
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
     let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("loads");
-    let gait = Gait {
-        phase_end: PhaseEnd::Unloaded,
-        ..Gait::default()
-    };
-    let walk = Walk::new(&robot, gait).expect("the gait reaches phase 2");
+    let walk = Walk::place(
+        &robot,
+        Gait::default(),
+        Grain::default(),
+        PhaseEnd::Unloaded,
+    )
+    .expect("the gait reaches phase 2");
     let mut episode = walk.episode(false);
     let smallest_west = actions::table()
         .iter()
@@ -430,9 +435,9 @@ fn leaning_onto_the_free_foot_reads_off_the_stance_sole_and_holds_the_phase() {
     // about the free foot's share of the weight times the feet's spacing.
     let zmp = reached.zmp.expect("standing, on both feet");
     let share = free / (free + episode.robot.foot_forces(Foot::Right).iter().sum::<f64>());
-    assert!(zmp.right < -robot::FOOT_WIDTH_M / 2.0, "{zmp:?}");
+    assert!(zmp.right < -bioloid::FOOT_WIDTH_M / 2.0, "{zmp:?}");
     assert!(
-        zmp.right < -share * 2.0 * robot::gait::HIP_HALF_SPACING_M + 0.03,
+        zmp.right < -share * 2.0 * bioloid::gait::HIP_HALF_SPACING_M + 0.03,
         "{zmp:?} with {share} of the weight on the free foot"
     );
     // The phase goes on.
@@ -444,14 +449,14 @@ fn leaning_onto_the_free_foot_reads_off_the_stance_sole_and_holds_the_phase() {
     let own = default.episode(false).act(smallest_west).unwrap();
     let zmp = own.zmp.expect("standing");
     assert!(
-        !own.free_foot_loaded && zmp.right >= -robot::FOOT_WIDTH_M / 2.0,
+        !own.free_foot_loaded && zmp.right >= -bioloid::FOOT_WIDTH_M / 2.0,
         "{zmp:?}"
     );
 }
 
 /// The default walking design (`crates/learner/designs/walk.toml`),
 /// changed by `change`.
-fn design(change: impl FnOnce(&mut learner::config::TrainConfig)) -> learner::task::Task {
+fn design(change: impl FnOnce(&mut learner::config::TrainConfig)) -> learner::task::Task<Robot> {
     use learner::config::{Learner, RewardKind, Scenario, TrainConfig};
     let mut config =
         TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Default);
@@ -497,7 +502,7 @@ fn on_the_fine_design_few_single_actions_topple_the_centring_table_unless_the_ac
     // The bar for a learned table: at most 2% fatal.
     let fine = fatal(None);
     assert!(fine <= 0.02, "{:.1}% fatal", fine * 100.0);
-    let coarse = fatal(Some(robot::actions::LEVEL_SCALE));
+    let coarse = fatal(Some(bioloid::actions::LEVEL_SCALE));
     assert!(coarse > 0.05, "{:.1}% fatal", coarse * 100.0);
 }
 
@@ -507,7 +512,7 @@ fn on_the_default_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_le
     // How far across the stance sole the ZMP reads as each lift after the
     // first one hands over to its learned phase, over the centring
     // table's first 40 decisions.
-    let lift_starts = |task: &learner::task::Task| -> Vec<f64> {
+    let lift_starts = |task: &learner::task::Task<Robot>| -> Vec<f64> {
         let learner::task::Task::Walk(walk) = task else {
             unreachable!("a walking design")
         };
@@ -527,7 +532,7 @@ fn on_the_default_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_le
         }
         starts
     };
-    let edge = robot::FOOT_WIDTH_M / 2.0;
+    let edge = bioloid::FOOT_WIDTH_M / 2.0;
     let task = design(|_| {});
     let settled = lift_starts(&task);
     assert!(settled.len() >= 2, "{settled:?}");

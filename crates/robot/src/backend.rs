@@ -1,7 +1,7 @@
-//! The simulated robot as a [`Backend`].
+//! The simulated robot as a [`Backend`] and a [`Simulated`] one.
 
 use crate::posture::Posture;
-use crate::{Backend, Foot, Robot, RobotError, Zmp};
+use crate::{Backend, Foot, Robot, RobotError, Simulated, Zmp};
 use bioloid::GroundTruth;
 
 impl Backend for Robot {
@@ -74,5 +74,19 @@ impl Backend for Robot {
 
     fn torque_off(&mut self) -> Result<(), RobotError> {
         Ok(())
+    }
+}
+
+impl Simulated for Robot {
+    fn reset_to(&mut self, posture: &Posture, stance: Option<Foot>) -> Result<(), RobotError> {
+        Robot::reset_to(self, posture, stance)
+    }
+
+    fn wait(&mut self, seconds: f64) -> Result<(), RobotError> {
+        Robot::wait(self, seconds)
+    }
+
+    fn weight_n(&self) -> f64 {
+        self.weight()
     }
 }

@@ -1,34 +1,29 @@
 //! The simulated Bioloid humanoid of the reference paper, over MuJoCo.
 //!
-//! - [`Terrain`] and [`ModelFiles`]: which scene to load (`plain`, `seesaw`,
-//!   `slope:DEG`, or any MJCF file that includes the robot) and where the
-//!   robot's model files come from.
+//! - [`ModelFiles`]: where the robot's model files and scenes come from,
+//!   and the scene of each [`Terrain`].
 //! - [`Robot`]: one simulation of the robot: servos with the AX-12A's speed
 //!   limit, the 8 foot force sensors (median-filtered as the paper's
 //!   controller does), the ZMP of each foot by the paper's eq. (2), the true
 //!   centre of pressure from the contacts, a fall test, stepping at a fixed
-//!   control interval.
-//! - [`posture`], [`Foot`], [`Zmp`], [`Backend`]: re-exported from
-//!   `bioloid`, what the simulated and the real robot share; [`Robot`]
-//!   implements [`Backend`].
-//! - [`gait`]: the seven phases of the paper's walking gait and its key
-//!   postures, from the legs' kinematics.
-//! - [`actions`]: the 7 action angles, their mapping onto the servos, and the
-//!   24 joint actions (8 directions x 3 magnitudes).
+//!   control interval. It implements `bioloid`'s [`Backend`] and
+//!   [`Simulated`].
+//! - [`calibration`]: each joint action's ZMP shift measured in the
+//!   simulation (the paper's Figure 6).
+//!
+//! The joints, postures, actions, gait, feet and ZMP the simulated and the
+//! real robot share are the `bioloid` crate's.
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
-pub mod actions;
 mod backend;
-pub mod gait;
+pub mod calibration;
+mod model_files;
 mod sim;
-mod terrain;
 
-/// The joints, postures, feet, sensors and ZMP the simulated and the real
-/// robot share.
-pub use bioloid::{
-    foot_zmp, posture, stats, zmp_from_forces, Backend, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M,
+use bioloid::{
+    actions, posture, stats, zmp_from_forces, Backend, Foot, RobotConfig, Simulated, Terrain, Zmp,
     FORCE_SENSORS, MIN_FOOT_FORCE_N,
 };
-pub use sim::{Robot, RobotConfig, RobotError, Snapshot};
-pub use terrain::{ModelFiles, Terrain};
+pub use model_files::ModelFiles;
+pub use sim::{Robot, RobotError, Snapshot};

@@ -1,8 +1,9 @@
 //! Physical facts of the simulated robot, checked on the real MuJoCo library.
 
-use robot::actions::{self, Direction};
-use robot::posture::{one_leg_stance, HOME};
-use robot::{Foot, ModelFiles, Robot, RobotConfig, Terrain};
+use bioloid::actions::{self, Direction};
+use bioloid::posture::{one_leg_stance, HOME};
+use bioloid::{Foot, RobotConfig, Terrain};
+use robot::{ModelFiles, Robot};
 use std::path::PathBuf;
 
 fn files() -> ModelFiles {
@@ -97,7 +98,7 @@ fn the_seesaw_tilts_toward_the_side_the_robot_stands_on() {
 
 #[test]
 fn every_action_moves_the_zmp_its_way_and_levels_grow() {
-    let shifts = actions::calibrate(&robot(Terrain::Plain)).unwrap();
+    let shifts = robot::calibration::calibrate(&robot(Terrain::Plain)).unwrap();
     for s in &shifts {
         assert!(
             s.direction_error_deg() < 30.0,
@@ -210,8 +211,12 @@ fn the_payload_adds_its_mass() {
         payload_kg: 0.2,
         ..RobotConfig::default()
     };
-    let mut carrying = Robot::load(&files(), &Terrain::Plain, config).unwrap();
+    let mut carrying = Robot::load(&files(), &Terrain::Plain, config.clone()).unwrap();
     assert!((carrying.mass() - plain - 0.2).abs() < 1e-5);
+    // The real robot's controller takes its weight from the model's mass.
+    assert!((plain - bioloid::MASS_KG).abs() < 5e-4, "{plain} kg");
+    let nominal = config.nominal_weight_n();
+    assert!((carrying.weight() - nominal).abs() < 0.01, "{nominal} N");
     carrying.wait(1.0).unwrap();
     let ratio = carrying.forces().iter().sum::<f64>() / carrying.weight();
     assert!((0.99..=1.01).contains(&ratio), "force sum / weight {ratio}");

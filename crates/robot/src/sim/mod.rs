@@ -3,20 +3,19 @@
 //! the simulation knows, the fall test among it (`ground_truth.rs`); and
 //! snapshots for filming (`trace.rs`).
 
-mod config;
 mod ground_truth;
 mod layout;
 mod sensing;
 mod trace;
 
-pub use config::RobotConfig;
 use layout::{foot_index, Layout};
 pub use trace::Snapshot;
 use trace::Trace;
 
 use crate::posture::{Posture, HOME, JOINTS};
 use crate::{
-    stats, zmp_from_forces, Foot, ModelFiles, Terrain, Zmp, FORCE_SENSORS, MIN_FOOT_FORCE_N,
+    stats, zmp_from_forces, Foot, ModelFiles, RobotConfig, Terrain, Zmp, FORCE_SENSORS,
+    MIN_FOOT_FORCE_N,
 };
 use mujoco::{Data, LoadError, Model, ObjKind, SimError};
 use nalgebra::{Matrix3, Point3, Quaternion, Rotation3, UnitQuaternion};
@@ -34,16 +33,12 @@ pub enum RobotError {
     /// A scene that cannot be built (unknown file, bad slope).
     #[error("{0}")]
     Scene(String),
-    /// A setting out of its range (the robot's or the gait's).
-    #[error("{field} = {value}: expected {expected}")]
-    Setting {
-        /// The setting.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What is allowed.
-        expected: String,
-    },
+    /// A setting of the robot out of its range.
+    #[error(transparent)]
+    Setting(#[from] bioloid::SettingError),
+    /// A posture that does not stand.
+    #[error(transparent)]
+    NotStanding(#[from] bioloid::NotStanding),
 }
 
 /// One simulated Bioloid in its scene.

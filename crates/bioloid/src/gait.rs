@@ -26,7 +26,7 @@
 //! learner crate, and its tests).
 
 use crate::posture::{Posture, Side, HOME};
-use crate::{Foot, RobotError};
+use crate::{Foot, SettingError};
 
 /// Thigh length, hip pitch to knee (m), as in `models/bioloid.xml`.
 pub const THIGH_M: f64 = 0.076;
@@ -77,23 +77,6 @@ pub struct Gait {
     /// off the plain's, and only with 0.01 were they learned (issue 4; on
     /// the plain 0.01 walks at 0.48 m/min against 0.80).
     pub shift_m: f64,
-    /// What ends a learned phase.
-    pub phase_end: PhaseEnd,
-}
-
-/// What ends a learned phase (the walk scenario of the learner crate).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum PhaseEnd {
-    /// The stance foot's ZMP reaching the phase's ideal region; if the
-    /// free foot then still carries weight, the phase ends in a stumble,
-    /// a fall.
-    Zmp,
-    /// The robot standing on the stance foot alone, its ZMP (the centre of
-    /// pressure of both feet, so a lean onto the free foot reads as a ZMP
-    /// off the stance sole toward it) in the region. Leaning onto the free
-    /// foot costs decisions rather than ending the episode.
-    Unloaded,
 }
 
 impl Default for Gait {
@@ -125,7 +108,6 @@ impl Default for Gait {
             transfer_speed_rad_s: 2.0,
             transfer_settle_s: 0.25,
             shift_m: 0.0,
-            phase_end: PhaseEnd::Zmp,
         }
     }
 }
@@ -165,14 +147,6 @@ pub enum Phase {
 }
 
 impl Phase {
-    /// The four learned (single-support) phases, in order.
-    pub const LEARNED: [Phase; 4] = [
-        Phase::RightLift,
-        Phase::RightSwing,
-        Phase::LeftLift,
-        Phase::LeftSwing,
-    ];
-
     /// The paper's number, 1 to 7.
     pub fn number(self) -> usize {
         self as usize
@@ -200,11 +174,6 @@ impl Phase {
         }
     }
 
-    /// Position among [`Phase::LEARNED`], for a learned phase.
-    pub fn learned_index(self) -> Option<usize> {
-        Phase::LEARNED.iter().position(|&p| p == self)
-    }
-
     /// Whether the free foot has been swung ahead (phases 3 and 6): the
     /// phases whose ideal ZMP is the front end of the sole.
     pub fn swung(self) -> bool {
@@ -216,20 +185,9 @@ impl Gait {
     /// Checks every setting against what the legs and servos can do.
     ///
     /// # Errors
-    /// [`RobotError::Setting`] naming the first bad one (a field of
-    /// [`Gait`]).
-    pub fn validate(&self) -> Result<(), RobotError> {
-        let check = |ok: bool, field, value: f64, expected: &str| {
-            if ok {
-                Ok(())
-            } else {
-                Err(RobotError::Setting {
-                    field,
-                    value,
-                    expected: expected.into(),
-                })
-            }
-        };
+    /// The first setting out of its range (a field of [`Gait`]).
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let check = SettingError::check;
         check(
             (0.10..=0.15).contains(&self.height_m),
             "height_m",

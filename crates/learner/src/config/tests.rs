@@ -1,0 +1,112 @@
+use super::*;
+
+#[test]
+fn the_defaults_are_valid_and_survive_toml() {
+    let config = TrainConfig::default();
+    config.validate().unwrap();
+    let text = toml::to_string(&config).unwrap();
+    assert_eq!(toml::from_str::<TrainConfig>(&text).unwrap(), config);
+}
+
+#[test]
+fn the_grain_sets_the_regions_and_defaults_to_the_central_4_by_4_labels() {
+    let grain = Grain::default();
+    assert_eq!(grain.center_region(), crate::IdealRegion::sole_center());
+    assert_eq!(grain.actions(), bioloid::actions::table());
+    let fine = Grain {
+        region_labels: 2,
+        ..grain
+    };
+    let (centre, front) = (fine.center_region(), fine.front_region());
+    assert!((centre.half_length_m - 0.1 * bioloid::FOOT_LENGTH_M).abs() < 1e-15);
+    assert!((centre.half_width_m - 0.1 * bioloid::FOOT_WIDTH_M).abs() < 1e-15);
+    assert_eq!(front.half_length_m, centre.half_length_m);
+    assert!((front.center.forward - 0.25 * bioloid::FOOT_LENGTH_M).abs() < 1e-15);
+    // A configuration without a [grain] table (an older run's) reads
+    // as the defaults.
+    let config: TrainConfig = toml::from_str("alpha = 0.5\n").unwrap();
+    assert_eq!(config.grain, grain);
+}
+
+#[test]
+fn walking_defaults_are_the_papers_table_2() {
+    let discrete = TrainConfig::defaults_for(Scenario::Walk, RewardKind::Discrete, Learner::Paper);
+    assert_eq!(discrete.episodes, 3000);
+    assert_eq!(discrete.schedule(), Exploration::Constant { epsilon: 0.05 });
+    let continuous =
+        TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Paper);
+    assert_eq!(
+        continuous.schedule(),
+        Exploration::Logistic { temperature: 500.0 }
+    );
+    assert_eq!(continuous.encoder().state_count(), 401);
+    let balance =
+        TrainConfig::defaults_for(Scenario::Balance, RewardKind::Discrete, Learner::Paper);
+    assert_eq!(
+        (balance.episodes, balance.reward),
+        (1000, RewardKind::Discrete)
+    );
+    let mut bad = continuous;
+    bad.gait.step_m = 0.2;
+    assert_eq!(bad.validate().unwrap_err().field, "gait.step_m");
+}
+
+#[test]
+fn out_of_range_values_are_named() {
+    let field = |change: fn(&mut TrainConfig)| {
+        let mut config = TrainConfig::default();
+        change(&mut config);
+        config.validate().unwrap_err().field
+    };
+    assert_eq!(field(|c| c.alpha = 0.0), "alpha");
+    assert_eq!(field(|c| c.alpha = 1.01), "alpha");
+    assert_eq!(field(|c| c.initial_q = f64::NAN), "initial_q");
+    assert_eq!(
+        field(|c| c.gait.transfer_speed_rad_s = 0.0),
+        "gait.transfer_speed_rad_s"
+    );
+    assert_eq!(
+        field(|c| c.gait.transfer_settle_s = -1.0),
+        "gait.transfer_settle_s"
+    );
+    assert_eq!(field(|c| c.gait.shift_m = 0.2), "gait.shift_m");
+    assert_eq!(field(|c| c.gamma = 1.0), "gamma");
+    assert_eq!(field(|c| c.gamma = -0.1), "gamma");
+    assert_eq!(field(|c| c.episodes = 0), "episodes");
+    assert_eq!(field(|c| c.epsilon = 2.0), "epsilon");
+    assert_eq!(field(|c| c.temperature = 0.0), "temperature");
+    assert_eq!(field(|c| c.terrain = "moon".into()), "terrain");
+    assert_eq!(field(|c| c.robot.payload_kg = -1.0), "payload_kg");
+    assert_eq!(field(|c| c.seeds = 0), "seeds");
+    assert_eq!(
+        field(|c| c.grain.level_scale = [1.0, 0.5, 2.0]),
+        "grain.level_scale"
+    );
+    assert_eq!(
+        field(|c| c.grain.level_scale = [0.0, 0.5, 1.0]),
+        "grain.level_scale"
+    );
+    assert_eq!(field(|c| c.grain.region_labels = 0), "grain.region_labels");
+    assert_eq!(field(|c| c.grain.region_labels = 11), "grain.region_labels");
+    assert!("sparse"
+        .parse::<RewardKind>()
+        .unwrap_err()
+        .contains("discrete, continuous"));
+    assert_eq!(
+        "continuous".parse::<RewardKind>(),
+        Ok(RewardKind::Continuous)
+    );
+}
+
+#[test]
+fn an_earlier_versions_gait_phase_end_is_read_as_the_walks() {
+    let mut table: toml::Table =
+        "scenario = \"walk\"\n[gait]\nlean_rad = 0.14\nphase_end = \"unloaded\"\n"
+            .parse()
+            .unwrap();
+    assert!(table.clone().try_into::<TrainConfig>().is_err());
+    upgrade(&mut table);
+    let config: TrainConfig = table.try_into().unwrap();
+    assert_eq!(config.phase_end, PhaseEnd::Unloaded);
+    assert_eq!(config.gait.lean_rad, 0.14);
+}

@@ -1,0 +1,282 @@
+//! One walking episode: the paradigm motion between the learned phases,
+//! what the controller sees in each, and a fall or a stumble.
+
+use super::{learned_index, PhaseEnd, Walk, WalkRecord};
+use crate::episode::{Environment, Observation};
+use crate::{ZmpMotion, FREE_FOOT_LOAD_FRACTION};
+use bioloid::actions::{self, ActionAngles};
+use bioloid::gait::{Phase, HIP_HALF_SPACING_M};
+use bioloid::posture::Posture;
+use bioloid::{Backend, Foot, Zmp};
+
+/// One walking episode of a [`Walk`] placed on `S`: a robot of its own (on
+/// a simulation, a copy of the start).
+#[derive(Clone)]
+pub struct WalkEpisode<'a, B, S = B> {
+    /// The robot.
+    pub robot: B,
+    pub(super) scenario: &'a Walk<S>,
+    /// Where the torso and the clock stood at the start, for the distance
+    /// and the time (no distance on hardware: it has no position sensor).
+    pub(super) start_x: Option<f64>,
+    pub(super) start_time: f64,
+    pub(super) phase: Phase,
+    /// Sum of the action angles taken in the present stance, as applied
+    /// to the servos (degrees).
+    pub(super) offset: ActionAngles,
+    /// The ZMP the last decision of this phase was taken on.
+    pub(super) last_zmp: Option<Zmp>,
+    pub(super) record: WalkRecord,
+    pub(super) first_cycle: bool,
+    pub(super) open_loop: bool,
+    pub(super) fell: bool,
+}
+
+impl<B: Backend, S> WalkEpisode<'_, B, S> {
+    /// The present gait phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// What the episode has achieved so far. Without a measured position
+    /// (on hardware) the distance is the gait's: two steps a cycle.
+    pub fn record(&self) -> WalkRecord {
+        let mut record = self.record;
+        record.distance_m = match (self.start_x, self.robot.ground_truth()) {
+            (Some(start), Some(now)) => now.torso_x_m - start,
+            _ => record.cycles as f64 * 2.0 * self.scenario.gait.step_m,
+        };
+        record.seconds = self.robot.time_s() - self.start_time;
+        record.finished = self.finished();
+        record
+    }
+
+    fn note_tilt(&mut self) {
+        let Some(now) = self.robot.ground_truth() else {
+            return;
+        };
+        let (Some(tilt), Some(rest)) = (now.seesaw_tilt_deg, self.scenario.board_rest_deg) else {
+            return;
+        };
+        let record = &mut self.record;
+        record.max_board_tilt_deg = record.max_board_tilt_deg.max(tilt.abs());
+        record.board_swing_deg = record.board_swing_deg.max((tilt - rest).abs());
+        record.crossed_pivot |= now
+            .seesaw_pivot_x_m
+            .is_some_and(|pivot| now.torso_x_m > pivot);
+    }
+
+    /// Whether the free foot of a single-support phase carries weight.
+    fn free_foot_loaded(&self) -> bool {
+        let Some(stance) = self.phase.stance() else {
+            return false;
+        };
+        self.robot.foot_load_n(stance.other()) > FREE_FOOT_LOAD_FRACTION * self.scenario.weight_n
+    }
+
+    /// Where the gait put the free foot's centre in a single-support
+    /// phase, in the stance sole's frame (m toward the toe, m toward the
+    /// robot's right): beside the stance foot in the first cycle's phase 2,
+    /// a step behind in later lifts, a step ahead once swung.
+    fn free_foot_place(&self, stance: Foot) -> Zmp {
+        let step = self.scenario.gait.step_m;
+        let forward = if self.phase.swung() {
+            step
+        } else if self.first_cycle {
+            0.0
+        } else {
+            -step
+        };
+        let across = 2.0 * HIP_HALF_SPACING_M;
+        Zmp {
+            forward,
+            right: match stance {
+                Foot::Right => -across,
+                Foot::Left => across,
+            },
+        }
+    }
+
+    /// The robot's ZMP in the stance sole's frame: the stance foot's by
+    /// eq. (2), drawn toward the free foot's place by the share of the
+    /// weight that foot carries, as the centre of pressure of both feet
+    /// is. Leaning on the free foot thus reads as a ZMP off the stance
+    /// sole, not as a centred one.
+    fn robot_zmp(&self, stance: Foot) -> Option<Zmp> {
+        let own = self.robot.zmp(stance)?;
+        let (on_stance, on_free) = (
+            self.robot.foot_load_n(stance),
+            self.robot.foot_load_n(stance.other()),
+        );
+        let share = on_free / (on_stance + on_free);
+        let free = self.free_foot_place(stance);
+        Some(Zmp {
+            forward: own.forward + share * (free.forward - own.forward),
+            right: own.right + share * (free.right - own.right),
+        })
+    }
+
+    /// The ZMP the controller sees: the robot's with
+    /// [`PhaseEnd::Unloaded`], else the stance foot's; none after a fall.
+    fn seen_zmp(&self) -> Option<Zmp> {
+        let stance = self.phase.stance().unwrap_or(Foot::Right);
+        if self.fell {
+            None
+        } else if self.scenario.phase_end == PhaseEnd::Unloaded {
+            self.robot_zmp(stance)
+        } else {
+            self.robot.zmp(stance)
+        }
+    }
+
+    /// One control interval, watching for a fall.
+    fn interval(&mut self) -> Result<(), B::Error> {
+        self.robot.step_control()?;
+        self.note_tilt();
+        self.fell |= self.robot.fallen();
+        Ok(())
+    }
+
+    /// Moves the goal to `target` at `speed_rad_s`, a little
+    /// every physics step so the servos follow smoothly, then rests for
+    /// `rest_s`; stops early at a fall.
+    fn move_to(&mut self, target: &Posture, speed_rad_s: f64, rest_s: f64) -> Result<(), B::Error> {
+        let from = *self.robot.goal();
+        let largest = from
+            .iter()
+            .zip(target)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let dt = self.robot.motion_step_s();
+        let steps = (largest / speed_rad_s / dt).ceil().max(1.0) as usize;
+        let rest = (rest_s / dt).round() as usize;
+        let per_check = self.robot.motion_steps_per_control();
+        for k in 1..=steps + rest {
+            if k <= steps {
+                let t = k as f64 / steps as f64;
+                let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
+                self.robot.set_goal(&goal);
+            }
+            self.robot.step_motion()?;
+            if k % per_check == 0 || k == steps + rest {
+                self.note_tilt();
+                if self.robot.fallen() {
+                    self.fell = true;
+                    return Ok(());
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The paradigm motion into `phase`: its key postures, the stance's
+    /// action offset kept while the stance foot stays the same.
+    pub(super) fn enter(&mut self, phase: Phase) -> Result<(), B::Error> {
+        let keys = self.scenario.gait.key_postures(phase, self.first_cycle);
+        let stance = self.phase.stance();
+        for (k, key) in keys.iter().enumerate() {
+            // A transfer keeps the offset while the free foot comes down,
+            // then returns to the pure key posture.
+            let keep = phase.stance() == stance || (phase.stance().is_none() && k == 0);
+            let target = match stance {
+                Some(_) if keep => actions::apply(key, &self.offset),
+                _ => *key,
+            };
+            // Only a phase's last key posture rests: the motion flows
+            // through the others. A weight transfer moves between two
+            // planted feet and may go faster.
+            let gait = &self.scenario.gait;
+            let (speed, settle) = match phase.stance() {
+                Some(_) => (gait.speed_rad_s, gait.settle_s),
+                None => (gait.transfer_speed_rad_s, gait.transfer_settle_s),
+            };
+            let rest = if k + 1 == keys.len() { settle } else { 0.0 };
+            self.move_to(&target, speed, rest)?;
+            if self.fell {
+                return Ok(());
+            }
+        }
+        if phase.stance() != stance {
+            self.offset = [0.0; 7];
+        }
+        self.last_zmp = None;
+        if phase == Phase::ToRight {
+            self.record.cycles += 1;
+        }
+        if phase == Phase::LeftLift {
+            self.first_cycle = false;
+        }
+        self.phase = phase;
+        Ok(())
+    }
+}
+
+impl<B: Backend, S> Environment for WalkEpisode<'_, B, S> {
+    type Error = B::Error;
+
+    fn observe(&self) -> Observation {
+        let learned = self
+            .scenario
+            .stage(self.phase, self.first_cycle)
+            .unwrap_or(0);
+        let region = self.scenario.ideal_region(self.phase);
+        let unloaded_ends = self.scenario.phase_end == PhaseEnd::Unloaded;
+        let zmp = self.seen_zmp();
+        let motion = match (self.last_zmp, zmp) {
+            (Some(from), Some(to)) => ZmpMotion::between(&from, &to, self.scenario.zmp_motion_m),
+            _ => ZmpMotion::Still,
+        };
+        Observation {
+            state: zmp.map_or(self.scenario.encoder.fallen(), |z| {
+                self.scenario.encoder.encode_moving(learned, motion, &z)
+            }),
+            zmp,
+            region,
+            stage: learned,
+            free_foot_loaded: unloaded_ends && !self.fell && self.free_foot_loaded(),
+        }
+    }
+
+    fn act(&mut self, action: usize) -> Result<Observation, B::Error> {
+        if self.scenario.zmp_motion_m > 0.0 {
+            self.last_zmp = self.seen_zmp();
+        }
+        if !self.open_loop {
+            let stance = self.phase.stance().unwrap_or(bioloid::Foot::Right);
+            let step = actions::angles_for(&self.scenario.actions[action], stance);
+            for (sum, a) in self.offset.iter_mut().zip(step) {
+                *sum += a;
+            }
+            let goal = actions::apply(self.robot.goal(), &step);
+            self.robot.set_goal(&goal);
+        }
+        self.interval()?;
+        Ok(self.observe())
+    }
+
+    fn advance(&mut self, reached: &Observation) -> Result<Observation, B::Error> {
+        if reached.zmp.is_some() && (self.open_loop || reached.in_region()) {
+            if self.free_foot_loaded() {
+                self.fell = true;
+                return Ok(self.observe());
+            }
+            let mut next = self.phase.next();
+            while learned_index(next).is_none() && !self.fell {
+                self.enter(next)?;
+                next = next.next();
+            }
+            if !self.fell {
+                self.enter(next)?;
+            }
+        }
+        Ok(self.observe())
+    }
+
+    fn finished(&self) -> bool {
+        !self.fell && self.robot.ground_truth().is_some_and(|g| g.past_finish)
+    }
+
+    fn walk_record(&self) -> Option<WalkRecord> {
+        Some(self.record())
+    }
+}
