@@ -2,6 +2,8 @@
 //! every table on every terrain, the transfer verdict per terrain, and
 //! `study.json`, `report.md` and the figures.
 
+mod markdown;
+
 use super::{figures, local, SeedJob, Start, Study};
 use crate::slurm::{log_tail, Jobs};
 use crate::summary::RunSummary;
@@ -10,6 +12,7 @@ use anyhow::{bail, Context, Result};
 use learner::episode::Policy;
 use learner::qfile::{write_atomic, QFile};
 use learner::train::run_policy;
+use markdown::markdown;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -420,173 +423,5 @@ fn fail_on(study: &Study, unfinished: &[Unfinished]) -> Result<()> {
     )
 }
 
-fn cell(value: Option<f64>, digits: usize) -> String {
-    value.map_or("never".into(), |v| format!("{v:.digits$}"))
-}
-
-/// `report.md`.
-fn markdown(
-    study: &Study,
-    results: &[TerrainResult],
-    heat: &[HeatRow],
-    unfinished: &[Unfinished],
-    seconds: f64,
-) -> String {
-    let config = &study.spec.config;
-    let mut text = String::from("# Slope study\n\n");
-    let _ = writeln!(
-        text,
-        "Walking on {} terrains, {} from scratch{}. Every run: {} episodes of at most {} actions, {} reward, alpha {}, gamma {}, exploration {} (temperature {}, epsilon {}), initial Q {}. Made by `biped study` on {}; {:.0} s of training summed over the tasks.\n",
-        study.terrains.len(),
-        crate::plots::seeds(config.seeds),
-        study
-            .spec
-            .transfer_from
-            .as_ref()
-            .map_or(String::new(), |f| format!(" and from the table each seed learned on `{f}`")),
-        config.episodes,
-        config.max_steps,
-        config.reward,
-        config.alpha,
-        config.gamma,
-        serde_json::to_value(config.exploration)
-            .ok()
-            .and_then(|v| v.as_str().map(String::from))
-            .unwrap_or_default(),
-        config.temperature,
-        config.epsilon,
-        config.initial_q,
-        crate::reproduce::machine(),
-        seconds
-    );
-    let gait = toml::to_string(&config.gait).unwrap_or_default();
-    let _ = writeln!(
-        text,
-        "One gait for every terrain, so that they are compared on equal terms:\n\n```toml\n[gait]\n{}```\n",
-        gait
-    );
-    text += "## Episodes to stable walking, and speed\n\n";
-    text += "Episodes to stable walking: the first episode from which every later window of 100 fell at most twice, and the last window walked (median [quartiles] over the seeds; `never` where the seeds that never got there decide it).\n\n";
-    text += "| terrain | start | stable seeds | episodes to stable | walking speed (m/min) | transfer verdict |\n|---|---|---|---|---|---|\n";
-    for terrain in results {
-        for run in &terrain.runs {
-            let s = &run.episodes_to_stable;
-            let v = &run.walking_speed_m_per_min;
-            let verdict = match (&terrain.transfer_verdict, run.start) {
-                (Some(verdict), Start::Transfer) => {
-                    format!("{}: {}", verdict.outcome, verdict.reading)
-                }
-                _ => String::new(),
-            };
-            let _ = writeln!(
-                text,
-                "| {} | {} | {} of {} | {} [{}, {}] | {} [{}, {}] | {} |",
-                terrain.label,
-                run.start.name(),
-                run.stable_seeds,
-                run.per_seed.len(),
-                cell(s.median, 0),
-                cell(s.q1, 0),
-                cell(s.q3, 0),
-                cell(v.median, 2),
-                cell(v.q1, 2),
-                cell(v.q3, 2),
-                verdict
-            );
-        }
-    }
-    text += "\n![episodes to stable](episodes_to_stable.png)\n\n![walking speed](walking_speed.png)\n\n";
-    let _ = writeln!(
-        text,
-        "## Each table on each terrain\n\nActions survived of {HEAT_MAP_ACTIONS} in a greedy walk (median over the seeds' tables; a walk that reached the finish line counts as survived).\n"
-    );
-    let labels: Vec<String> = study.terrains.iter().map(|t| t.label()).collect();
-    let _ = writeln!(
-        text,
-        "| tables | {} |\n|---|{}",
-        labels.join(" | "),
-        "---|".repeat(labels.len())
-    );
-    for row in heat {
-        let cells: Vec<String> = row
-            .median_actions
-            .iter()
-            .map(|v| v.map_or("-".into(), |v| format!("{v}")))
-            .collect();
-        let _ = writeln!(text, "| {} | {} |", row.tables, cells.join(" | "));
-    }
-    text += "\n![greedy walks](greedy_walks.png)\n";
-    if !unfinished.is_empty() {
-        let _ = writeln!(
-            text,
-            "\n## Tasks not finished\n\nRun `biped study` again with the same arguments to run them.\n"
-        );
-        for u in unfinished {
-            let _ = writeln!(
-                text,
-                "- `{}`{}{}",
-                u.task,
-                u.slurm_job
-                    .as_ref()
-                    .map_or(String::new(), |j| format!(", Slurm job {j}")),
-                u.log.as_ref().map_or(", never started".into(), |l| format!(
-                    ", log `{}`",
-                    l.display()
-                ))
-            );
-            if !u.log_tail.is_empty() {
-                let _ = writeln!(text, "\n  ```\n  {}\n  ```", u.log_tail.join("\n  "));
-            }
-        }
-    }
-    text
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn seeds(episodes: &[Option<usize>]) -> Vec<SeedResult> {
-        (0..)
-            .zip(episodes)
-            .map(|(seed, &e)| SeedResult {
-                seed,
-                episodes_to_stable: e,
-                walks_last_100: e.is_some(),
-                falls_last_100: 0,
-                distance_last_100_m: 1.0,
-                walking_speed_m_per_min: 0.8,
-            })
-            .collect()
-    }
-
-    #[test]
-    fn transfer_is_earlier_only_when_the_rank_test_says_so() {
-        let scratch = seeds(&[Some(300), Some(320), None, Some(350)]);
-        let sooner = seeds(&[Some(100), Some(120), Some(90), Some(110)]);
-        let verdict = transfer_verdict(&scratch, &sooner);
-        assert_eq!(verdict.outcome, "earlier");
-        assert!((verdict.p_value.unwrap() - 1.0 / 70.0).abs() < 1e-12);
-        // The same seeds the other way round, and mixed ranks, are not.
-        assert_eq!(transfer_verdict(&sooner, &scratch).outcome, "not shown");
-        let mixed = seeds(&[Some(100), Some(330), None, Some(310)]);
-        assert_eq!(transfer_verdict(&scratch, &mixed).outcome, "not shown");
-        // A transfer that never becomes stable is not earlier than a
-        // scratch run that never does either.
-        let never = seeds(&[None, None, None, None]);
-        assert_eq!(transfer_verdict(&never, &never).outcome, "not shown");
-        let three = seeds(&[Some(1), Some(2), Some(3)]);
-        let verdict = transfer_verdict(&three, &three);
-        assert_eq!((verdict.outcome, verdict.p_value), ("too few seeds", None));
-    }
-
-    #[test]
-    fn quartiles_fall_on_never_only_where_the_never_stable_seeds_decide() {
-        let spread = Spread::of(&[100.0, 200.0, 300.0, f64::INFINITY]);
-        assert_eq!(spread.q1, Some(175.0));
-        assert_eq!(spread.median, Some(250.0));
-        assert_eq!(spread.q3, None);
-        let none = Spread::of(&[]);
-        assert_eq!((none.q1, none.median, none.q3), (None, None, None));
-    }
-}
+mod tests;
