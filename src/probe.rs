@@ -18,46 +18,72 @@ use serde_json::{json, Value};
 use std::path::PathBuf;
 
 /// Options of `biped probe`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Clone, Debug, PartialEq)]
 pub struct ProbeArgs {
     /// A Q-table file written by `biped train` (qtables/seed-NNNN.json).
     #[arg(long)]
-    q: PathBuf,
+    pub(crate) q: PathBuf,
     /// Terrain (default: the one the table was learned on).
     #[arg(long)]
-    terrain: Option<String>,
+    pub(crate) terrain: Option<String>,
     /// Walking: the gait's hip lead `shift_m` (m; default: the table's).
     #[arg(long, allow_negative_numbers = true)]
-    shift_m: Option<f64>,
+    pub(crate) shift_m: Option<f64>,
     /// Decisions of the greedy episode to probe (default: the table's
     /// actions per episode); balance probes this many from each start.
     #[arg(long)]
-    decisions: Option<usize>,
+    pub(crate) decisions: Option<usize>,
     /// Greedy decisions after the action tried, within which a fall counts.
-    #[arg(long, default_value_t = 20)]
-    after: usize,
+    #[arg(long, default_value_t = AFTER)]
+    pub(crate) after: usize,
     /// Also measure how far a label and an action decide the next label
     /// (`outcomes` in the report): this many walks (balance: episodes,
     /// over the starts in turn) at `--epsilon`, the table held fixed; 0
     /// measures nothing.
     #[arg(long, default_value_t = 0)]
-    outcome_walks: usize,
+    pub(crate) outcome_walks: usize,
     /// The probability of a random action in those walks (eq. (5) at
     /// episode 2200 by default).
-    #[arg(long, default_value_t = 0.012)]
-    epsilon: f64,
+    #[arg(long, default_value_t = EPSILON)]
+    pub(crate) epsilon: f64,
     /// Seed of those walks' random actions.
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub(crate) seed: u64,
     /// Draw the fatal shares by level and phase into this PNG.
     #[arg(long)]
-    plot: Option<PathBuf>,
+    pub(crate) plot: Option<PathBuf>,
     /// Machine-readable output (JSON on stdout).
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 /// `biped probe`.
+/// Greedy decisions after the action tried within which a fall counts,
+/// unless `--after` says otherwise.
+const AFTER: usize = 20;
+
+/// The outcome walks' epsilon unless `--epsilon` says otherwise: eq. (5)
+/// at episode 2200.
+const EPSILON: f64 = 0.012;
+
+impl ProbeArgs {
+    /// `biped lab probe --q q` with every other flag at its default.
+    pub(crate) fn of_table(q: PathBuf) -> ProbeArgs {
+        ProbeArgs {
+            q,
+            terrain: None,
+            shift_m: None,
+            decisions: None,
+            after: AFTER,
+            outcome_walks: 0,
+            epsilon: EPSILON,
+            seed: 0,
+            plot: None,
+            json: false,
+        }
+    }
+}
+
 pub fn probe(args: &ProbeArgs) -> Result<()> {
     let (value, text) = measure(args)?;
     print(args.json, &value, || text);
@@ -232,4 +258,24 @@ fn outcomes(
             args.seed,
         )?,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ProbeArgs;
+    use clap::Parser;
+
+    #[derive(clap::Parser)]
+    struct Probe {
+        #[command(flatten)]
+        args: ProbeArgs,
+    }
+
+    #[test]
+    fn a_typed_probe_has_the_flags_defaults() {
+        let parsed = Probe::try_parse_from(["probe", "--q", "t.json"])
+            .unwrap()
+            .args;
+        assert_eq!(parsed, ProbeArgs::of_table("t.json".into()));
+    }
 }

@@ -76,10 +76,10 @@ pub struct CompareArgs {
     json: bool,
 }
 
-/// One learner of the comparison: its label, its training's flags.
+/// One learner of the comparison: its label, its training's parameters.
 struct Contender {
     label: String,
-    flags: Vec<String>,
+    params: train::ParamArgs,
 }
 
 /// What the tests of one final table found.
@@ -157,7 +157,7 @@ impl CompareArgs {
                 }
                 None => toml::Table::new(),
             };
-            let mut flags = Vec::new();
+            let mut learner = None;
             match learner_file {
                 Some(path) => {
                     let own = read_table(path)?;
@@ -169,39 +169,31 @@ impl CompareArgs {
                     }
                     table.extend(own);
                 }
-                None => flags.extend(["--learner".to_string(), label.clone()]),
+                None => learner = Some(label.clone()),
             }
             table.insert("scenario".into(), "walk".into());
             std::fs::create_dir_all(config.parent().context("a directory")?)?;
             write_atomic(&config, toml::to_string(&table)?.as_bytes())
                 .with_context(|| config.display().to_string())?;
+            let params = train::ParamArgs {
+                config: Some(config.clone()),
+                learner,
+                terrain: Some(self.terrain.clone()),
+                ..train::ParamArgs::default()
+            };
             let episodes = {
-                let resolved = train::ParamArgs {
-                    config: Some(config.clone()),
-                    learner: flags.get(1).cloned(),
-                    terrain: Some(self.terrain.clone()),
-                    ..train::ParamArgs::default()
-                }
-                .resolve()
-                .with_context(|| format!("--learners {spec}"))?;
+                let resolved = params
+                    .resolve()
+                    .with_context(|| format!("--learners {spec}"))?;
                 ((resolved.episodes as f64 * self.episodes_scale).round() as usize).max(1)
             };
-            flags.extend([
-                "--config".into(),
-                config.display().to_string(),
-                "--terrain".into(),
-                self.terrain.clone(),
-                "--seeds".into(),
-                self.seeds.to_string(),
-                "--first-seed".into(),
-                self.first_seed.to_string(),
-                "--episodes".into(),
-                episodes.to_string(),
-            ]);
-            if let Some(threads) = self.threads {
-                flags.extend(["--threads".into(), threads.to_string()]);
-            }
-            out.push(Contender { label, flags });
+            let params = train::ParamArgs {
+                seeds: Some(self.seeds),
+                first_seed: Some(self.first_seed),
+                episodes: Some(episodes),
+                ..params
+            };
+            out.push(Contender { label, params });
         }
         Ok(out)
     }
@@ -244,14 +236,13 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
         eprintln!(
             "compare: {} ({})",
             contender.label,
-            contender.flags.join(" ")
+            contender.params.to_flags().join(" ")
         );
-        let argv = ["--resume", "--out", dir.to_str().context("a UTF-8 --out")?]
-            .into_iter()
-            .map(String::from)
-            .chain(contender.flags.iter().cloned())
-            .collect();
-        train::train_argv(argv)?;
+        train::train_in_process(&train::TrainArgs::resuming(
+            dir.clone(),
+            contender.params.clone(),
+            args.threads,
+        ))?;
         let summary = RunSummary::read(&dir.join("summary.json"))?;
         let seeds: Vec<u64> = (0..args.seeds as u64)
             .map(|k| args.first_seed + k)

@@ -97,7 +97,7 @@ fn init_calibration(args: &InitCalibrationArgs) -> Result<()> {
 }
 
 /// The ports and calibration files of a real robot (or of `biped emulate`).
-#[derive(clap::Args)]
+#[derive(clap::Args, Clone, Debug, PartialEq)]
 pub struct LinkArgs {
     /// Serial port of the servo bus (default: the calibration file's `port`).
     #[arg(long)]
@@ -121,12 +121,34 @@ pub struct LinkArgs {
     sensor_calibration: Option<PathBuf>,
     /// Against `biped emulate --speed F`: its speed, so that each control
     /// interval (wall clock) still spans the simulated time it should.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = REAL_TIME)]
     emulator_speed: f64,
     /// How long the servo bus waits for a servo's answer (ms) before it
     /// resends; raise it on a loaded machine or a slow adapter.
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = DEFAULT_BUS_TIMEOUT_MS)]
     bus_timeout_ms: u64,
+}
+
+/// The robot's seconds per wall-clock second: the real robot's.
+const REAL_TIME: f64 = 1.0;
+
+/// The servo bus's answer timeout unless `--bus-timeout-ms` says otherwise (ms).
+const DEFAULT_BUS_TIMEOUT_MS: u64 = 20;
+
+impl Default for LinkArgs {
+    /// No ports: the flags' defaults, for a run in simulation.
+    fn default() -> Self {
+        LinkArgs {
+            servo_port: None,
+            sensor_port: None,
+            baud: None,
+            sensor_baud: DEFAULT_SENSOR_BAUD,
+            calibration: None,
+            sensor_calibration: None,
+            emulator_speed: REAL_TIME,
+            bus_timeout_ms: DEFAULT_BUS_TIMEOUT_MS,
+        }
+    }
 }
 
 /// The ports and files every `biped robot` subcommand takes.

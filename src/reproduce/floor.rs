@@ -1,12 +1,11 @@
 //! The exploration floor: a table that walks, walked under the paper's
 //! exploration rates.
 
-use super::{shift_for, EvalCli, Figure, ReproduceArgs};
+use super::{shift_for, Figure, ReproduceArgs};
 use crate::summary::{self};
 use crate::verdicts::FloorWalk;
 use crate::{plots, train};
 use anyhow::{Context, Result};
-use clap::Parser;
 use learner::qfile::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -51,19 +50,13 @@ pub(super) struct ExplorationFloor {
     pub(super) walks: Vec<FloorWalk>,
 }
 
-/// The start of a `biped eval` or `biped probe` command line for `table`
-/// walking the plain with the plain's gait.
-fn on_the_plain<'a>(command: &'a str, table: &'a Path) -> Result<Vec<&'a str>> {
-    let table = table.to_str().context("a UTF-8 path")?;
-    Ok(vec![
-        command,
-        "--q",
-        table,
-        "--terrain",
-        "plain",
-        "--shift-m",
-        shift_for("plain"),
-    ])
+/// `biped eval` of `table` walking the plain with the plain's gait.
+fn eval_on_the_plain(table: &Path) -> train::EvalArgs {
+    train::EvalArgs {
+        terrain: Some("plain".into()),
+        shift_m: Some(shift_for("plain")),
+        ..train::EvalArgs::of_table(table.to_path_buf())
+    }
 }
 
 /// What an earlier invocation kept in `file`, if it is there and `fits`
@@ -104,12 +97,13 @@ pub(super) fn exploration_floor(args: &ReproduceArgs) -> Result<(ExplorationFloo
                 rates
                     .par_iter()
                     .map(|(epsilon, label)| -> Result<FloorWalk> {
-                        let (walks, rate) = (episodes.to_string(), epsilon.to_string());
-                        let mut argv = on_the_plain("eval", &table)?;
-                        argv.extend(["--episodes", &walks, "--epsilon", &rate, "--json"]);
-                        let cli =
-                            EvalCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
-                        let walks = train::evaluate(&cli.args)?.episodes;
+                        let eval = train::EvalArgs {
+                            episodes,
+                            epsilon: *epsilon,
+                            json: true,
+                            ..eval_on_the_plain(&table)
+                        };
+                        let walks = train::evaluate(&eval)?.episodes;
                         let falls = walks.iter().filter(|w| w.fell).count();
                         Ok(FloorWalk {
                             epsilon: *epsilon,
@@ -176,12 +170,6 @@ pub(super) struct Tolerance {
     pub(super) fatal_percent: f64,
 }
 
-#[derive(clap::Parser)]
-struct ProbeCli {
-    #[command(flatten)]
-    args: crate::probe::ProbeArgs,
-}
-
 /// The single-action tolerance of the default learner's Qp on the plain (`biped probe`
 /// over the first decisions of its greedy walk, scaled like the episodes):
 /// a table a run explores with must survive the random actions it takes.
@@ -194,16 +182,14 @@ pub(super) fn tolerance(args: &ReproduceArgs) -> Result<(Tolerance, Figure)> {
             eprintln!("reproduce: probing single actions ({decisions} decisions)");
             let table = args.qp_default();
             let plot = args.out.join("probe.png");
-            let decisions_text = decisions.to_string();
-            let mut argv = on_the_plain("probe", &table)?;
-            argv.extend([
-                "--decisions",
-                &decisions_text,
-                "--plot",
-                plot.to_str().context("a UTF-8 path")?,
-            ]);
-            let cli = ProbeCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
-            let (value, _) = crate::probe::measure(&cli.args)?;
+            let probe = crate::probe::ProbeArgs {
+                terrain: Some("plain".into()),
+                shift_m: Some(shift_for("plain")),
+                decisions: Some(decisions),
+                plot: Some(plot),
+                ..crate::probe::ProbeArgs::of_table(table.clone())
+            };
+            let (value, _) = crate::probe::measure(&probe)?;
             let tolerance = Tolerance {
                 table,
                 decisions,

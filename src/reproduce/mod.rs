@@ -21,7 +21,6 @@ use crate::summary::RunSummary;
 use crate::{plots, render, train};
 use anyhow::{bail, Context, Result};
 use bioloid::{RobotConfig, Terrain};
-use clap::Parser;
 use learner::config::{Learner, TrainConfig};
 use learner::qfile::write_atomic;
 use robot::Robot;
@@ -65,32 +64,26 @@ pub struct ReproduceArgs {
     report_only: bool,
 }
 
-#[derive(Parser)]
-struct EvalCli {
-    #[command(flatten)]
-    args: train::EvalArgs,
-}
-
 /// The seesaw's gait: the hips lead the stance foot by 1 cm while the free
 /// foot swings. On the board's uphill half the robot stands tilted back
 /// with it, its ZMP about 9 mm further back than on the plain, and with the
 /// plain's gait (no lead) no seed learned the board at the coarse design
 /// of the first walks (docs/MEASUREMENTS.md, "The seesaw").
-const SEESAW_SHIFT_M: &str = "0.01";
+const SEESAW_SHIFT_M: f64 = 0.01;
 
 /// The gait's hip lead each terrain is walked with, whichever table walks it.
-fn shift_for(terrain: &str) -> &'static str {
+fn shift_for(terrain: &str) -> f64 {
     if terrain == "seesaw" {
         SEESAW_SHIFT_M
     } else {
-        "0"
+        0.0
     }
 }
 
-/// One training of the reproduction: its directory name and flags.
+/// One training of the reproduction: its directory name and parameters.
 struct Training {
     name: &'static str,
-    flags: Vec<String>,
+    params: train::ParamArgs,
 }
 
 /// A figure of the report: the paper's number, the file, what it shows.
@@ -125,99 +118,68 @@ impl ReproduceArgs {
     }
 
     fn trainings(&self) -> Vec<Training> {
+        use train::ParamArgs;
         let (balance, walk) = (self.episodes(1000), self.episodes(3000));
-        let design = match &self.walk_config {
-            Some(path) => vec!["--config".to_string(), path.display().to_string()],
-            None => Vec::new(),
+        let common = |episodes: usize, scenario: &str, reward: &str| ParamArgs {
+            scenario: Some(scenario.into()),
+            reward: Some(reward.into()),
+            episodes: Some(episodes),
+            seeds: Some(self.seeds),
+            ..ParamArgs::default()
         };
-        let common = |episodes: usize, extra: &[&str]| -> Vec<String> {
-            let mut flags: Vec<String> = [
-                "--episodes",
-                &episodes.to_string(),
-                "--seeds",
-                &self.seeds.to_string(),
-            ]
-            .iter()
-            .chain(extra)
-            .map(|s| s.to_string())
-            .collect();
-            if let Some(threads) = self.threads {
-                flags.extend(["--threads".into(), threads.to_string()]);
+        let balancing = |payload_kg: Option<f64>| ParamArgs {
+            payload_kg,
+            ..common(balance, "balance", "continuous")
+        };
+        // Each terrain with its own gait, over the walking design.
+        let walking_for = |episodes: usize,
+                           learner: &str,
+                           reward: &str,
+                           terrain: &str,
+                           init_q: Option<PathBuf>| {
+            ParamArgs {
+                config: self.walk_config.clone(),
+                learner: Some(learner.into()),
+                terrain: Some(terrain.into()),
+                shift_m: Some(shift_for(terrain)),
+                init_q,
+                ..common(episodes, "walk", reward)
             }
-            flags
-        };
-        let qp = self.qp().display().to_string();
-        let balancing = |extra: &[&str]| {
-            let flags = [
-                &["--scenario", "balance", "--reward", "continuous"][..],
-                extra,
-            ]
-            .concat();
-            common(balance, &flags)
-        };
-        // Each terrain with its own gait.
-        let walking_for = |episodes: usize, reward: &str, terrain: &str, extra: &[&str]| {
-            let flags = [
-                &[
-                    "--scenario",
-                    "walk",
-                    "--reward",
-                    reward,
-                    "--terrain",
-                    terrain,
-                    "--shift-m",
-                    shift_for(terrain),
-                ][..],
-                extra,
-            ]
-            .concat();
-            let mut flags = common(episodes, &flags);
-            flags.extend(design.iter().cloned());
-            flags
         };
         // The paper's learner, exactly.
-        let walking = |reward: &str, terrain: &str, extra: &[&str]| {
-            walking_for(
-                walk,
-                reward,
-                terrain,
-                &[&["--learner", "paper"][..], extra].concat(),
-            )
+        let walking = |reward: &str, terrain: &str, init_q: Option<PathBuf>| {
+            walking_for(walk, "paper", reward, terrain, init_q)
         };
         // Not the paper's: this project's default learner, at its own
         // episode count (the `-default` trainings).
-        let default_learner = |terrain: &str, extra: &[&str]| {
-            let default = TrainConfig::defaults_for(
+        let default_episodes = self.episodes(
+            TrainConfig::defaults_for(
                 learner::config::Scenario::Walk,
                 learner::config::RewardKind::Continuous,
                 Learner::Default,
-            );
-            let flags = [&["--learner", "default"][..], extra].concat();
-            walking_for(
-                self.episodes(default.episodes),
-                "continuous",
-                terrain,
-                &flags,
             )
+            .episodes,
+        );
+        let default_learner = |terrain: &str, init_q: Option<PathBuf>| {
+            walking_for(default_episodes, "default", "continuous", terrain, init_q)
         };
-        let qp_default = self.qp_default().display().to_string();
-        let training = |name, flags| Training { name, flags };
+        let training = |name, params| Training { name, params };
         vec![
-            training("balance", balancing(&[])),
-            training("balance-payload", balancing(&["--payload-kg", "0.2"])),
-            training("plain-discrete", walking("discrete", "plain", &[])),
-            training("plain-continuous", walking("continuous", "plain", &[])),
-            training("seesaw-discrete", walking("discrete", "seesaw", &[])),
-            training("seesaw-continuous", walking("continuous", "seesaw", &[])),
+            training("balance", balancing(None)),
+            training("balance-payload", balancing(Some(0.2))),
+            training("plain-discrete", walking("discrete", "plain", None)),
+            training("plain-continuous", walking("continuous", "plain", None)),
+            training("seesaw-discrete", walking("discrete", "seesaw", None)),
+            training("seesaw-continuous", walking("continuous", "seesaw", None)),
             training(
                 "seesaw-from-qp",
-                walking("continuous", "seesaw", &["--init-q", &qp]),
+                walking("continuous", "seesaw", Some(self.qp())),
             ),
-            training("plain-continuous-default", default_learner("plain", &[])),
-            training("seesaw-continuous-default", default_learner("seesaw", &[])),
+            training("plain-continuous-default", default_learner("plain", None)),
+            training("seesaw-continuous-default", default_learner("seesaw", None)),
             training(
                 "seesaw-from-qp-default",
-                default_learner("seesaw", &["--init-q", &qp_default]),
+                default_learner("seesaw", Some(self.qp_default())),
             ),
         ]
     }
@@ -292,14 +254,13 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
         eprintln!(
             "reproduce: {} ({}): {state}",
             training.name,
-            training.flags.join(" ")
+            training.params.to_flags().join(" ")
         );
-        let argv = ["--resume", "--out", dir.to_str().context("a UTF-8 --out")?]
-            .into_iter()
-            .map(String::from)
-            .chain(training.flags)
-            .collect();
-        train::train_argv(argv)?;
+        train::train_in_process(&train::TrainArgs::resuming(
+            dir.clone(),
+            training.params,
+            args.threads,
+        ))?;
         runs.insert(training.name, RunSummary::read(&dir.join("summary.json"))?);
     }
     let walks = [
@@ -314,20 +275,14 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     ];
     let mut evals = Walks::new();
     for (name, table, terrain) in walks {
-        let argv = [
-            "eval",
-            "--q",
-            table.to_str().context("a UTF-8 path")?,
-            "--terrain",
-            terrain,
-            "--shift-m",
-            shift_for(terrain),
-            "--steps",
-            "300",
-            "--json",
-        ];
-        let cli = EvalCli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
-        evals.insert(name, train::evaluate(&cli.args)?);
+        let walk = train::EvalArgs {
+            terrain: Some(terrain.into()),
+            shift_m: Some(shift_for(terrain)),
+            steps: Some(300),
+            json: true,
+            ..train::EvalArgs::of_table(table)
+        };
+        evals.insert(name, train::evaluate(&walk)?);
     }
     let (floor, floor_figure) = exploration_floor(args)?;
     let (probe, probe_figure) = tolerance(args)?;
@@ -397,7 +352,7 @@ fn clips(args: &ReproduceArgs) -> Result<Vec<String>> {
     let mut names = Vec::new();
     for terrain in ["plain", "seesaw"] {
         let mut file = qp.clone();
-        file.config.gait.shift_m = shift_for(terrain).parse()?;
+        file.config.gait.shift_m = shift_for(terrain);
         let name = format!("qp-{terrain}.mp4");
         let out = args.out.join(&name);
         if !out.exists() {

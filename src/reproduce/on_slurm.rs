@@ -3,7 +3,7 @@
 //! from Qp after Qp's task, and a last job that runs `biped reproduce
 //! --report-only` once every task has ended.
 
-use super::{ReproduceArgs, Training};
+use super::ReproduceArgs;
 use crate::slurm::{log_tail, Jobs, Slurm, SlurmTask};
 use crate::train;
 use anyhow::{bail, Context, Result};
@@ -18,20 +18,6 @@ fn table(out: &Path, training: &str, seed: u64) -> PathBuf {
     out.join(training)
         .join("qtables")
         .join(format!("seed-{seed:04}.json"))
-}
-
-/// The flags of a training but `--threads` (a task has one CPU).
-fn task_flags(training: &Training) -> Vec<String> {
-    let mut flags = Vec::new();
-    let mut given = training.flags.iter();
-    while let Some(flag) = given.next() {
-        if flag == "--threads" {
-            given.next();
-        } else {
-            flags.push(flag.clone());
-        }
-    }
-    flags
 }
 
 /// Every seed of every training whose table is missing: (id, table).
@@ -56,13 +42,12 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
     let mut tasks = Vec::new();
     for training in args.trainings() {
         let dir = args.out.join(training.name).display().to_string();
-        let flags = task_flags(&training);
         // A training from a table not learned yet: each of its seeds after
         // that table's task.
-        let after = flags
-            .iter()
-            .position(|f| f == "--init-q")
-            .map(|i| PathBuf::from(&flags[i + 1]))
+        let after = training
+            .params
+            .init_q
+            .as_ref()
             .filter(|table| !table.exists())
             .map(|table| {
                 let training = table
@@ -79,14 +64,20 @@ pub(super) fn submit(args: &ReproduceArgs) -> Result<()> {
                         .unwrap_or_default()
                 )
             });
+        // A task has one CPU: no `--threads` but 1.
         let base: Vec<String> = ["--resume", "--out", &dir]
             .map(String::from)
             .into_iter()
-            .chain(flags)
+            .chain(training.params.to_flags())
             .collect();
         if after.is_none() {
             // Written once here, not by each seed's task at once.
-            train::prepare_argv(base.clone()).with_context(|| format!("preparing {dir}"))?;
+            let config = training
+                .params
+                .resolve()
+                .with_context(|| format!("preparing {dir}"))?;
+            train::prepare_run(Path::new(&dir), &config)
+                .with_context(|| format!("preparing {dir}"))?;
         }
         for seed in 0..args.seeds as u64 {
             if table(&args.out, training.name, seed).exists() {

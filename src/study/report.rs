@@ -231,18 +231,14 @@ fn summary_of(run: &Path) -> Result<RunSummary> {
     let path = run.join("summary.json");
     if !path.exists() {
         let config = run.join("config.toml");
-        crate::train::train_argv(
-            [
-                "--out",
-                &run.display().to_string(),
-                "--config",
-                &config.display().to_string(),
-            ]
-            .iter()
-            .map(|s| s.to_string())
-            .chain(["--resume".into(), "--threads".into(), "1".into()])
-            .collect(),
-        )
+        crate::train::train_in_process(&crate::train::TrainArgs::resuming(
+            run.to_path_buf(),
+            crate::train::ParamArgs {
+                config: Some(config),
+                ..crate::train::ParamArgs::default()
+            },
+            Some(1),
+        ))
         .with_context(|| format!("summarising {}", run.display()))?;
     }
     RunSummary::read(&path)

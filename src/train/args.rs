@@ -7,7 +7,7 @@ use learner::qfile::QFile;
 use std::path::PathBuf;
 
 /// Options of `biped train`: flags override `--config`, which overrides the defaults.
-#[derive(clap::Args)]
+#[derive(clap::Args, Clone, Debug, PartialEq)]
 pub struct TrainArgs {
     /// Output directory (created; refused if it holds another run unless --resume).
     #[arg(long)]
@@ -37,6 +37,21 @@ pub struct TrainArgs {
 }
 
 impl TrainArgs {
+    /// A training in simulation in `out` with `params`, resumed if it is
+    /// there, on `threads` (default: every core): what `reproduce`,
+    /// `study` and `lab compare` run.
+    pub(crate) fn resuming(out: PathBuf, params: ParamArgs, threads: Option<usize>) -> TrainArgs {
+        TrainArgs {
+            out,
+            resume: true,
+            threads,
+            only_seed: None,
+            params,
+            backend: BackendArg::Sim,
+            link: crate::hardware_cli::LinkArgs::default(),
+        }
+    }
+
     /// The run's configuration (see [`ParamArgs::resolve`]), and `--only-seed` checked against it.
     pub(super) fn resolve(&self) -> Result<TrainConfig> {
         let config = self.params.resolve()?;
@@ -55,7 +70,7 @@ impl TrainArgs {
 
 /// The learning parameters of `biped train` (and of every run of `biped
 /// study`): flags override `--config`, which overrides the defaults.
-#[derive(clap::Args, Clone, Debug, Default)]
+#[derive(clap::Args, Clone, Debug, Default, PartialEq)]
 pub struct ParamArgs {
     /// TOML file with any parameters of config.toml (see README).
     #[arg(long)]
@@ -141,6 +156,43 @@ pub struct ParamArgs {
 }
 
 impl ParamArgs {
+    /// The flags that give these parameters (`--config` first), for a
+    /// `biped train` process or Slurm job, and for showing a run's command.
+    pub(crate) fn to_flags(&self) -> Vec<String> {
+        let mut flags = Vec::new();
+        let mut flag = |name: &str, value: Option<String>| {
+            if let Some(value) = value {
+                flags.extend([format!("--{name}"), value]);
+            }
+        };
+        let path = |p: &Option<PathBuf>| p.as_ref().map(|p| p.display().to_string());
+        let text = |v: &Option<String>| v.clone();
+        let number = |v: Option<f64>| v.map(|v| v.to_string());
+        flag("config", path(&self.config));
+        flag("scenario", text(&self.scenario));
+        flag("reward", text(&self.reward));
+        flag("episodes", self.episodes.map(|v| v.to_string()));
+        flag("max-steps", self.max_steps.map(|v| v.to_string()));
+        flag("seeds", self.seeds.map(|v| v.to_string()));
+        flag("first-seed", self.first_seed.map(|v| v.to_string()));
+        flag("learner", text(&self.learner));
+        flag("step-size", text(&self.step_size));
+        flag("epsilon-min", number(self.epsilon_min));
+        flag("risk", number(self.risk));
+        flag("trace-lambda", number(self.trace_lambda));
+        flag("shield-visits", self.shield_visits.map(|v| v.to_string()));
+        flag("zmp-motion-mm", number(self.zmp_motion_mm));
+        flag("alpha", number(self.alpha));
+        flag("gamma", number(self.gamma));
+        flag("temperature", number(self.temperature));
+        flag("initial-q", number(self.initial_q));
+        flag("terrain", text(&self.terrain));
+        flag("shift-m", number(self.shift_m));
+        flag("payload-kg", number(self.payload_kg));
+        flag("init-q", path(&self.init_q));
+        flags
+    }
+
     /// The scenario's and reward's defaults, then the file, then the
     /// flags; validated.
     pub(crate) fn resolve(&self) -> Result<TrainConfig> {
@@ -236,9 +288,62 @@ impl ParamArgs {
 
 /// Where `biped eval` runs a table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub(super) enum BackendArg {
+pub(crate) enum BackendArg {
     /// The MuJoCo simulation.
     Sim,
     /// The Dynamixel servo bus and the foot-sensor link.
     Hardware,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(clap::Parser)]
+    struct Train {
+        #[command(flatten)]
+        args: TrainArgs,
+    }
+
+    #[test]
+    fn every_parameter_goes_through_its_flag_and_back() {
+        // Every field set (no `..Default::default()`: a new one must be
+        // added here, and to `to_flags`).
+        let params = ParamArgs {
+            config: Some("design.toml".into()),
+            scenario: Some("walk".into()),
+            reward: Some("discrete".into()),
+            episodes: Some(7),
+            max_steps: Some(9),
+            seeds: Some(3),
+            first_seed: Some(100),
+            learner: Some("paper".into()),
+            step_size: Some("visits".into()),
+            epsilon_min: Some(0.05),
+            risk: Some(0.1),
+            trace_lambda: Some(0.8),
+            shield_visits: Some(10),
+            zmp_motion_mm: Some(1.5),
+            alpha: Some(0.3),
+            gamma: Some(0.95),
+            temperature: Some(40.0),
+            initial_q: Some(-2.0),
+            terrain: Some("slope:-2".into()),
+            shift_m: Some(-0.01),
+            payload_kg: Some(0.2),
+            init_q: Some("runs/plain".into()),
+        };
+        let run = TrainArgs::resuming("out".into(), params.clone(), Some(2));
+        let argv = ["biped", "--out", "out", "--resume", "--threads", "2"]
+            .map(String::from)
+            .into_iter()
+            .chain(params.to_flags());
+        assert_eq!(Train::try_parse_from(argv).unwrap().args, run);
+        let none = Train::try_parse_from(["biped", "--out", "out", "--resume"]).unwrap();
+        assert_eq!(
+            none.args,
+            TrainArgs::resuming("out".into(), ParamArgs::default(), None)
+        );
+    }
 }

@@ -14,45 +14,70 @@ use learner::walk::WalkMetrics;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 
+/// Episodes `biped eval` runs unless `--episodes` says otherwise.
+const EPISODES: usize = 100;
+
+/// The seed of `biped eval`'s start postures unless `--seed` says otherwise.
+const SEED: u64 = 1_000_000;
+
 /// Options of `biped eval`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Clone, Debug, PartialEq)]
 pub struct EvalArgs {
     /// A Q-table file written by `biped train` (qtables/seed-NNNN.json).
     #[arg(long)]
-    q: PathBuf,
+    pub(crate) q: PathBuf,
     /// Episodes to run greedily.
-    #[arg(long, default_value_t = 100)]
-    episodes: usize,
+    #[arg(long, default_value_t = EPISODES)]
+    pub(crate) episodes: usize,
     /// Seed of the start postures (and of the random baseline).
-    #[arg(long, default_value_t = 1_000_000)]
-    seed: u64,
+    #[arg(long, default_value_t = SEED)]
+    pub(crate) seed: u64,
     /// Terrain (default: the one the table was learned on).
     #[arg(long)]
-    terrain: Option<String>,
+    pub(crate) terrain: Option<String>,
     /// Mass carried on the torso's back (default: the table's).
     #[arg(long, allow_negative_numbers = true)]
-    payload_kg: Option<f64>,
+    pub(crate) payload_kg: Option<f64>,
     /// Actions per episode at most (default: the table's).
     #[arg(long)]
-    steps: Option<usize>,
+    pub(crate) steps: Option<usize>,
     /// Walking: the gait's hip lead `shift_m` (m; default: the table's).
     #[arg(long, allow_negative_numbers = true)]
-    shift_m: Option<f64>,
+    pub(crate) shift_m: Option<f64>,
     /// Probability of a random action at each decision, as a training run
     /// takes them (0: the table's best action always). Shows how far the
     /// learned behaviour tolerates exploration: the fall rate a training
     /// run with this epsilon cannot go below.
     #[arg(long, default_value_t = 0.0)]
-    epsilon: f64,
+    pub(crate) epsilon: f64,
     /// Machine-readable output (JSON on stdout).
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
     /// Where the table runs: the simulation, or the real robot (or
     /// `biped emulate`) through --servo-port and --sensor-port.
     #[arg(long, value_enum, default_value_t = BackendArg::Sim)]
-    backend: BackendArg,
+    pub(crate) backend: BackendArg,
     #[command(flatten)]
-    link: crate::hardware_cli::LinkArgs,
+    pub(crate) link: crate::hardware_cli::LinkArgs,
+}
+
+impl EvalArgs {
+    /// `biped eval --q q` with every other flag at its default.
+    pub(crate) fn of_table(q: PathBuf) -> EvalArgs {
+        EvalArgs {
+            q,
+            episodes: EPISODES,
+            seed: SEED,
+            terrain: None,
+            payload_kg: None,
+            steps: None,
+            shift_m: None,
+            epsilon: 0.0,
+            json: false,
+            backend: BackendArg::Sim,
+            link: crate::hardware_cli::LinkArgs::default(),
+        }
+    }
 }
 
 /// Runs the table with `policy` on the real robot (or the emulator), from
@@ -270,4 +295,24 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
         )
     };
     Ok(done(value, text))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::EvalArgs;
+    use clap::Parser;
+
+    #[derive(clap::Parser)]
+    struct Eval {
+        #[command(flatten)]
+        args: EvalArgs,
+    }
+
+    #[test]
+    fn a_typed_eval_has_the_flags_defaults() {
+        let parsed = Eval::try_parse_from(["eval", "--q", "t.json"])
+            .unwrap()
+            .args;
+        assert_eq!(parsed, EvalArgs::of_table("t.json".into()));
+    }
 }

@@ -263,34 +263,12 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
     Ok(())
 }
 
-/// Runs `biped train` with `argv` (its arguments after `train`) in this
-/// process.
-/// Its report of where the results are goes to stderr, so that the
-/// caller's own stdout (`--json`, say) stays its own.
-pub(crate) fn train_argv(argv: Vec<String>) -> Result<()> {
-    eprint!("{}", run_training(&parse_train(argv)?)?);
+/// Runs `args`'s training in this process. Its report of where the
+/// results are goes to stderr, so that the caller's own stdout (`--json`,
+/// say) stays its own.
+pub(crate) fn train_in_process(args: &TrainArgs) -> Result<()> {
+    eprint!("{}", run_training(args)?);
     Ok(())
-}
-
-/// Creates the run directory `biped train ARGV` would learn in (or checks
-/// the one there) without learning: the processes that then learn its
-/// seeds apart find its configuration written.
-pub(crate) fn prepare_argv(argv: Vec<String>) -> Result<()> {
-    let cli = parse_train(argv)?;
-    let config = cli.resolve()?;
-    prepare_run(&cli.out, &config)
-}
-
-fn parse_train(argv: Vec<String>) -> Result<TrainArgs> {
-    #[derive(clap::Parser)]
-    struct TrainCli {
-        #[command(flatten)]
-        args: TrainArgs,
-    }
-    let argv = std::iter::once("train".to_string()).chain(argv);
-    let cli =
-        <TrainCli as clap::Parser>::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok(cli.args)
 }
 
 /// Creates a run directory for `config`, or checks the one there, as
