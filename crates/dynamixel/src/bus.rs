@@ -1,179 +1,20 @@
 //! A Protocol 1.0 bus master over any [`Port`].
 
-use std::io::{self, Read, Write};
+mod dry_run;
+mod port;
+
+pub use dry_run::DryRunPort;
+pub use port::{open_serial, IoPort, Port, DEFAULT_BAUD};
+
+use std::io;
 use std::time::{Duration, Instant};
 
 use thiserror::Error;
 
 use crate::protocol::{
-    decode_instruction, decode_status, to_hex, DecodeError, Decoded, EncodeError, Instruction,
-    InstructionPacket, StatusErrors, StatusPacket, BROADCAST_ID,
+    decode_status, DecodeError, Decoded, EncodeError, Instruction, InstructionPacket, StatusErrors,
+    StatusPacket, BROADCAST_ID,
 };
-
-/// The AX-12A's factory baud rate, 1 Mbps.
-pub const DEFAULT_BAUD: u32 = 1_000_000;
-
-/// A byte link to the servos.
-///
-/// A read that returns `Ok(0)`, or fails with [`io::ErrorKind::TimedOut`] or
-/// [`io::ErrorKind::WouldBlock`], means no byte arrived within the timeout.
-pub trait Port: Read + Write {
-    /// Sets how long one read may wait for a byte.
-    fn set_timeout(&mut self, timeout: Duration) -> io::Result<()>;
-    /// Discards received bytes not read yet.
-    fn clear_input(&mut self) -> io::Result<()>;
-}
-
-impl Port for Box<dyn serialport::SerialPort> {
-    fn set_timeout(&mut self, timeout: Duration) -> io::Result<()> {
-        serialport::SerialPort::set_timeout(self.as_mut(), timeout).map_err(io::Error::from)
-    }
-
-    fn clear_input(&mut self) -> io::Result<()> {
-        self.clear(serialport::ClearBuffer::Input)
-            .map_err(io::Error::from)
-    }
-}
-
-/// Opens a serial port (8N1, no flow control) at any baud rate, e.g. [`DEFAULT_BAUD`].
-pub fn open_serial(path: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort>, ServoError> {
-    serialport::new(path, baud)
-        .timeout(BusConfig::default().timeout)
-        .open()
-        .map_err(|source| ServoError::Open {
-            path: path.to_owned(),
-            source,
-        })
-}
-
-/// A [`Port`] over any `Read + Write` stream, which must itself bound how long
-/// a read blocks (a timed or non-blocking stream). Timeouts and clearing are no-ops.
-#[derive(Debug, Default)]
-pub struct IoPort<S>(pub S);
-
-impl<S: Read> Read for IoPort<S> {
-    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        self.0.read(buf)
-    }
-}
-
-impl<S: Write> Write for IoPort<S> {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.0.write(buf)
-    }
-
-    fn flush(&mut self) -> io::Result<()> {
-        self.0.flush()
-    }
-}
-
-impl<S: Read + Write> Port for IoPort<S> {
-    fn set_timeout(&mut self, _: Duration) -> io::Result<()> {
-        Ok(())
-    }
-
-    fn clear_input(&mut self) -> io::Result<()> {
-        Ok(())
-    }
-}
-
-/// A [`Port`] for dry runs: records every byte sent and acknowledges each
-/// packet sent to a single ID with an error-free status packet (zeros for a
-/// READ), as if every servo were present.
-#[derive(Debug, Default)]
-pub struct DryRunPort {
-    sent: Vec<u8>,
-    pending: Vec<u8>,
-    packets: Vec<Vec<u8>>,
-    reply: Vec<u8>,
-}
-
-impl DryRunPort {
-    /// An empty recorder.
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Every byte written so far.
-    pub fn sent(&self) -> &[u8] {
-        &self.sent
-    }
-
-    /// The complete packets written so far, one entry per packet.
-    pub fn packets(&self) -> &[Vec<u8>] {
-        &self.packets
-    }
-
-    /// The packets as hex, one line per packet.
-    pub fn hex(&self) -> String {
-        self.packets.iter().map(|p| to_hex(p) + "\n").collect()
-    }
-
-    /// Forgets what was recorded.
-    pub fn clear(&mut self) {
-        *self = Self::default();
-    }
-}
-
-impl Read for DryRunPort {
-    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        let n = buf.len().min(self.reply.len());
-        buf[..n].copy_from_slice(&self.reply[..n]);
-        self.reply.drain(..n);
-        Ok(n)
-    }
-}
-
-impl Write for DryRunPort {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.sent.extend_from_slice(buf);
-        self.pending.extend_from_slice(buf);
-        loop {
-            match decode_instruction(&self.pending) {
-                Decoded::Complete { packet, consumed } => {
-                    self.packets.push(self.pending[..consumed].to_vec());
-                    self.pending.drain(..consumed);
-                    if packet.id() != BROADCAST_ID {
-                        let data_len = match packet.instruction() {
-                            Instruction::Read => packet.params().get(1).copied().unwrap_or(0),
-                            _ => 0,
-                        };
-                        let status = StatusPacket {
-                            id: packet.id(),
-                            errors: StatusErrors::empty(),
-                            params: vec![0; usize::from(data_len)],
-                        };
-                        self.reply.extend(status.to_bytes());
-                    }
-                }
-                Decoded::Invalid { consumed, .. } => {
-                    self.packets.push(self.pending[..consumed].to_vec());
-                    self.pending.drain(..consumed);
-                }
-                Decoded::NeedMore { consumed } => {
-                    self.pending.drain(..consumed);
-                    break;
-                }
-            }
-        }
-        Ok(buf.len())
-    }
-
-    fn flush(&mut self) -> io::Result<()> {
-        Ok(())
-    }
-}
-
-impl Port for DryRunPort {
-    fn set_timeout(&mut self, _: Duration) -> io::Result<()> {
-        Ok(())
-    }
-
-    fn clear_input(&mut self) -> io::Result<()> {
-        self.reply.clear();
-        Ok(())
-    }
-}
 
 /// A failed servo transaction.
 #[derive(Debug, Error)]

@@ -1,5 +1,7 @@
 //! The real Bioloid: 18 AX-12A servos on a Dynamixel bus and 8 foot force
-//! sensors on a serial link, behind [`Backend`].
+//! sensors on a serial link, behind [`Backend`](bioloid::Backend).
+
+mod control;
 
 use std::io::Read;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,7 +17,6 @@ use crate::monitor::*;
 use crate::sensor::{LinkStats, SensorReader};
 use crate::servos::{self, BoxedPort};
 use crate::{signals, HardwareError};
-use bioloid::Backend;
 
 /// The real robot. [`HardwareRobot::connect`] opens both links, prepares the
 /// servos (see [`crate::servos`]), waits for the first sensor frame, and
@@ -25,12 +26,13 @@ use bioloid::Backend;
 /// for longer than [`SafetyConfig::sensor_timeout`], or a fall
 /// ([`FallCheck`]), and when the robot is dropped.
 ///
-/// Each [`Backend::step_control`] sends the goal posture (one SYNC_WRITE),
-/// waits the control interval on the wall clock, takes the filtered forces
-/// and reads every servo's present position (which also checks its error
-/// bits). A fall is an observation: that interval returns `Ok` with
-/// [`Backend::fallen`] true, the torque off; the next call returns the
-/// error until [`HardwareRobot::rearm`].
+/// Each [`Backend::step_control`](bioloid::Backend::step_control) sends the
+/// goal posture (one SYNC_WRITE), waits the control interval on the wall
+/// clock, takes the filtered forces and reads every servo's present position
+/// (which also checks its error bits). A fall is an observation: that
+/// interval returns `Ok` with [`Backend::fallen`](bioloid::Backend::fallen)
+/// true, the torque off; the next call returns the error until
+/// [`HardwareRobot::rearm`].
 pub struct HardwareRobot {
     shared: Arc<Shared>,
     thread: Option<JoinHandle<()>>,
@@ -321,172 +323,6 @@ impl HardwareRobot {
     /// Runs `f` on the bus (for reads beyond the backend's, e.g. temperatures).
     pub fn with_bus<R>(&self, f: impl FnOnce(&mut Bus<BoxedPort>) -> R) -> R {
         f(&mut lock(&self.shared.bus))
-    }
-
-    /// Sends the goal, waits `wall` on the wall clock watching for a stop,
-    /// takes the filtered forces and, with `read_angles`, reads every
-    /// servo's present position (which also checks its error bits).
-    pub(crate) fn wait_with_goal(
-        &mut self,
-        wall: Duration,
-        read_angles: bool,
-    ) -> Result<(), HardwareError> {
-        self.latched()?;
-        if let Some(message) = self.goal_error.take() {
-            return Err(HardwareError::Config(message));
-        }
-        let sent = {
-            let mut bus = lock(&self.shared.bus);
-            servos::write_goal(
-                &mut bus,
-                &self.calibration,
-                &self.goal,
-                &self.shared.servo_port,
-            )
-        };
-        if let Err(e) = sent {
-            self.shared.trip(Stop::Servo(e.to_string()));
-            return Err(e);
-        }
-        let deadline = Instant::now() + wall;
-        let mut fell = false;
-        loop {
-            fell = fell || self.interval_stop()?;
-            let now = Instant::now();
-            if now >= deadline {
-                break;
-            }
-            std::thread::sleep((deadline - now).min(Duration::from_millis(5)));
-        }
-        {
-            let m = lock(&self.shared.monitor);
-            self.forces = m.reader.forces();
-            self.fallen = m.fallen;
-        }
-        if fell || !read_angles {
-            return self.interval_stop().map(drop);
-        }
-        let angles = {
-            let mut bus = lock(&self.shared.bus);
-            servos::read_angles(&mut bus, &self.calibration, &self.shared.servo_port)
-        };
-        match angles {
-            Ok(angles) => self.angles = angles,
-            Err(e) => {
-                self.shared.trip(Stop::Servo(e.to_string()));
-                return Err(e);
-            }
-        }
-        self.interval_stop().map(drop)
-    }
-
-    pub(crate) fn latched(&self) -> Result<(), HardwareError> {
-        match self.shared.stopped() {
-            None => Ok(()),
-            Some(stop) => Err(stop.error(&self.shared.sensor_port)),
-        }
-    }
-
-    /// A stop that arrived during this interval: a fall is reported through
-    /// [`Backend::fallen`], anything else as the error.
-    pub(crate) fn interval_stop(&self) -> Result<bool, HardwareError> {
-        match self.shared.stopped() {
-            None => Ok(false),
-            Some(Stop::Fallen(_)) => Ok(true),
-            Some(stop) => Err(stop.error(&self.shared.sensor_port)),
-        }
-    }
-}
-
-impl Backend for HardwareRobot {
-    type Error = HardwareError;
-
-    fn name(&self) -> &'static str {
-        "hardware"
-    }
-
-    /// Clamps to the calibration's joint limits; a posture with a NaN is
-    /// refused whole (the previous goal stays) and the next
-    /// [`Backend::step_control`] reports it.
-    fn set_goal(&mut self, posture: &Posture) {
-        match servos::clamp_to_limits(&self.calibration, posture) {
-            Ok(goal) => self.goal = goal,
-            Err(joint) => {
-                self.goal_error = Some(format!("goal posture refused: joint {joint} is NaN"));
-            }
-        }
-    }
-
-    fn goal(&self) -> &Posture {
-        &self.goal
-    }
-
-    fn joint_angles(&self) -> Posture {
-        self.angles
-    }
-
-    fn step_control(&mut self) -> Result<(), HardwareError> {
-        self.unread_motion_steps = 0;
-        self.wait_with_goal(self.interval, true)
-    }
-
-    fn forces(&self) -> [f64; 8] {
-        self.forces
-    }
-
-    fn fallen(&self) -> bool {
-        self.fallen || lock(&self.shared.monitor).fallen
-    }
-
-    fn fault(&self) -> Option<String> {
-        self.shared
-            .stopped()
-            .map(|s| s.describe(&self.shared.sensor_port))
-    }
-
-    fn control_interval_s(&self) -> f64 {
-        self.control_interval_s
-    }
-
-    fn motion_step_s(&self) -> f64 {
-        self.motion_step_s
-    }
-
-    /// As [`Backend::step_control`] over a motion step, reading the joint
-    /// angles back (and so the servos' error bits) once a control interval
-    /// of motion steps has passed, not at every step.
-    /// Once a fall has stopped the robot, a motion step does nothing: the
-    /// fall is the motion's outcome, which its caller reads from
-    /// [`Backend::fallen`] at the end of the control interval.
-    fn step_motion(&mut self) -> Result<(), HardwareError> {
-        if self.fallen() && matches!(self.shared.stopped(), Some(Stop::Fallen(_))) {
-            return Ok(());
-        }
-        self.unread_motion_steps += 1;
-        let read = self.unread_motion_steps >= self.motion_steps_per_control();
-        if read {
-            self.unread_motion_steps = 0;
-        }
-        self.wait_with_goal(self.motion_interval, read)
-    }
-
-    fn time_s(&self) -> f64 {
-        self.connected.elapsed().as_secs_f64() * self.time_scale
-    }
-
-    /// Turns the torque off and stops the robot: later
-    /// [`Backend::step_control`] calls fail until [`HardwareRobot::rearm`].
-    fn torque_off(&mut self) -> Result<(), HardwareError> {
-        {
-            let mut m = lock(&self.shared.monitor);
-            m.fall_armed = false;
-            m.silence_armed = false;
-            if m.stop.is_none() {
-                m.stop = Some(Stop::TorqueOff);
-            }
-        }
-        servos::torque_off(&mut lock(&self.shared.bus))
-            .map_err(|e| servos::servo_error(&self.shared.servo_port, &self.calibration, e))
     }
 }
 

@@ -16,6 +16,16 @@
 //! `libEGL.so.1` is loaded at run time; the environment variable
 //! `BIPED_EGL_LIBRARY` names another file to load instead.
 
+mod camera;
+mod error;
+mod image;
+mod marker;
+
+pub use camera::{Camera, CameraTarget};
+pub use error::RenderError;
+pub use image::Image;
+pub use marker::{Marker, Shape, IDENTITY};
+
 use crate::{egl, sys, Data, Model, ModelHandle};
 use std::marker::PhantomData;
 use std::sync::Mutex;
@@ -31,90 +41,6 @@ const MAX_SCENE_GEOMS: i32 = 4000;
 /// `mjr_makeContext` loads GL function pointers into MuJoCo's globals: one
 /// at a time.
 static MAKE_CONTEXT_LOCK: Mutex<()> = Mutex::new(());
-
-/// Why rendering failed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum RenderError {
-    /// The EGL library could not be loaded.
-    #[error(
-        "cannot load {library} for headless rendering: {reason}; {}",
-        egl::PACKAGES_HINT
-    )]
-    Library {
-        /// The library's file name.
-        library: String,
-        /// The loader's message.
-        reason: String,
-    },
-    /// An EGL call failed.
-    #[error(
-        "headless OpenGL through EGL failed: {call}: {error}; {}",
-        egl::PACKAGES_HINT
-    )]
-    Egl {
-        /// The failing call.
-        call: &'static str,
-        /// EGL's error code, or what was missing.
-        error: String,
-    },
-    /// A width or height outside `1..=MAX_IMAGE_SIDE`.
-    #[error("image size {width} x {height}: expected 1 to {max} pixels each way", max = MAX_IMAGE_SIDE)]
-    BadSize {
-        /// Width asked for.
-        width: u32,
-        /// Height asked for.
-        height: u32,
-    },
-    /// MuJoCo could not make its offscreen framebuffer.
-    #[error("MuJoCo could not make a {width} x {height} offscreen framebuffer on this OpenGL ({vendor})")]
-    NoOffscreen {
-        /// Width asked for.
-        width: u32,
-        /// Height asked for.
-        height: u32,
-        /// The EGL vendor.
-        vendor: String,
-    },
-    /// The data passed to [`Renderer::render`] is not of the renderer's model.
-    #[error("the data belongs to another model than the one the renderer was made for")]
-    WrongModel,
-    /// A camera setting out of range.
-    #[error("camera: {0}")]
-    BadCamera(String),
-    /// A marker that cannot be drawn.
-    #[error("marker {index}: {reason}")]
-    BadMarker {
-        /// Position in the marker list.
-        index: usize,
-        /// What is wrong.
-        reason: String,
-    },
-    /// More markers than the scene has room for.
-    #[error("{markers} markers do not fit in the scene: room for {room} more visual geoms")]
-    TooManyMarkers {
-        /// Markers asked for.
-        markers: usize,
-        /// Free slots in the scene.
-        room: usize,
-    },
-    /// A geom index outside the model's geoms.
-    #[error("geom {index} does not exist (the model has {count})")]
-    NoSuchGeom {
-        /// The index given.
-        index: usize,
-        /// Geoms in the model.
-        count: usize,
-    },
-    /// OpenGL reported an error while drawing.
-    #[error("OpenGL error 0x{0:04X} while rendering")]
-    Gl(i32),
-    /// A model could not be copied (out of memory).
-    #[error("MuJoCo could not allocate a copy of the model")]
-    OutOfMemory,
-    /// Anti-aliasing or shadow settings out of range.
-    #[error("{0}")]
-    BadSettings(String),
-}
 
 /// Quality settings of a [`Renderer`]: what costs the most time on Mesa's
 /// CPU renderer. They replace the model's `<visual><quality offsamples
@@ -152,257 +78,6 @@ impl RenderSettings {
                 "shadow map size {}: expected a power of two from 256 to 8192",
                 self.shadow_size
             )));
-        }
-        Ok(())
-    }
-}
-
-/// An RGB image, 8 bits per channel, rows from the top.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Image {
-    width: u32,
-    height: u32,
-    rgb: Vec<u8>,
-}
-
-impl Image {
-    /// A black image.
-    pub fn new(width: u32, height: u32) -> Image {
-        Image {
-            width,
-            height,
-            rgb: vec![0; width as usize * height as usize * 3],
-        }
-    }
-
-    /// Width in pixels.
-    pub fn width(&self) -> u32 {
-        self.width
-    }
-
-    /// Height in pixels.
-    pub fn height(&self) -> u32 {
-        self.height
-    }
-
-    /// The pixels, `width * height * 3` bytes, row by row from the top.
-    pub fn rgb(&self) -> &[u8] {
-        &self.rgb
-    }
-
-    /// The pixels, writable (to draw panels or text into the frame).
-    pub fn rgb_mut(&mut self) -> &mut [u8] {
-        &mut self.rgb
-    }
-
-    /// The pixel at column `x`, row `y` (from the top), or `None` outside.
-    pub fn pixel(&self, x: u32, y: u32) -> Option<[u8; 3]> {
-        if x >= self.width || y >= self.height {
-            return None;
-        }
-        let i = 3 * (y as usize * self.width as usize + x as usize);
-        Some([self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]])
-    }
-
-    /// The bytes, consuming the image.
-    pub fn into_rgb(self) -> Vec<u8> {
-        self.rgb
-    }
-}
-
-/// What a camera looks at.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum CameraTarget {
-    /// Follows the centre of mass of a body's subtree (MuJoCo's
-    /// `mjCAMERA_TRACKING`), by body index.
-    Body(usize),
-    /// A fixed point in the world (`mjCAMERA_FREE`).
-    Point([f64; 3]),
-}
-
-/// A camera orbiting its target: MuJoCo's free and tracking cameras.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Camera {
-    /// What the camera looks at.
-    pub target: CameraTarget,
-    /// Distance from the target (m).
-    pub distance: f64,
-    /// Heading of the view direction (degrees about z, from +x toward +y):
-    /// 0 looks along +x, 90 along +y.
-    pub azimuth_deg: f64,
-    /// Pitch of the view direction (degrees): negative looks down.
-    pub elevation_deg: f64,
-}
-
-impl Camera {
-    /// A camera following body `body`'s subtree centre of mass.
-    pub fn tracking(body: usize, distance: f64, azimuth_deg: f64, elevation_deg: f64) -> Camera {
-        Camera {
-            target: CameraTarget::Body(body),
-            distance,
-            azimuth_deg,
-            elevation_deg,
-        }
-    }
-
-    /// A camera looking at a fixed point.
-    pub fn free(lookat: [f64; 3], distance: f64, azimuth_deg: f64, elevation_deg: f64) -> Camera {
-        Camera {
-            target: CameraTarget::Point(lookat),
-            distance,
-            azimuth_deg,
-            elevation_deg,
-        }
-    }
-
-    fn raw<M: ModelHandle>(&self, data: &Data<M>) -> Result<sys::mjvCamera, RenderError> {
-        let bad = |what: String| Err(RenderError::BadCamera(what));
-        if !(self.distance > 0.0 && self.distance.is_finite()) {
-            return bad(format!(
-                "distance {}: expected a positive finite distance",
-                self.distance
-            ));
-        }
-        if !self.azimuth_deg.is_finite() || !(-90.0..=90.0).contains(&self.elevation_deg) {
-            return bad(format!(
-                "azimuth {} deg, elevation {} deg: expected a finite azimuth and an elevation in [-90, 90]",
-                self.azimuth_deg, self.elevation_deg
-            ));
-        }
-        let mut camera = sys::mjvCamera::default();
-        // SAFETY: writes the defaults into a valid struct.
-        unsafe { sys::mjv_defaultCamera(&mut camera) };
-        camera.distance = self.distance;
-        camera.azimuth = self.azimuth_deg;
-        camera.elevation = self.elevation_deg;
-        match self.target {
-            CameraTarget::Body(body) => {
-                let count = data.model().nbody();
-                if body >= count {
-                    return bad(format!(
-                        "body {body} does not exist (the model has {count})"
-                    ));
-                }
-                camera.type_ = sys::mjCAMERA_TRACKING as i32;
-                camera.trackbodyid = body as i32;
-                // Start on the target, so no smoothing lags behind it.
-                camera.lookat = data.subtree_com(body);
-            }
-            CameraTarget::Point(point) => {
-                if !point.iter().all(|v| v.is_finite()) {
-                    return bad(format!(
-                        "look-at point {point:?}: expected finite coordinates"
-                    ));
-                }
-                camera.type_ = sys::mjCAMERA_FREE as i32;
-                camera.lookat = point;
-            }
-        }
-        Ok(camera)
-    }
-}
-
-/// The shape of a [`Marker`] (sizes in metres).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Shape {
-    /// A sphere.
-    Sphere {
-        /// Radius.
-        radius: f64,
-    },
-    /// A box.
-    Box {
-        /// Half the side along each of the marker's axes.
-        half_sizes: [f64; 3],
-    },
-    /// A cylinder along the marker's z axis.
-    Cylinder {
-        /// Radius.
-        radius: f64,
-        /// Half the length.
-        half_length: f64,
-    },
-}
-
-impl Shape {
-    /// MuJoCo's geom type and size vector.
-    fn raw(&self) -> (i32, [f64; 3]) {
-        match *self {
-            Shape::Sphere { radius } => (sys::mjGEOM_SPHERE as i32, [radius, 0.0, 0.0]),
-            Shape::Box { half_sizes } => (sys::mjGEOM_BOX as i32, half_sizes),
-            Shape::Cylinder {
-                radius,
-                half_length,
-            } => (sys::mjGEOM_CYLINDER as i32, [radius, half_length, 0.0]),
-        }
-    }
-
-    fn sizes(&self) -> Vec<f64> {
-        match *self {
-            Shape::Sphere { radius } => vec![radius],
-            Shape::Box { half_sizes } => half_sizes.to_vec(),
-            Shape::Cylinder {
-                radius,
-                half_length,
-            } => vec![radius, half_length],
-        }
-    }
-}
-
-/// An extra visual geom drawn into the scene (not part of the model, no
-/// physics): a marker such as a ZMP dot or a region on the floor.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Marker {
-    /// Its shape.
-    pub shape: Shape,
-    /// Centre, world frame (m).
-    pub pos: [f64; 3],
-    /// Orientation, a row-major rotation matrix like [`Data::xmat`].
-    pub rot: [f64; 9],
-    /// Colour and opacity, each in `[0, 1]`; below 1 opacity is drawn see-through.
-    pub rgba: [f32; 4],
-}
-
-/// The identity rotation, for axis-aligned markers.
-pub const IDENTITY: [f64; 9] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
-
-impl Marker {
-    /// A sphere at `pos`.
-    pub fn sphere(pos: [f64; 3], radius: f64, rgba: [f32; 4]) -> Marker {
-        Marker {
-            shape: Shape::Sphere { radius },
-            pos,
-            rot: IDENTITY,
-            rgba,
-        }
-    }
-
-    /// A box at `pos` with orientation `rot`.
-    pub fn cuboid(pos: [f64; 3], rot: [f64; 9], half_sizes: [f64; 3], rgba: [f32; 4]) -> Marker {
-        Marker {
-            shape: Shape::Box { half_sizes },
-            pos,
-            rot,
-            rgba,
-        }
-    }
-
-    fn check(&self) -> Result<(), String> {
-        let sizes = self.shape.sizes();
-        if !sizes.iter().all(|s| *s > 0.0 && s.is_finite()) {
-            return Err(format!("sizes {sizes:?}: expected positive finite sizes"));
-        }
-        if !self.pos.iter().chain(&self.rot).all(|v| v.is_finite()) {
-            return Err(format!(
-                "position {:?}, rotation {:?}: expected finite numbers",
-                self.pos, self.rot
-            ));
-        }
-        if !self.rgba.iter().all(|c| (0.0..=1.0).contains(c)) {
-            return Err(format!(
-                "colour {:?}: expected each channel in [0, 1]",
-                self.rgba
-            ));
         }
         Ok(())
     }
@@ -702,18 +377,7 @@ impl<M: ModelHandle> Renderer<M> {
         if error != 0 {
             return Err(RenderError::Gl(error));
         }
-        // OpenGL's rows run from the bottom.
-        if image.width != self.width || image.height != self.height {
-            *image = Image::new(self.width, self.height);
-        }
-        let row = self.width as usize * 3;
-        for (dst, src) in image
-            .rgb
-            .chunks_exact_mut(row)
-            .zip(self.readback.chunks_exact(row).rev())
-        {
-            dst.copy_from_slice(src);
-        }
+        image.copy_from_gl_rows(self.width, self.height, &self.readback);
         Ok(())
     }
 }
