@@ -28,11 +28,10 @@ impl<S: Simulated> Task<S> {
     pub fn new(config: &TrainConfig, robot: &S) -> Result<Task<S>, S::Error> {
         Ok(match config.scenario {
             Scenario::Balance => Task::Balance(Box::new(Balance::place(robot, config.grain)?)),
-            Scenario::Walk => Task::Walk(Box::new(
-                Walk::place(robot, config.gait, config.grain, config.phase_end)?
-                    .with_zmp_motion(config.zmp_motion_mm)
-                    .with_first_step_stage(config.first_step_stage),
-            )),
+            Scenario::Walk => Task::Walk(Box::new(with_states_of(
+                Walk::place(robot, config.gait, config.grain, config.phase_end)?,
+                config,
+            ))),
         })
     }
 
@@ -89,11 +88,10 @@ impl Task<Unplaced> {
             Scenario::Balance => {
                 Task::Balance(Box::new(Balance::find_on(robot, config.grain, weight_n)?))
             }
-            Scenario::Walk => Task::Walk(Box::new(
-                Walk::for_robot(config.gait, config.grain, config.phase_end, weight_n)
-                    .with_zmp_motion(config.zmp_motion_mm)
-                    .with_first_step_stage(config.first_step_stage),
-            )),
+            Scenario::Walk => Task::Walk(Box::new(with_states_of(
+                Walk::for_robot(config.gait, config.grain, config.phase_end, weight_n),
+                config,
+            ))),
         })
     }
 }
@@ -189,6 +187,13 @@ impl<S> Task<S> {
             }
         }
     }
+}
+
+/// `walk` with the state `config` gives it: the ZMP's motion, the first
+/// step's own stage.
+fn with_states_of<S>(walk: Walk<S>, config: &TrainConfig) -> Walk<S> {
+    walk.with_zmp_motion(config.zmp_motion_mm)
+        .with_first_step_stage(config.first_step_stage)
 }
 
 /// Runs `policy` in `env`, set up at start posture `start` for episode

@@ -124,18 +124,7 @@ impl Walk<Unplaced> {
         phase_end: PhaseEnd,
         weight_n: f64,
     ) -> Walk<Unplaced> {
-        Walk {
-            gait,
-            start: None,
-            board_rest_deg: None,
-            weight_n,
-            phase_end,
-            encoder: StateEncoder::labels(LEARNED_PHASES.len()),
-            actions: grain.actions(),
-            grain,
-            zmp_motion_m: 0.0,
-            first_step_stage: false,
-        }
+        Walk::without_start(gait, grain, phase_end, weight_n)
     }
 }
 
@@ -164,7 +153,7 @@ impl<S: Simulated> Walk<S> {
         start.reset_to(&gait.stance(), None)?;
         start.wait(1.0)?;
         let (at_rest, rest_time_s) = (start.ground_truth(), start.time_s());
-        let unplaced = Walk::for_robot(gait, grain, phase_end, robot.weight_n());
+        let unplaced = Walk::without_start(gait, grain, phase_end, robot.weight_n());
         let mut episode = unplaced.episode_on(start, false);
         episode.phase = Phase::Start;
         episode.enter(Phase::RightLift)?;
@@ -174,32 +163,15 @@ impl<S: Simulated> Walk<S> {
             )
             .into());
         }
-        let Walk {
-            gait,
-            weight_n,
-            phase_end,
-            encoder,
-            actions,
-            grain,
-            zmp_motion_m,
-            first_step_stage,
-            ..
-        } = unplaced;
+        let robot = episode.robot;
         Ok(Walk {
-            board_rest_deg: episode.robot.ground_truth().and_then(|g| g.seesaw_tilt_deg),
+            board_rest_deg: robot.ground_truth().and_then(|g| g.seesaw_tilt_deg),
             start: Some(Start {
-                robot: episode.robot,
+                robot,
                 x_m: at_rest.map_or(0.0, |g| g.torso_x_m),
                 time_s: rest_time_s,
             }),
-            gait,
-            weight_n,
-            phase_end,
-            encoder,
-            actions,
-            grain,
-            zmp_motion_m,
-            first_step_stage,
+            ..unplaced
         })
     }
 
@@ -217,6 +189,23 @@ impl<S: Simulated> Walk<S> {
 }
 
 impl<S> Walk<S> {
+    /// The walk with no start yet: the real robot's, or a simulation's
+    /// before its start is settled.
+    fn without_start(gait: Gait, grain: Grain, phase_end: PhaseEnd, weight_n: f64) -> Walk<S> {
+        Walk {
+            gait,
+            start: None,
+            board_rest_deg: None,
+            weight_n,
+            phase_end,
+            encoder: StateEncoder::labels(LEARNED_PHASES.len()),
+            actions: grain.actions(),
+            grain,
+            zmp_motion_m: 0.0,
+            first_step_stage: false,
+        }
+    }
+
     /// The scenario with the ZMP's motion since the last decision in the
     /// state ([`ZmpMotion`]), moves under `dead_band_mm` counting as none;
     /// 0 for the label alone (the paper).

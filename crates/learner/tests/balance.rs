@@ -10,6 +10,21 @@ use learner::task::Task;
 use learner::train::{run_policy, train_seed, SeedRun};
 use robot::{ModelFiles, Robot, RobotError};
 
+/// The plain with the default robot.
+fn plain() -> Robot {
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("the plain loads")
+}
+
+/// The default configuration of one-leg balance.
+fn balance_defaults() -> TrainConfig {
+    TrainConfig::defaults_for(
+        Scenario::Balance,
+        RewardKind::Continuous,
+        learner::config::Learner::Default,
+    )
+}
+
 fn scenario(config: RobotConfig) -> Balance<Robot> {
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
     let robot = Robot::load(&files, &Terrain::Plain, config).expect("the plain loads");
@@ -48,14 +63,7 @@ fn each_start_puts_the_zmp_off_centre_in_its_own_direction_and_holds() {
 
 #[test]
 fn from_no_start_does_one_action_of_balances_grain_reach_the_centre() {
-    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
-    let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("loads");
-    let balance = TrainConfig::defaults_for(
-        Scenario::Balance,
-        RewardKind::Continuous,
-        learner::config::Learner::Default,
-    )
-    .grain;
+    let (robot, balance) = (plain(), balance_defaults().grain);
     // The starts each of the 24 actions, applied once, brings into the
     // centre region.
     let reached_in_one = |grain: Grain| -> Vec<usize> {
@@ -193,8 +201,7 @@ fn centring_table() -> learner::QTable {
 #[test]
 fn one_action_from_a_centred_stance_is_fatal_only_in_a_coarse_action_set() {
     use learner::probe::{fatal_fraction, single_actions};
-    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
-    let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("loads");
+    let robot = plain();
     let table = centring_table();
     // Each of the 24 actions in place of the table's at each of the first
     // 3 decisions from the centred stance, then 20 of the table's.
@@ -228,13 +235,7 @@ fn one_action_from_a_centred_stance_is_fatal_only_in_a_coarse_action_set() {
 #[test]
 fn figure_6s_actions_decide_the_next_label_and_balances_finer_ones_do_not() {
     use learner::probe::outcome_determinism;
-    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
-    let robot = Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("loads");
-    let balance = TrainConfig::defaults_for(
-        Scenario::Balance,
-        RewardKind::Continuous,
-        learner::config::Learner::Default,
-    );
+    let (robot, balance) = (plain(), balance_defaults());
     // The centring table from each start once, at eq. (5)'s epsilon of
     // episode 2200: how often a (label, action) leads to its commonest label.
     let modal_share = |grain: Grain| -> f64 {
