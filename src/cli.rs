@@ -5,7 +5,7 @@
 use crate::embedded;
 use anyhow::{bail, Result};
 use bioloid::{RobotConfig, Terrain};
-use robot::{ModelFiles, Robot};
+use sim::{ModelFiles, Robot};
 
 /// The model files embedded in the binary.
 pub fn model_files() -> ModelFiles {

@@ -5,8 +5,8 @@ use crate::plots;
 use anyhow::{bail, Context, Result};
 use bioloid::{posture, Foot, RobotConfig, Terrain, FOOT_LENGTH_M, FOOT_WIDTH_M, FORCE_SENSORS};
 use learner::task::Task;
-use robot::Robot;
 use serde_json::json;
+use sim::Robot;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -151,7 +151,7 @@ pub struct CalibrateArgs {
 /// `biped calibrate`.
 pub fn calibrate(args: &CalibrateArgs) -> Result<()> {
     let robot = args.scene.robot()?;
-    let shifts = robot::calibration::calibrate(&robot)?;
+    let shifts = sim::calibration::calibrate(&robot)?;
     if let Some(path) = &args.plot {
         plots::action_shifts(path, &shifts)
             .with_context(|| format!("writing {}", path.display()))?;

@@ -13,8 +13,8 @@ use learner::probe::{
 use learner::qfile::QFile;
 use learner::task::Task;
 use learner::QTable;
-use robot::Robot;
 use serde_json::{json, Value};
+use sim::Robot;
 use std::path::PathBuf;
 
 /// Options of `biped probe`.

@@ -18,8 +18,8 @@ use hardware::dynamixel::{
     ChannelCalibration, Fault, FootCalibration, RobotCalibration, StatusErrors, CHANNEL_NAMES,
 };
 use hardware::{HardwareConfig, HardwareRobot};
-use robot::{ModelFiles, Robot};
 use serde_json::Value;
+use sim::{ModelFiles, Robot};
 
 /// The servo bus's answer timeout in these tests (ms): the emulator shares
 /// the cores with the other tests, and the default 20 ms was missed under load.

@@ -8,8 +8,8 @@ use common::*;
 use bioloid::posture::{Side, HOME};
 use bioloid::{Foot, RobotConfig, Terrain};
 use mujoco::render::{Camera, Image, Renderer};
-use robot::{ModelFiles, Robot};
 use serde_json::Value;
+use sim::{ModelFiles, Robot};
 use std::path::Path;
 use std::process::Command;
 

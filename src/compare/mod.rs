@@ -356,7 +356,7 @@ fn row(
     let timestep = {
         let config: TrainConfig = config.try_into().context("config.toml")?;
         let terrain: bioloid::Terrain = config.terrain.parse().map_err(anyhow::Error::msg)?;
-        robot::Robot::load(&crate::cli::model_files(), &terrain, config.robot)?.timestep()
+        sim::Robot::load(&crate::cli::model_files(), &terrain, config.robot)?.timestep()
     };
     let mean = |values: Vec<f64>| crate::summary::mean(values);
     let greedy_grain: Vec<f64> = summary

@@ -10,8 +10,8 @@ use anyhow::{anyhow, bail, Context, Result};
 use bioloid::{RobotConfig, Terrain};
 use dynamixel::{Fault, FootCalibration, RobotCalibration, StatusErrors, CHANNEL_COUNT};
 use emulator::{EmulatorConfig, EmulatorHandle, SensorMode};
-use robot::Robot;
 use serde_json::{json, Value};
+use sim::Robot;
 
 use crate::cli::model_files;
 

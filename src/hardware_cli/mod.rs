@@ -23,8 +23,8 @@ use hardware::serialport;
 use hardware::servos;
 use hardware::{HardwareConfig, HardwareRobot, DEFAULT_SENSOR_BAUD};
 use learner::qfile::write_atomic;
-use robot::Robot;
 use serde_json::{json, Value};
+use sim::Robot;
 
 use crate::cli::{model_files, print};
 

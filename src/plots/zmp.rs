@@ -4,7 +4,7 @@ use super::{png, register_font};
 use anyhow::Result;
 use learner::episode::EpisodeRecord;
 use plotters::prelude::*;
-use robot::calibration::MeasuredShift;
+use sim::calibration::MeasuredShift;
 use std::path::Path;
 
 /// The paper's Figure 6: each action's ZMP shift as an arrow from the sole's

@@ -7,7 +7,7 @@ use bioloid::{Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 use learner::IdealRegion;
 use mujoco::render::{Image, Marker, Renderer};
 use plotters::prelude::*;
-use robot::Robot;
+use sim::Robot;
 
 /// The stance foot: the one carrying more of the weight, but with `current`
 /// kept until the other carries half as much again, so that standing on

@@ -2,7 +2,7 @@
 
 use super::{frame_steps, record_to, sink_for, Filmer, RecordOptions, Recording, RenderArgs};
 use anyhow::{bail, Result};
-use robot::Robot;
+use sim::Robot;
 use std::ops::ControlFlow;
 use std::path::Path;
 use std::time::Instant;

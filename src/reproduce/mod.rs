@@ -23,8 +23,8 @@ use anyhow::{bail, Context, Result};
 use bioloid::{RobotConfig, Terrain};
 use learner::config::{Learner, TrainConfig};
 use learner::qfile::write_atomic;
-use robot::Robot;
 use serde_json::{json, Value};
+use sim::Robot;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -374,7 +374,7 @@ fn clips(args: &ReproduceArgs) -> Result<Vec<String>> {
 fn calibration(out: &Path) -> Result<Figure> {
     let file = "fig06_actions.png";
     let robot = Robot::load(&model_files(), &Terrain::Plain, RobotConfig::default())?;
-    let shifts = robot::calibration::calibrate(&robot)?;
+    let shifts = sim::calibration::calibrate(&robot)?;
     plots::action_shifts(&out.join(file), &shifts)?;
     let worst = shifts
         .iter()

@@ -19,8 +19,8 @@ use anyhow::{bail, Context, Result};
 use bioloid::Terrain;
 use learner::config::TrainConfig;
 use learner::qfile::write_atomic;
-use robot::Robot;
 use serde::{Deserialize, Serialize};
+use sim::Robot;
 use std::path::{Path, PathBuf};
 
 /// Options of `biped study`.

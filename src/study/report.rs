@@ -250,7 +250,7 @@ fn heat_map(study: &Study, finished: &[(usize, Start)]) -> Result<Vec<HeatRow>> 
     config.max_steps = HEAT_MAP_ACTIONS;
     let terrains: Vec<(
         learner::config::TrainConfig,
-        learner::task::Task<robot::Robot>,
+        learner::task::Task<sim::Robot>,
     )> = study
         .terrains
         .iter()

@@ -25,7 +25,7 @@ use learner::task::Task;
 use learner::train::{run_policy, train_seed, SeedRun};
 use learner::walk::{STABLE_FALLS, STABLE_WINDOW as WINDOW};
 use rayon::prelude::*;
-use robot::Robot;
+use sim::Robot;
 use std::time::Instant;
 
 /// Builds the scenario's robot and start states.

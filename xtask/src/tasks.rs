@@ -55,7 +55,7 @@ fn native_engine_tests() -> Result<()> {
         info["engine"]
     );
     let filters: [(&str, &[&str]); 3] = [
-        ("biped-robot", &[]),
+        ("biped-sim", &[]),
         ("biped-learner", &[]),
         (
             "biped",

@@ -14,7 +14,7 @@
 //!   settings; [`SettingError`]: a setting out of its range;
 //! - [`stats`]: the median and quantiles the filters and reports share;
 //! - [`Backend`]: what a controller needs of a robot, implemented by the
-//!   MuJoCo robot (`robot::Robot`) and by the Dynamixel one
+//!   MuJoCo robot (`sim::Robot`) and by the Dynamixel one
 //!   (`hardware::HardwareRobot`); [`Simulated`]: a backend whose state can
 //!   be set and copied.
 #![deny(missing_docs)]

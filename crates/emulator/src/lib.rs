@@ -29,9 +29,9 @@
 #![forbid(unsafe_code)]
 
 pub mod pty;
-mod sim;
+mod simulation_thread;
 
-pub use sim::present_ticks;
+pub use simulation_thread::present_ticks;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -42,11 +42,11 @@ use bioloid::{Foot, Zmp};
 use dynamixel::{
     ax12, Fault, FootCalibration, RobotCalibration, ServoEmulator, CHANNEL_COUNT, JOINT_COUNT,
 };
-use robot::{Robot, RobotError};
+use sim::{Robot, RobotError};
 use thiserror::Error;
 
 use crate::pty::Pty;
-use crate::sim::{lock, run, State};
+use crate::simulation_thread::{lock, run, State};
 
 /// How the emulator runs.
 #[derive(Debug, Clone)]
@@ -83,7 +83,7 @@ pub enum SensorMode {
     Simulated,
     /// Nothing: a link gone silent.
     Silent,
-    /// These forces (N) in [`robot::FORCE_SENSORS`] order, whatever the
+    /// These forces (N) in [`bioloid::FORCE_SENSORS`] order, whatever the
     /// simulation says (zeros: a robot lifted or lying down; one channel
     /// loaded: a weight on that sensor, for calibration).
     Fixed([f64; CHANNEL_COUNT]),

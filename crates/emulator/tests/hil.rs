@@ -11,7 +11,7 @@ use bioloid::{Foot, RobotConfig, Terrain};
 use dynamixel::{ax12, Bus, BusConfig, Fault, RobotCalibration, ServoError, StatusErrors};
 use emulator::{serve, EmulatorConfig, EmulatorHandle, SensorMode};
 use hardware::{FallCheck, HardwareConfig, HardwareError, HardwareRobot, SafetyConfig};
-use robot::{ModelFiles, Robot};
+use sim::{ModelFiles, Robot};
 
 fn sim() -> Robot {
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
@@ -370,7 +370,7 @@ fn held_posture_zmp_matches_the_simulation() -> Result<(), Box<dyn std::error::E
 }
 
 #[test]
-fn simulated_robot_is_a_backend() -> Result<(), robot::RobotError> {
+fn simulated_robot_is_a_backend() -> Result<(), sim::RobotError> {
     let mut sim = sim();
     Backend::set_goal(&mut sim, &posture::weight_over(Foot::Left));
     for _ in 0..5 {

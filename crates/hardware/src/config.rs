@@ -90,7 +90,7 @@ impl Default for SafetyConfig {
 /// millisecond of the bus at 1 Mbps.
 pub const DEFAULT_MOTION_STEP_S: f64 = 0.024;
 
-/// Everything [`HardwareRobot::connect`] needs besides the two ports.
+/// Everything [`HardwareRobot::connect`](crate::HardwareRobot::connect) needs besides the two ports.
 #[derive(Debug, Clone)]
 pub struct HardwareConfig {
     /// Which servo drives which joint, directions, offsets, limits, speed,

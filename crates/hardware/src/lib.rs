@@ -6,7 +6,7 @@
 //!   [`signals`]; the bus sequences are in [`servos`]. A safety stop turns
 //!   the torque off and reaches the controller as a [`HardwareError`].
 //!
-//! No MuJoCo here: the simulated robot is `robot::Robot`, and the emulator
+//! No MuJoCo here: the simulated robot is `sim::Robot`, and the emulator
 //! that serves it on pseudo-terminals, for this crate's tests and `biped
 //! emulate`, is the `emulator` crate. All of it is safe Rust: serial ports
 //! come from `serialport`, signals from `signal-hook`.

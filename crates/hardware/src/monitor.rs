@@ -115,8 +115,8 @@ impl signals::Stop for Shared {
     }
 }
 
-/// Stops a [`HardwareRobot`] from another thread: torque off, and its next
-/// [`Backend::step_control`] returns [`HardwareError::Interrupted`].
+/// Stops a [`HardwareRobot`](crate::HardwareRobot) from another thread: torque off, and its next
+/// [`Backend::step_control`](bioloid::Backend::step_control) returns [`HardwareError::Interrupted`].
 #[derive(Clone)]
 pub struct StopHandle(pub(crate) Weak<Shared>);
 

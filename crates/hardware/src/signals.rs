@@ -2,7 +2,7 @@
 //!
 //! [`install`] starts one thread that receives SIGINT and SIGTERM. On a
 //! signal it stops every connected [`crate::HardwareRobot`] (torque off on
-//! the whole bus; their next [`crate::Backend::step_control`] returns
+//! the whole bus; their next [`bioloid::Backend::step_control`] returns
 //! [`crate::HardwareError::Interrupted`]), so the controller can end cleanly.
 //! With no robot connected, or at the second signal, the process exits at
 //! once with status 128 + the signal number, as it would without handlers.

@@ -8,7 +8,7 @@ use learner::episode::{Environment, Metrics, Policy};
 use learner::qfile::{QFile, QFileError};
 use learner::task::Task;
 use learner::train::{run_policy, train_seed, SeedRun};
-use robot::{ModelFiles, Robot, RobotError};
+use sim::{ModelFiles, Robot, RobotError};
 
 /// The plain with the default robot.
 fn plain() -> Robot {

@@ -10,7 +10,7 @@ use learner::train::{greedy_stable_from, walked, GreedyCheck};
 use learner::walk::PhaseEnd;
 use learner::walk::{episodes_to_stable, Walk, WalkRecord};
 use learner::{episode_rng, QTable, Reward, Stream};
-use robot::{ModelFiles, Robot};
+use sim::{ModelFiles, Robot};
 
 fn walk(terrain: Terrain) -> Walk<Robot> {
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");

@@ -3,7 +3,7 @@
 use bioloid::actions::{self, Direction};
 use bioloid::posture::{one_leg_stance, HOME};
 use bioloid::{Foot, RobotConfig, Terrain};
-use robot::{ModelFiles, Robot};
+use sim::{ModelFiles, Robot};
 use std::path::PathBuf;
 
 fn files() -> ModelFiles {
@@ -98,7 +98,7 @@ fn the_seesaw_tilts_toward_the_side_the_robot_stands_on() {
 
 #[test]
 fn every_action_moves_the_zmp_its_way_and_levels_grow() {
-    let shifts = robot::calibration::calibrate(&robot(Terrain::Plain)).unwrap();
+    let shifts = sim::calibration::calibrate(&robot(Terrain::Plain)).unwrap();
     for s in &shifts {
         assert!(
             s.direction_error_deg() < 30.0,

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use bioloid::posture::Posture;
 use dynamixel::{ax12, JointCalibration, RobotCalibration, SensorFrame, ServoEmulator};
-use robot::Robot;
+use sim::Robot;
 
 use crate::pty::Pty;
 use crate::{EmulatorConfig, EmulatorError, SensorMode};

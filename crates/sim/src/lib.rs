@@ -19,11 +19,11 @@
 mod backend;
 pub mod calibration;
 mod model_files;
-mod sim;
+mod robot;
 
 use bioloid::{
     actions, posture, stats, zmp_from_forces, Backend, Foot, RobotConfig, Simulated, Terrain, Zmp,
     FORCE_SENSORS, MIN_FOOT_FORCE_N,
 };
 pub use model_files::ModelFiles;
-pub use sim::{Robot, RobotError, Snapshot};
+pub use robot::{Robot, RobotError, Snapshot};
