@@ -137,6 +137,44 @@ pub(super) fn headline(rows: &[Row]) -> String {
     )
 }
 
+/// The header of [`glance_table`], which the README's results table copies.
+const GLANCE_HEADER: &str = "| claim | learner | paper | stable from: ours (seeds), the paper's measure | verdict |\n|---|---|---|---|---|\n";
+
+/// Every row in one short table, for the README: whose parameters, the
+/// paper's figure, for a stable-walking claim the episode of stable
+/// walking by our rule and by the paper's measure, and the verdict alone.
+pub(super) fn glance_table(rows: &[Row]) -> String {
+    let mut table = GLANCE_HEADER.to_string();
+    for row in rows {
+        let learner = match (row.needs_learning, row.paper_parameters) {
+            (false, _) => "control",
+            (true, true) => "paper's",
+            (true, false) => "default",
+        };
+        let stable = row.verdict.stability.map_or("-".to_string(), |s| {
+            let ours = s
+                .mean_episode
+                .map_or("never".to_string(), |e| format!("{e:.0}"));
+            let papers = s
+                .papers_episode
+                .map_or("never".to_string(), |e| e.to_string());
+            format!("{ours} ({} of {}), {papers}", s.seeds_stable, s.seeds)
+        });
+        let verdict = match (row.verdict.outcome, row.needs_learning) {
+            (Outcome::Holds, true) => "reproduced",
+            (Outcome::Fails, true) => "not reproduced",
+            (Outcome::Holds, false) => "holds",
+            (Outcome::Fails, false) => "does not hold",
+            (Outcome::TooFewSeeds, _) => "too few seeds",
+        };
+        table += &format!(
+            "| {} | {learner} | {} | {stable} | {verdict} |\n",
+            row.claim, row.paper
+        );
+    }
+    table
+}
+
 pub(super) fn comparison(
     runs: &Runs,
     evals: &Walks,
@@ -336,7 +374,8 @@ pub(super) fn report_text(
          invocation ran {:.0} s.\n\n\
          The walking trainings use {}.\n\n\
          A claim needs learning: an untrained table fails it. A control holds without \
-         learning and shows what the claims are measured against.\n",
+         learning and shows what the claims are measured against.\n\n\
+         ## At a glance\n\n{}",
         headline(rows),
         plots::seeds(args.seeds),
         args.episodes_scale,
@@ -348,7 +387,8 @@ pub(super) fn report_text(
         design.map_or("the default design".to_string(), |path| format!(
             "the design `{}` (`--walk-config`)",
             path.display()
-        ))
+        )),
+        glance_table(rows)
     );
     let sections = [
         ("Claims, with the paper's parameters", true, true),
@@ -401,4 +441,53 @@ pub(super) fn report_text(
         );
     }
     text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::GLANCE_HEADER;
+
+    /// The README's results table, between its two markers.
+    fn readme_table() -> Vec<&'static str> {
+        let readme = include_str!("../../README.md");
+        let start = readme
+            .find("<!-- results: biped reproduce -->")
+            .expect("the README marks its results table");
+        let end = readme[start..]
+            .find("<!-- end of results -->")
+            .expect("the README ends its results table")
+            + start;
+        readme[start..end]
+            .lines()
+            .filter(|l| l.starts_with('|'))
+            .collect()
+    }
+
+    #[test]
+    fn the_readmes_results_table_is_the_one_a_report_writes() {
+        let table = readme_table();
+        let header: Vec<&str> = GLANCE_HEADER.lines().collect();
+        assert_eq!(table[..2], header[..], "the README's header");
+        assert!(table.len() > 2, "no rows");
+        let columns = header[0].matches('|').count();
+        for row in &table[2..] {
+            assert_eq!(row.matches('|').count(), columns, "{row}");
+            let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+            assert!(
+                ["paper's", "default", "control"].contains(&cells[2]),
+                "{row}"
+            );
+            assert!(
+                [
+                    "reproduced",
+                    "not reproduced",
+                    "holds",
+                    "does not hold",
+                    "too few seeds"
+                ]
+                .contains(&cells[5]),
+                "{row}"
+            );
+        }
+    }
 }

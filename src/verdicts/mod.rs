@@ -60,6 +60,23 @@ pub struct Verdict {
     pub criterion: String,
     /// The one-sided p-value, for a claim decided by a rank test.
     pub p_value: Option<f64>,
+    /// For a claim of stable walking: when the seeds became stable, by
+    /// our rule and by the paper's measure.
+    pub stability: Option<Stability>,
+}
+
+/// When a run's walking became stable, both ways.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stability {
+    /// The seeds stable and walking, by our rule.
+    pub seeds_stable: usize,
+    /// The run's seeds.
+    pub seeds: usize,
+    /// Their mean episode of stable walking (`None`: no seed is).
+    pub mean_episode: Option<f64>,
+    /// The paper's measure: the first episode from which the 100-episode
+    /// mean of the actions survived, over the seeds, stays at 99 or more.
+    pub papers_episode: Option<usize>,
 }
 
 impl Verdict {
@@ -73,6 +90,7 @@ impl Verdict {
             ours,
             criterion: criterion.into(),
             p_value: None,
+            stability: None,
         }
     }
 
@@ -219,13 +237,21 @@ pub fn stable_walking(run: &RunSummary, paper_episodes: f64, scale: f64) -> Verd
         Some(from) => format!("; the paper's measure (Figure 21: the 100-episode mean of the actions survived, over the seeds, at least 99) from episode {from}"),
         None => "; the paper's measure (Figure 21: the 100-episode mean of the actions survived, over the seeds, at least 99): never".into(),
     };
-    Verdict::new(
-        seeds > 0 && stable.len() == seeds && mean <= limit,
-        format!("{exploring}{standing}{greedy}{papers}"),
-        format!(
-            "reproduced when every seed walks stably (at most 2 falls in every later 100 episodes, exploration included, and its last 100 walk on, not in place) on average by episode {limit:.0}"
-        ),
-    )
+    Verdict {
+        stability: Some(Stability {
+            seeds_stable: stable.len(),
+            seeds,
+            mean_episode: (!stable.is_empty()).then_some(mean),
+            papers_episode: run.mean.paper_stable_from,
+        }),
+        ..Verdict::new(
+            seeds > 0 && stable.len() == seeds && mean <= limit,
+            format!("{exploring}{standing}{greedy}{papers}"),
+            format!(
+                "reproduced when every seed walks stably (at most 2 falls in every later 100 episodes, exploration included, and its last 100 walk on, not in place) on average by episode {limit:.0}"
+            ),
+        )
+    }
 }
 
 /// "`earlier` becomes stable sooner than `later`": the episodes of stable
@@ -260,9 +286,7 @@ pub fn earlier(earlier: &RunSummary, later: &RunSummary) -> Verdict {
         );
         return Verdict {
             outcome: Outcome::TooFewSeeds,
-            ours,
-            criterion,
-            p_value: None,
+            ..Verdict::new(false, ours, criterion)
         };
     }
     let p = mann_whitney_less(&a, &b);
