@@ -61,15 +61,14 @@
 pub mod ax12;
 pub mod bus;
 pub mod calibration;
-pub mod emulator;
 pub mod foot;
 pub mod protocol;
+pub mod servo_emulator;
 
 pub use bus::{open_serial, Bus, BusConfig, DryRunPort, IoPort, Port, ServoError, DEFAULT_BAUD};
 pub use calibration::{
     CalibrationError, Direction, JointCalibration, RobotCalibration, JOINT_COUNT, JOINT_NAMES,
 };
-pub use emulator::{EmulatedPort, Fault, ServoEmulator};
 pub use foot::{
     ChannelCalibration, FitError, FootCalibration, FootFilter, FrameDecoder, FrameError,
     MedianFilter, SensorFrame, CHANNEL_COUNT, CHANNEL_NAMES,
@@ -78,3 +77,4 @@ pub use protocol::{
     decode_instruction, decode_status, DecodeError, Decoded, EncodeError, Instruction,
     InstructionPacket, StatusErrors, StatusPacket, BROADCAST_ID,
 };
+pub use servo_emulator::{EmulatedPort, Fault, ServoEmulator};
