@@ -108,6 +108,18 @@ pub(super) struct Row {
 }
 
 impl Row {
+    /// The verdict in words: a claim reproduced or not, a control holding
+    /// or not, or too few seeds to tell.
+    fn verdict_word(&self) -> &'static str {
+        match (self.verdict.outcome, self.needs_learning) {
+            (Outcome::Holds, true) => "reproduced",
+            (Outcome::Fails, true) => "not reproduced",
+            (Outcome::Holds, false) => "holds",
+            (Outcome::Fails, false) => "does not hold",
+            (Outcome::TooFewSeeds, _) => "too few seeds",
+        }
+    }
+
     pub(super) fn to_json(&self) -> Value {
         json!({
             "claim": self.claim,
@@ -160,13 +172,7 @@ pub(super) fn glance_table(rows: &[Row]) -> String {
                 .map_or("never".to_string(), |e| e.to_string());
             format!("{ours} ({} of {}), {papers}", s.seeds_stable, s.seeds)
         });
-        let verdict = match (row.verdict.outcome, row.needs_learning) {
-            (Outcome::Holds, true) => "reproduced",
-            (Outcome::Fails, true) => "not reproduced",
-            (Outcome::Holds, false) => "holds",
-            (Outcome::Fails, false) => "does not hold",
-            (Outcome::TooFewSeeds, _) => "too few seeds",
-        };
+        let verdict = row.verdict_word();
         table += &format!(
             "| {} | {learner} | {} | {stable} | {verdict} |\n",
             row.claim, row.paper
@@ -406,15 +412,9 @@ pub(super) fn report_text(
             "\n## {title}\n\n| claim | paper | ours (mean ± spread over seeds) | verdict |\n|---|---|---|---|\n"
         );
         for row in rows.iter().filter(keep) {
-            let (yes, no) = if row.needs_learning {
-                ("reproduced", "not reproduced")
-            } else {
-                ("holds", "does not hold")
-            };
             let verdict = match row.verdict.outcome {
-                Outcome::Holds => yes.to_string(),
-                Outcome::Fails => format!("{no}: {}", row.verdict.criterion),
-                Outcome::TooFewSeeds => format!("too few seeds: {}", row.verdict.criterion),
+                Outcome::Holds => row.verdict_word().to_string(),
+                _ => format!("{}: {}", row.verdict_word(), row.verdict.criterion),
             };
             text += &format!(
                 "| {} | {} | {} | {verdict} |\n",
