@@ -1,7 +1,9 @@
 <!-- The paper's seesaw: a 1.8 m x 0.8 m board on a pivot across the walking
      direction, free to tilt about 2.5 degrees either way (the hinge's range).
-     The robot starts on the board, 0.25 m before the pivot, so the board rests
-     tilted down at its start end and tips as the robot walks past the pivot.
+     The robot starts on the board, 0.1 m before the pivot, so the board rests
+     tilted down at its start end and tips as the robot walks past the pivot
+     within the paper's 100-action episode (from 0.25 m before it, no
+     episode of the default learner reached it; docs/MEASUREMENTS.md).
      A walk ends, without a fall, once the torso passes the `finish` site,
      0.15 m before the far end, where the front foot's toe nears the edge. -->
 <mujoco model="seesaw">
@@ -20,7 +22,7 @@
     <body name="board" pos="0.25 0 0.06">
       <joint name="seesaw" type="hinge" axis="0 1 0" range="-0.0436 0.0436" damping="0.5" armature="0.01"/>
       <geom name="board" type="box" size="0.9 0.4 0.01" pos="0 0 0.01" mass="3" contype="1" conaffinity="2" rgba="0.7 0.55 0.35 1" friction="1.0 0.02 0.001"/>
-      <site name="start" pos="-0.25 0 0.02" size="0.01" rgba="0 1 0 0.3"/>
+      <site name="start" pos="-0.1 0 0.02" size="0.01" rgba="0 1 0 0.3"/>
       <site name="finish" pos="0.75 0 0.02" size="0.01" rgba="1 0 0 0.3"/>
     </body>
   </worldbody>

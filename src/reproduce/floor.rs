@@ -54,7 +54,7 @@ pub(super) struct ExplorationFloor {
 fn eval_on_the_plain(table: &Path) -> train::EvalArgs {
     train::EvalArgs {
         terrain: Some("plain".into()),
-        shift_m: Some(shift_for("plain")),
+        shift_m: Some(shift_for("paper", "plain")),
         ..train::EvalArgs::of_table(table.to_path_buf())
     }
 }
@@ -184,7 +184,7 @@ pub(super) fn tolerance(args: &ReproduceArgs) -> Result<(Tolerance, Figure)> {
             let plot = args.out.join("probe.png");
             let probe = crate::probe::ProbeArgs {
                 terrain: Some("plain".into()),
-                shift_m: Some(shift_for("plain")),
+                shift_m: Some(shift_for("paper", "plain")),
                 decisions: Some(decisions),
                 plot: Some(plot),
                 ..crate::probe::ProbeArgs::of_table(table.clone())

@@ -64,16 +64,18 @@ pub struct ReproduceArgs {
     report_only: bool,
 }
 
-/// The seesaw's gait: the hips lead the stance foot by 1 cm while the free
-/// foot swings. On the board's uphill half the robot stands tilted back
-/// with it, its ZMP about 9 mm further back than on the plain, and with the
-/// plain's gait (no lead) no seed learned the board at the coarse design
-/// of the first walks (docs/MEASUREMENTS.md, "The seesaw").
+/// The seesaw's gait for the paper's learner: the hips lead the stance
+/// foot by 1 cm while the free foot swings. On the board's uphill half the
+/// robot stands tilted back with it, its ZMP about 9 mm further back than
+/// on the plain, and with the plain's gait (no lead) no seed learned the
+/// board at the coarse design of the first walks (docs/MEASUREMENTS.md,
+/// "The seesaw"). The default learner walks every terrain with one gait,
+/// no lead.
 const SEESAW_SHIFT_M: f64 = 0.01;
 
-/// The gait's hip lead each terrain is walked with, whichever table walks it.
-fn shift_for(terrain: &str) -> f64 {
-    if terrain == "seesaw" {
+/// The gait's hip lead `learner`'s tables walk `terrain` with.
+fn shift_for(learner: &str, terrain: &str) -> f64 {
+    if terrain == "seesaw" && learner == "paper" {
         SEESAW_SHIFT_M
     } else {
         0.0
@@ -141,7 +143,7 @@ impl ReproduceArgs {
                 config: self.walk_config.clone(),
                 learner: Some(learner.into()),
                 terrain: Some(terrain.into()),
-                shift_m: Some(shift_for(terrain)),
+                shift_m: Some(shift_for(learner, terrain)),
                 init_q,
                 ..common(episodes, "walk", reward)
             }
@@ -275,9 +277,14 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
     ];
     let mut evals = Walks::new();
     for (name, table, terrain) in walks {
+        let learner = if name.contains("default") {
+            "default"
+        } else {
+            "paper"
+        };
         let walk = train::EvalArgs {
             terrain: Some(terrain.into()),
-            shift_m: Some(shift_for(terrain)),
+            shift_m: Some(shift_for(learner, terrain)),
             steps: Some(300),
             json: true,
             ..train::EvalArgs::of_table(table)
@@ -352,7 +359,7 @@ fn clips(args: &ReproduceArgs) -> Result<Vec<String>> {
     let mut names = Vec::new();
     for terrain in ["plain", "seesaw"] {
         let mut file = qp.clone();
-        file.config.gait.shift_m = shift_for(terrain);
+        file.config.gait.shift_m = shift_for("paper", terrain);
         let name = format!("qp-{terrain}.mp4");
         let out = args.out.join(&name);
         if !out.exists() {

@@ -241,6 +241,11 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
         }
         value["board_swing_deg"] = json!(record.board_swing_deg);
         value["crossed_pivot"] = json!(record.crossed_pivot);
+        value["retries"] = json!(greedy
+            .iter()
+            .filter_map(|e| e.walk)
+            .map(|w| w.retries)
+            .sum::<usize>());
         let random_walk = serde_json::to_value(WalkWindow::of(&random, config.gait.step_m))?;
         if let (Value::Object(to), Value::Object(from)) = (&mut value["random_policy"], random_walk)
         {

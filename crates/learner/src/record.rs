@@ -66,6 +66,9 @@ pub struct WalkRecord {
     /// without a seesaw).
     #[serde(default)]
     pub crossed_pivot: bool,
+    /// How often the retry reflex acted ([`bioloid::gait::Gait::retry_after`]).
+    #[serde(default)]
+    pub retries: usize,
 }
 
 /// The most actions a walk may take per metre: the coarsest the paper's

@@ -284,6 +284,7 @@ impl<S> Walk<S> {
             start_x: robot.ground_truth().map(|g| g.torso_x_m),
             start_time: robot.time_s(),
             fell: robot.fallen(),
+            decisions_in_phase: 0,
             robot,
             scenario: self,
             phase: Phase::RightLift,

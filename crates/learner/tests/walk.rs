@@ -157,6 +157,46 @@ fn westward_actions_tip_the_robot_onto_its_free_foot() {
 }
 
 #[test]
+fn the_retry_reflex_returns_a_phase_that_overruns_to_its_key_posture() {
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let robot =
+        Robot::load(&files, &Terrain::Plain, RobotConfig::default()).expect("the scene loads");
+    let key = *Gait::default()
+        .key_postures(Phase::RightLift, true)
+        .last()
+        .expect("phase 2 has key postures");
+    let smallest_west = actions::table()
+        .iter()
+        .position(|a| a.direction == Direction::W && a.level == 1)
+        .unwrap();
+    let after_two_west = |retry_after| {
+        let gait = Gait {
+            retry_after,
+            ..Gait::default()
+        };
+        let walk = Walk::new(&robot, gait).expect("the gait reaches phase 2");
+        let mut episode = walk.episode(false);
+        for _ in 0..2 {
+            let seen = episode.act(smallest_west).unwrap();
+            assert!(seen.zmp.is_some() && !seen.in_region(), "{seen:?}");
+        }
+        assert_eq!(episode.phase(), Phase::RightLift);
+        let off_key = episode
+            .robot
+            .goal()
+            .iter()
+            .zip(&key)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        (off_key, episode.record().retries)
+    };
+    let (off_key, retries) = after_two_west(0);
+    assert!(off_key > 0.05 && retries == 0, "{off_key} rad, {retries}");
+    let (off_key, retries) = after_two_west(2);
+    assert!(off_key < 1e-9 && retries == 1, "{off_key} rad, {retries}");
+}
+
+#[test]
 fn stability_is_the_first_episode_after_the_last_bad_window() {
     use learner::episode::EpisodeRecord;
     let record = |fell| EpisodeRecord {

@@ -30,6 +30,8 @@ pub struct WalkEpisode<'a, B, S = B> {
     pub(super) first_cycle: bool,
     pub(super) open_loop: bool,
     pub(super) fell: bool,
+    /// Decisions taken in the present phase.
+    pub(super) decisions_in_phase: usize,
 }
 
 impl<B: Backend, S> WalkEpisode<'_, B, S> {
@@ -169,6 +171,25 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
         Ok(())
     }
 
+    /// The retry reflex ([`bioloid::gait::Gait::retry_after`]): back to
+    /// the present phase's key posture, the action offset dropped, and a
+    /// rest.
+    fn retry(&mut self) -> Result<(), B::Error> {
+        let keys = self
+            .scenario
+            .gait
+            .key_postures(self.phase, self.first_cycle);
+        let Some(key) = keys.last() else {
+            return Ok(());
+        };
+        let gait = &self.scenario.gait;
+        self.move_to(key, gait.speed_rad_s, gait.settle_s)?;
+        self.offset = [0.0; 7];
+        self.last_zmp = None;
+        self.record.retries += 1;
+        Ok(())
+    }
+
     /// The paradigm motion into `phase`: its key postures, the stance's
     /// action offset kept while the stance foot stays the same.
     pub(super) fn enter(&mut self, phase: Phase) -> Result<(), B::Error> {
@@ -200,6 +221,7 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
             self.offset = [0.0; 7];
         }
         self.last_zmp = None;
+        self.decisions_in_phase = 0;
         if phase == Phase::ToRight {
             self.record.cycles += 1;
         }
@@ -251,7 +273,18 @@ impl<B: Backend, S> Environment for WalkEpisode<'_, B, S> {
             self.robot.set_goal(&goal);
         }
         self.interval()?;
-        Ok(self.observe())
+        self.decisions_in_phase += 1;
+        let seen = self.observe();
+        let retry_after = self.scenario.gait.retry_after;
+        if retry_after > 0
+            && self.decisions_in_phase % retry_after == 0
+            && seen.zmp.is_some()
+            && !seen.in_region()
+        {
+            self.retry()?;
+            return Ok(self.observe());
+        }
+        Ok(seen)
     }
 
     fn advance(&mut self, reached: &Observation) -> Result<Observation, B::Error> {
