@@ -126,6 +126,11 @@ pub struct ParamArgs {
     /// label is three states; 0 (the paper) for the label alone.
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) zmp_motion_mm: Option<f64>,
+    /// Walking: the retry reflex, after this many decisions of a learned
+    /// phase outside its ideal region back to the phase's key posture; 0
+    /// (the paper) for never.
+    #[arg(long)]
+    pub(crate) retry_after: Option<usize>,
     /// Learning rate, in (0, 1].
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) alpha: Option<f64>,
@@ -182,6 +187,7 @@ impl ParamArgs {
         flag("trace-lambda", number(self.trace_lambda));
         flag("shield-visits", self.shield_visits.map(|v| v.to_string()));
         flag("zmp-motion-mm", number(self.zmp_motion_mm));
+        flag("retry-after", self.retry_after.map(|v| v.to_string()));
         flag("alpha", number(self.alpha));
         flag("gamma", number(self.gamma));
         flag("temperature", number(self.temperature));
@@ -251,6 +257,9 @@ impl ParamArgs {
         }
         if let Some(dead_band) = self.zmp_motion_mm {
             config.zmp_motion_mm = dead_band;
+        }
+        if let Some(decisions) = self.retry_after {
+            config.retry_after = decisions;
         }
         macro_rules! set {
             ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };
@@ -325,6 +334,7 @@ mod tests {
             trace_lambda: Some(0.8),
             shield_visits: Some(10),
             zmp_motion_mm: Some(1.5),
+            retry_after: Some(6),
             alpha: Some(0.3),
             gamma: Some(0.95),
             temperature: Some(40.0),

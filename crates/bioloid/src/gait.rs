@@ -77,12 +77,6 @@ pub struct Gait {
     /// off the plain's, and only with 0.01 were they learned (issue 4; on
     /// the plain 0.01 walks at 0.48 m/min against 0.80).
     pub shift_m: f64,
-    /// The retry reflex: after this many decisions of a learned phase,
-    /// and every as many after, a ZMP still outside the ideal region
-    /// makes the robot glide back to the phase's key posture, its action
-    /// offset dropped, and rest, so that a stray action's drift ends in
-    /// a posture the table knows. 0: never (the paper).
-    pub retry_after: usize,
 }
 
 impl Default for Gait {
@@ -114,7 +108,6 @@ impl Default for Gait {
             transfer_speed_rad_s: 2.0,
             transfer_settle_s: 0.25,
             shift_m: 0.0,
-            retry_after: 0,
         }
     }
 }

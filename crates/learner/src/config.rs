@@ -182,6 +182,13 @@ pub struct TrainConfig {
     /// the same label in a later step are learned apart; off (the paper)
     /// for four learned phases.
     pub first_step_stage: bool,
+    /// Walking: the retry reflex. After this many decisions of a learned
+    /// phase, and every as many after, a ZMP still outside the phase's
+    /// ideal region makes the robot glide back to the phase's key
+    /// posture, its action offset dropped, and rest, so that the drift a
+    /// stray action starts ends in a posture the table knows. By the
+    /// decision count and the foot sensors alone. 0 (the paper): never.
+    pub retry_after: usize,
     /// Temperature T of eq. (5), in episodes.
     pub temperature: f64,
     /// Independent runs, seeded `first_seed`, `first_seed + 1`, ...
@@ -288,6 +295,7 @@ impl Default for TrainConfig {
             shield_visits: 0,
             zmp_motion_mm: 0.0,
             first_step_stage: false,
+            retry_after: 0,
             temperature: 100.0,
             seeds: 20,
             first_seed: 0,

@@ -13,7 +13,7 @@ use std::str::FromStr;
 
 /// The parameters that make a learner: a configuration whose values of
 /// these differ from its named preset's is a `custom` learner.
-pub const LEARNER_KEYS: [&str; 16] = [
+pub const LEARNER_KEYS: [&str; 17] = [
     "alpha",
     "step_size",
     "alpha_power",
@@ -29,6 +29,7 @@ pub const LEARNER_KEYS: [&str; 16] = [
     "shield_visits",
     "zmp_motion_mm",
     "first_step_stage",
+    "retry_after",
     "initial_q",
 ];
 

@@ -66,7 +66,7 @@ pub struct WalkRecord {
     /// without a seesaw).
     #[serde(default)]
     pub crossed_pivot: bool,
-    /// How often the retry reflex acted ([`bioloid::gait::Gait::retry_after`]).
+    /// How often the retry reflex acted ([`crate::config::TrainConfig::retry_after`]).
     #[serde(default)]
     pub retries: usize,
 }

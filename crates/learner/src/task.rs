@@ -189,11 +189,12 @@ impl<S> Task<S> {
     }
 }
 
-/// `walk` with the state `config` gives it: the ZMP's motion, the first
-/// step's own stage.
+/// `walk` with the state and the reflex `config` gives it: the ZMP's
+/// motion, the first step's own stage, the retry reflex.
 fn with_states_of<S>(walk: Walk<S>, config: &TrainConfig) -> Walk<S> {
     walk.with_zmp_motion(config.zmp_motion_mm)
         .with_first_step_stage(config.first_step_stage)
+        .with_retry_after(config.retry_after)
 }
 
 /// Runs `policy` in `env`, set up at start posture `start` for episode

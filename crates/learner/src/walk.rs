@@ -112,6 +112,9 @@ pub struct Walk<S> {
     zmp_motion_m: f64,
     /// Whether the first cycle's phase 2 is a stage of its own.
     first_step_stage: bool,
+    /// Decisions of a learned phase after which the retry reflex acts
+    /// ([`crate::config::TrainConfig::retry_after`]); 0: never.
+    retry_after: usize,
 }
 
 impl Walk<Unplaced> {
@@ -203,6 +206,7 @@ impl<S> Walk<S> {
             grain,
             zmp_motion_m: 0.0,
             first_step_stage: false,
+            retry_after: 0,
         }
     }
 
@@ -230,6 +234,16 @@ impl<S> Walk<S> {
                 ..self.encoder
             },
             first_step_stage: on,
+            ..self
+        }
+    }
+
+    /// The scenario with the retry reflex after `decisions` decisions of
+    /// a learned phase ([`crate::config::TrainConfig::retry_after`]); 0
+    /// for none (the paper).
+    pub fn with_retry_after(self, decisions: usize) -> Walk<S> {
+        Walk {
+            retry_after: decisions,
             ..self
         }
     }

@@ -170,11 +170,9 @@ fn the_retry_reflex_returns_a_phase_that_overruns_to_its_key_posture() {
         .position(|a| a.direction == Direction::W && a.level == 1)
         .unwrap();
     let after_two_west = |retry_after| {
-        let gait = Gait {
-            retry_after,
-            ..Gait::default()
-        };
-        let walk = Walk::new(&robot, gait).expect("the gait reaches phase 2");
+        let walk = Walk::new(&robot, Gait::default())
+            .expect("the gait reaches phase 2")
+            .with_retry_after(retry_after);
         let mut episode = walk.episode(false);
         for _ in 0..2 {
             let seen = episode.act(smallest_west).unwrap();

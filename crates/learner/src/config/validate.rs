@@ -101,6 +101,12 @@ impl TrainConfig {
             "false for balance, which has no steps",
         )?;
         check(
+            self.retry_after == 0 || self.scenario == Scenario::Walk,
+            "retry_after",
+            self.retry_after,
+            "0 for balance, which has no phases",
+        )?;
+        check(
             self.gamma >= 0.0 && self.gamma < 1.0,
             "gamma",
             self.gamma,

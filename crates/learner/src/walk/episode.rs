@@ -171,7 +171,7 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
         Ok(())
     }
 
-    /// The retry reflex ([`bioloid::gait::Gait::retry_after`]): back to
+    /// The retry reflex ([`crate::config::TrainConfig::retry_after`]): back to
     /// the present phase's key posture, the action offset dropped, and a
     /// rest.
     fn retry(&mut self) -> Result<(), B::Error> {
@@ -275,7 +275,7 @@ impl<B: Backend, S> Environment for WalkEpisode<'_, B, S> {
         self.interval()?;
         self.decisions_in_phase += 1;
         let seen = self.observe();
-        let retry_after = self.scenario.gait.retry_after;
+        let retry_after = self.scenario.retry_after;
         if retry_after > 0
             && self.decisions_in_phase % retry_after == 0
             && seen.zmp.is_some()
