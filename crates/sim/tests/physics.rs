@@ -68,11 +68,14 @@ fn the_seesaw_tilts_toward_the_side_the_robot_stands_on() {
     };
     // The same scene with the start moved past the pivot: a user scene file.
     let dir = scratch("seesaw");
-    let text = files()
-        .get("seesaw.xml")
-        .unwrap()
-        .replace("pos=\"-0.25 0 0.02\"", "pos=\"0.25 0 0.02\"");
-    std::fs::write(dir.join("past-pivot.xml"), text).unwrap();
+    let with_start_at = |x: &str| {
+        let files = files();
+        let scene = files.get("seesaw.xml").unwrap();
+        let start = "<site name=\"start\" pos=\"-0.1 0 0.02\"";
+        assert!(scene.contains(start), "seesaw.xml no longer has {start}");
+        scene.replace(start, &format!("<site name=\"start\" pos=\"{x} 0 0.02\""))
+    };
+    std::fs::write(dir.join("past-pivot.xml"), with_start_at("0.25")).unwrap();
     let mut past_pivot = robot(Terrain::File(dir.join("past-pivot.xml")));
     past_pivot.wait(1.5).unwrap();
     let after = past_pivot.seesaw_tilt_deg().unwrap();
@@ -87,11 +90,7 @@ fn the_seesaw_tilts_toward_the_side_the_robot_stands_on() {
     assert!(!past_pivot.fallen());
     // The finish line lies between the pivot and the board's far end.
     assert!(!past_pivot.past_finish());
-    let text = files()
-        .get("seesaw.xml")
-        .unwrap()
-        .replace("pos=\"-0.25 0 0.02\"", "pos=\"0.8 0 0.02\"");
-    std::fs::write(dir.join("at-the-end.xml"), text).unwrap();
+    std::fs::write(dir.join("at-the-end.xml"), with_start_at("0.8")).unwrap();
     assert!(robot(Terrain::File(dir.join("at-the-end.xml"))).past_finish());
     std::fs::remove_dir_all(&dir).unwrap();
 }
