@@ -13,7 +13,7 @@ use std::str::FromStr;
 
 /// The parameters that make a learner: a configuration whose values of
 /// these differ from its named preset's is a `custom` learner.
-pub const LEARNER_KEYS: [&str; 17] = [
+pub const LEARNER_KEYS: [&str; 18] = [
     "alpha",
     "step_size",
     "alpha_power",
@@ -30,6 +30,7 @@ pub const LEARNER_KEYS: [&str; 17] = [
     "zmp_motion_mm",
     "first_step_stage",
     "retry_after",
+    "handoff_falls",
     "initial_q",
 ];
 

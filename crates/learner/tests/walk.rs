@@ -289,6 +289,7 @@ fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
             chain_stages,
             risk: 0.0,
             lambda: 0.0,
+            handoff_falls: false,
         };
         let reward = Reward::Continuous { psi: 0.35 };
         let mut rng = episode_rng(0, 0, Stream::Actions);
@@ -676,4 +677,56 @@ fn a_shield_that_always_acts_walks_as_the_centring_table_and_one_that_never_does
     assert_ne!(unshielded.zmp, centring.zmp);
     let mut plain = QTable::filled(walk.encoder().state_count(), actions::ACTION_COUNT, -2.0);
     assert_eq!(walk_with(&mut plain), unshielded);
+}
+
+#[test]
+fn a_fall_on_a_phases_first_decision_is_the_handoffs_too_only_when_asked() {
+    let walk = walk(Terrain::Plain);
+    let encoder = walk.encoder();
+    let level = |direction, level| {
+        actions::table()
+            .iter()
+            .position(|a| a.direction == direction && a.level == level)
+            .unwrap()
+    };
+    let (east, north) = (level(Direction::E, 2), level(Direction::N, 3));
+    let learned_after = |handoff_falls: bool| {
+        let mut episode = walk.episode(false);
+        let start = episode.observe().state;
+        let mut table = QTable::zeros(encoder.state_count(), actions::ACTION_COUNT);
+        // E2 ends phase 2 (see above); then N3, the greedy choice in every
+        // phase-3 state, fells the robot on phase 3's first decision.
+        table.values[[start, east]] = 1.0;
+        let phase_3 = learner::walk::learned_index(Phase::RightSwing).unwrap();
+        for label in 0..100 {
+            table.values[[phase_3 * 100 + label, north]] = 1.0;
+        }
+        let policy = Policy::Learn {
+            epsilon: 0.0,
+            step: learner::StepSize::Constant { alpha: 1.0 },
+            gamma: 0.9,
+            chain_stages: false,
+            risk: 0.0,
+            lambda: 0.0,
+            handoff_falls,
+        };
+        let reward = Reward::Continuous { psi: 0.35 };
+        let mut rng = episode_rng(0, 0, Stream::Actions);
+        let record = run_episode(
+            &mut episode,
+            &mut table,
+            policy,
+            &reward,
+            5,
+            &mut rng,
+            false,
+        )
+        .unwrap();
+        assert_eq!((record.steps, record.fell), (2, true));
+        table.values[[start, east]]
+    };
+    // Reaching the region earns 0 and looks on to nothing of phase 3; the
+    // fall right after it is, when asked, the handoff's as well.
+    assert_eq!(learned_after(false), 0.0);
+    assert_eq!(learned_after(true), learner::FALL_REWARD);
 }

@@ -107,6 +107,12 @@ impl TrainConfig {
             "0 for balance, which has no phases",
         )?;
         check(
+            !self.handoff_falls || (self.scenario == Scenario::Walk && !self.chain_phases),
+            "handoff_falls",
+            self.handoff_falls,
+            "false for balance and with chain_phases, where a phase's end looks on to the next one's value",
+        )?;
+        check(
             self.gamma >= 0.0 && self.gamma < 1.0,
             "gamma",
             self.gamma,
