@@ -414,6 +414,7 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
         "zmp_motion_mm = 0.0",
         "model_prior = false",
         "retry_after = 0",
+        "handoff_decisions = 0",
     ] {
         assert!(config.contains(line), "{line} not in {config}");
     }

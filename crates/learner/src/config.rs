@@ -189,13 +189,14 @@ pub struct TrainConfig {
     /// stray action starts ends in a posture the table knows. By the
     /// decision count and the foot sensors alone. 0 (the paper): never.
     pub retry_after: usize,
-    /// Walking, phases not chained: a fall on a phase's first decision is
-    /// also the fall of the action that ended the phase before, whose
-    /// entry is updated as a fall's too. A phase's end otherwise looks on
-    /// to nothing of the next phase's value, so a phase can learn to end
-    /// where every action of the next one falls, and nothing unlearns it.
-    /// Off (the paper): the fall is the next phase's alone.
-    pub handoff_falls: bool,
+    /// Walking, phases not chained: a fall within this many decisions of
+    /// a phase's start is also the fall of the action that ended the
+    /// phase before, whose entry is updated as a fall's too. A phase's
+    /// end otherwise looks on to nothing of the next phase's value, so a
+    /// phase can learn to end where every action of the next one soon
+    /// falls, and nothing unlearns it. 0 (the paper): the fall is the
+    /// next phase's alone.
+    pub handoff_decisions: usize,
     /// Temperature T of eq. (5), in episodes.
     pub temperature: f64,
     /// Independent runs, seeded `first_seed`, `first_seed + 1`, ...
@@ -303,7 +304,7 @@ impl Default for TrainConfig {
             zmp_motion_mm: 0.0,
             first_step_stage: false,
             retry_after: 0,
-            handoff_falls: false,
+            handoff_decisions: 0,
             temperature: 100.0,
             seeds: 20,
             first_seed: 0,
@@ -433,7 +434,7 @@ impl TrainConfig {
             chain_stages: self.chain_phases,
             risk: self.risk,
             lambda: self.trace_lambda,
-            handoff_falls: self.handoff_falls,
+            handoff_decisions: self.handoff_decisions,
         }
     }
 

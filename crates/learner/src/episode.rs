@@ -106,11 +106,11 @@ pub enum Policy {
         /// stage, by `(gamma lambda)^k` k decisions back ([`Trace`]); 0,
         /// the paper's one-step eq. (1), for none.
         lambda: f64,
-        /// A fall on a stage's first decision also updates, as a fall,
-        /// the entry that ended the stage before
-        /// ([`crate::config::TrainConfig::handoff_falls`]); off in the
-        /// paper.
-        handoff_falls: bool,
+        /// A fall within this many decisions of a stage's start also
+        /// updates, as a fall, the entry that ended the stage before
+        /// ([`crate::config::TrainConfig::handoff_decisions`]); 0, the
+        /// paper, for none.
+        handoff_decisions: usize,
     },
     /// The table's best action, no learning.
     Greedy,
@@ -154,9 +154,9 @@ pub fn run_episode<E: Environment + ?Sized>(
         record.zmp.extend(now.zmp);
     }
     let mut trace = Trace::default();
-    // The entry whose update ended the last stage, until the next
-    // stage's first decision is known.
-    let mut handoff: Option<(usize, usize)> = None;
+    // The entry whose update ended the last stage, and the decisions
+    // taken in the stage since.
+    let mut handoff: Option<(usize, usize, usize)> = None;
     for step in 1..=max_steps {
         let own = table.own_choice(&now);
         let action = match policy {
@@ -189,7 +189,7 @@ pub fn run_episode<E: Environment + ?Sized>(
             chain_stages,
             risk,
             lambda,
-            handoff_falls,
+            handoff_decisions,
             ..
         } = policy
         {
@@ -214,17 +214,22 @@ pub fn run_episode<E: Environment + ?Sized>(
                     _ => trace.clear(),
                 }
             }
-            if let (true, None, Some((state, action))) = (handoff_falls, next.zmp, handoff) {
-                table.update(
-                    state,
-                    action,
-                    FALL_REWARD,
-                    Successor::Terminal,
-                    &step,
-                    gamma,
-                );
+            if let Some((state, action, decisions)) = &mut handoff {
+                *decisions += 1;
+                if next.zmp.is_none() && *decisions <= handoff_decisions {
+                    table.update(
+                        *state,
+                        *action,
+                        FALL_REWARD,
+                        Successor::Terminal,
+                        &step,
+                        gamma,
+                    );
+                }
             }
-            handoff = matches!(future, Successor::NextStage { .. }).then_some((now.state, action));
+            if handoff_decisions > 0 && matches!(future, Successor::NextStage { .. }) {
+                handoff = Some((now.state, action, 0));
+            }
         }
         record.steps = step;
         record.total_reward += r;

@@ -30,7 +30,7 @@ pub const LEARNER_KEYS: [&str; 18] = [
     "zmp_motion_mm",
     "first_step_stage",
     "retry_after",
-    "handoff_falls",
+    "handoff_decisions",
     "initial_q",
 ];
 

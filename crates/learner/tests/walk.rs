@@ -289,7 +289,7 @@ fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
             chain_stages,
             risk: 0.0,
             lambda: 0.0,
-            handoff_falls: false,
+            handoff_decisions: 0,
         };
         let reward = Reward::Continuous { psi: 0.35 };
         let mut rng = episode_rng(0, 0, Stream::Actions);
@@ -680,7 +680,7 @@ fn a_shield_that_always_acts_walks_as_the_centring_table_and_one_that_never_does
 }
 
 #[test]
-fn a_fall_on_a_phases_first_decision_is_the_handoffs_too_only_when_asked() {
+fn a_fall_soon_after_a_phases_start_is_the_handoffs_too_only_when_asked() {
     let walk = walk(Terrain::Plain);
     let encoder = walk.encoder();
     let level = |direction, level| {
@@ -689,17 +689,19 @@ fn a_fall_on_a_phases_first_decision_is_the_handoffs_too_only_when_asked() {
             .position(|a| a.direction == direction && a.level == level)
             .unwrap()
     };
-    let (east, north) = (level(Direction::E, 2), level(Direction::N, 3));
-    let learned_after = |handoff_falls: bool| {
+    let east = level(Direction::E, 2);
+    // What the action ending phase 2 learns when phase 3 then repeats
+    // `toppling` until the robot falls, `handoff_decisions` as given.
+    let learned_after = |toppling: usize, handoff_decisions: usize| {
         let mut episode = walk.episode(false);
         let start = episode.observe().state;
         let mut table = QTable::zeros(encoder.state_count(), actions::ACTION_COUNT);
-        // E2 ends phase 2 (see above); then N3, the greedy choice in every
-        // phase-3 state, fells the robot on phase 3's first decision.
+        // E2 ends phase 2 (see above); then `toppling` is the greedy choice
+        // in every phase-3 state.
         table.values[[start, east]] = 1.0;
         let phase_3 = learner::walk::learned_index(Phase::RightSwing).unwrap();
         for label in 0..100 {
-            table.values[[phase_3 * 100 + label, north]] = 1.0;
+            table.values[[phase_3 * 100 + label, toppling]] = 1.0;
         }
         let policy = Policy::Learn {
             epsilon: 0.0,
@@ -708,7 +710,7 @@ fn a_fall_on_a_phases_first_decision_is_the_handoffs_too_only_when_asked() {
             chain_stages: false,
             risk: 0.0,
             lambda: 0.0,
-            handoff_falls,
+            handoff_decisions,
         };
         let reward = Reward::Continuous { psi: 0.35 };
         let mut rng = episode_rng(0, 0, Stream::Actions);
@@ -722,11 +724,15 @@ fn a_fall_on_a_phases_first_decision_is_the_handoffs_too_only_when_asked() {
             false,
         )
         .unwrap();
-        assert_eq!((record.steps, record.fell), (2, true));
-        table.values[[start, east]]
+        (record.steps, record.fell, table.values[[start, east]])
     };
-    // Reaching the region earns 0 and looks on to nothing of phase 3; the
-    // fall right after it is, when asked, the handoff's as well.
-    assert_eq!(learned_after(false), 0.0);
-    assert_eq!(learned_after(true), learner::FALL_REWARD);
+    // N3 fells the robot on phase 3's first decision, N1 on its second.
+    // Reaching the region earns 0 and looks on to nothing of phase 3; a
+    // fall within `handoff_decisions` of it is the handoff's as well.
+    let (n1, n3) = (level(Direction::N, 1), level(Direction::N, 3));
+    let fall = learner::FALL_REWARD;
+    assert_eq!(learned_after(n3, 0), (2, true, 0.0));
+    assert_eq!(learned_after(n3, 1), (2, true, fall));
+    assert_eq!(learned_after(n1, 1), (3, true, 0.0));
+    assert_eq!(learned_after(n1, 2), (3, true, fall));
 }

@@ -107,10 +107,10 @@ impl TrainConfig {
             "0 for balance, which has no phases",
         )?;
         check(
-            !self.handoff_falls || (self.scenario == Scenario::Walk && !self.chain_phases),
-            "handoff_falls",
-            self.handoff_falls,
-            "false for balance and with chain_phases, where a phase's end looks on to the next one's value",
+            self.handoff_decisions == 0 || (self.scenario == Scenario::Walk && !self.chain_phases),
+            "handoff_decisions",
+            self.handoff_decisions,
+            "0 for balance and with chain_phases, where a phase's end looks on to the next one's value",
         )?;
         check(
             self.gamma >= 0.0 && self.gamma < 1.0,
