@@ -131,6 +131,11 @@ pub struct ParamArgs {
     /// (the paper) for never.
     #[arg(long)]
     pub(crate) retry_after: Option<usize>,
+    /// Walking: a fall within this many decisions of a phase's start is
+    /// also the fall of the action that ended the phase before; 0 (the
+    /// paper) for none.
+    #[arg(long)]
+    pub(crate) handoff_decisions: Option<usize>,
     /// Learning rate, in (0, 1].
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) alpha: Option<f64>,
@@ -188,6 +193,10 @@ impl ParamArgs {
         flag("shield-visits", self.shield_visits.map(|v| v.to_string()));
         flag("zmp-motion-mm", number(self.zmp_motion_mm));
         flag("retry-after", self.retry_after.map(|v| v.to_string()));
+        flag(
+            "handoff-decisions",
+            self.handoff_decisions.map(|v| v.to_string()),
+        );
         flag("alpha", number(self.alpha));
         flag("gamma", number(self.gamma));
         flag("temperature", number(self.temperature));
@@ -260,6 +269,9 @@ impl ParamArgs {
         }
         if let Some(decisions) = self.retry_after {
             config.retry_after = decisions;
+        }
+        if let Some(decisions) = self.handoff_decisions {
+            config.handoff_decisions = decisions;
         }
         macro_rules! set {
             ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };
@@ -335,6 +347,7 @@ mod tests {
             shield_visits: Some(10),
             zmp_motion_mm: Some(1.5),
             retry_after: Some(6),
+            handoff_decisions: Some(3),
             alpha: Some(0.3),
             gamma: Some(0.95),
             temperature: Some(40.0),
