@@ -127,7 +127,7 @@ pub enum QFileError {
         source: std::io::Error,
     },
     /// It is not a readable Q-table file.
-    #[error("{path}: not a complete Q-table file (truncated or corrupt?): {detail}")]
+    #[error("{path}: not a Q-table file this version reads (truncated or corrupt, or of another version?): {detail}")]
     Malformed {
         /// The file.
         path: String,
