@@ -18,12 +18,62 @@ fn walk(terrain: Terrain) -> Walk<Robot> {
     Walk::new(&robot, Gait::default()).expect("the gait reaches phase 2")
 }
 
-/// Index of the largest action toward `direction`.
-fn largest(direction: Direction) -> usize {
+/// Index of the action toward `direction` at `level` (1 to 3).
+fn action(direction: Direction, level: usize) -> usize {
     actions::table()
         .iter()
-        .position(|a| a.direction == direction && a.level == 3)
+        .position(|a| a.direction == direction && a.level == level)
         .unwrap()
+}
+
+/// Index of the largest action toward `direction`.
+fn largest(direction: Direction) -> usize {
+    action(direction, 3)
+}
+
+/// One episode of eq. (1) at alpha 1 without exploration, at most
+/// `max_steps` actions, from the walk's start on a table where E2 is the
+/// greedy first action (it brings phase 2's ZMP into the centre region,
+/// see above) and `phase_3` has set each phase-3 state's row. Returns the
+/// record, the phase the walk is in and what E2's entry learned.
+fn learn_after_e2(
+    walk: &Walk<Robot>,
+    chain_stages: bool,
+    handoff_decisions: usize,
+    max_steps: usize,
+    phase_3: impl Fn(&mut QTable, usize),
+) -> (learner::episode::EpisodeRecord, Phase, f64) {
+    let east = action(Direction::E, 2);
+    let mut episode = walk.episode(false);
+    let start = episode.observe().state;
+    let mut table = QTable::zeros(walk.encoder().state_count(), actions::ACTION_COUNT);
+    table.values[[start, east]] = 1.0;
+    let first = learner::walk::learned_index(Phase::RightSwing).unwrap() * 100;
+    for state in first..first + 100 {
+        phase_3(&mut table, state);
+    }
+    let policy = Policy::Learn {
+        epsilon: 0.0,
+        step: learner::StepSize::Constant { alpha: 1.0 },
+        gamma: 0.9,
+        chain_stages,
+        risk: 0.0,
+        lambda: 0.0,
+        handoff_decisions,
+    };
+    let reward = Reward::Continuous { psi: 0.35 };
+    let mut rng = episode_rng(0, 0, Stream::Actions);
+    let record = run_episode(
+        &mut episode,
+        &mut table,
+        policy,
+        &reward,
+        max_steps,
+        &mut rng,
+        false,
+    )
+    .unwrap();
+    (record, episode.phase(), table.values[[start, east]])
 }
 
 #[test]
@@ -266,46 +316,14 @@ fn greedy_stability_needs_every_later_check_to_walk_on_through_its_cycles() {
 #[test]
 fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
     let walk = walk(Terrain::Plain);
-    let encoder = walk.encoder();
-    let east = actions::table()
-        .iter()
-        .position(|a| a.direction == Direction::E && a.level == 2)
-        .unwrap();
     let learned_after = |chain_stages: bool| {
-        let mut episode = walk.episode(false);
-        let start = episode.observe().state;
-        let mut table = QTable::zeros(encoder.state_count(), actions::ACTION_COUNT);
-        // Phase 3's states look bad; the greedy first action is E2, which
-        // brings phase 2's ZMP into the centre region (see above).
-        let phase_3 = learner::walk::learned_index(Phase::RightSwing).unwrap();
-        for label in 0..100 {
-            table.values.row_mut(phase_3 * 100 + label).fill(-50.0);
-        }
-        table.values[[start, east]] = 1.0;
-        let policy = Policy::Learn {
-            epsilon: 0.0,
-            step: learner::StepSize::Constant { alpha: 1.0 },
-            gamma: 0.9,
-            chain_stages,
-            risk: 0.0,
-            lambda: 0.0,
-            handoff_decisions: 0,
-        };
-        let reward = Reward::Continuous { psi: 0.35 };
-        let mut rng = episode_rng(0, 0, Stream::Actions);
-        let record = run_episode(
-            &mut episode,
-            &mut table,
-            policy,
-            &reward,
-            1,
-            &mut rng,
-            false,
-        )
-        .unwrap();
+        // Phase 3's states look bad.
+        let (record, phase, learned) = learn_after_e2(&walk, chain_stages, 0, 1, |table, state| {
+            table.values.row_mut(state).fill(-50.0)
+        });
         assert_eq!((record.steps, record.fell), (1, false));
-        assert_eq!(episode.phase(), Phase::RightSwing);
-        table.values[[start, east]]
+        assert_eq!(phase, Phase::RightSwing);
+        learned
     };
     // In the region the reward is 0; chained, eq. (1) adds gamma times the
     // best value of the phase-3 state reached.
@@ -682,54 +700,19 @@ fn a_shield_that_always_acts_walks_as_the_centring_table_and_one_that_never_does
 #[test]
 fn a_fall_soon_after_a_phases_start_is_the_handoffs_too_only_when_asked() {
     let walk = walk(Terrain::Plain);
-    let encoder = walk.encoder();
-    let level = |direction, level| {
-        actions::table()
-            .iter()
-            .position(|a| a.direction == direction && a.level == level)
-            .unwrap()
-    };
-    let east = level(Direction::E, 2);
     // What the action ending phase 2 learns when phase 3 then repeats
     // `toppling` until the robot falls, `handoff_decisions` as given.
     let learned_after = |toppling: usize, handoff_decisions: usize| {
-        let mut episode = walk.episode(false);
-        let start = episode.observe().state;
-        let mut table = QTable::zeros(encoder.state_count(), actions::ACTION_COUNT);
-        // E2 ends phase 2 (see above); then `toppling` is the greedy choice
-        // in every phase-3 state.
-        table.values[[start, east]] = 1.0;
-        let phase_3 = learner::walk::learned_index(Phase::RightSwing).unwrap();
-        for label in 0..100 {
-            table.values[[phase_3 * 100 + label, toppling]] = 1.0;
-        }
-        let policy = Policy::Learn {
-            epsilon: 0.0,
-            step: learner::StepSize::Constant { alpha: 1.0 },
-            gamma: 0.9,
-            chain_stages: false,
-            risk: 0.0,
-            lambda: 0.0,
-            handoff_decisions,
-        };
-        let reward = Reward::Continuous { psi: 0.35 };
-        let mut rng = episode_rng(0, 0, Stream::Actions);
-        let record = run_episode(
-            &mut episode,
-            &mut table,
-            policy,
-            &reward,
-            5,
-            &mut rng,
-            false,
-        )
-        .unwrap();
-        (record.steps, record.fell, table.values[[start, east]])
+        let (record, _, learned) =
+            learn_after_e2(&walk, false, handoff_decisions, 5, |table, state| {
+                table.values[[state, toppling]] = 1.0
+            });
+        (record.steps, record.fell, learned)
     };
     // N3 fells the robot on phase 3's first decision, N1 on its second.
     // Reaching the region earns 0 and looks on to nothing of phase 3; a
     // fall within `handoff_decisions` of it is the handoff's as well.
-    let (n1, n3) = (level(Direction::N, 1), level(Direction::N, 3));
+    let (n1, n3) = (action(Direction::N, 1), action(Direction::N, 3));
     let fall = learner::FALL_REWARD;
     assert_eq!(learned_after(n3, 0), (2, true, 0.0));
     assert_eq!(learned_after(n3, 1), (2, true, fall));
