@@ -136,6 +136,11 @@ pub struct ParamArgs {
     /// paper) for none.
     #[arg(long)]
     pub(crate) handoff_decisions: Option<usize>,
+    /// Walking: whether a phase's end is charged the learned chance of a
+    /// fall before the episode ends, in whichever phase; false (the
+    /// paper) for not.
+    #[arg(long)]
+    pub(crate) chain_fall_risk: Option<bool>,
     /// Learning rate, in (0, 1].
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) alpha: Option<f64>,
@@ -196,6 +201,10 @@ impl ParamArgs {
         flag(
             "handoff-decisions",
             self.handoff_decisions.map(|v| v.to_string()),
+        );
+        flag(
+            "chain-fall-risk",
+            self.chain_fall_risk.map(|v| v.to_string()),
         );
         flag("alpha", number(self.alpha));
         flag("gamma", number(self.gamma));
@@ -273,6 +282,9 @@ impl ParamArgs {
         if let Some(decisions) = self.handoff_decisions {
             config.handoff_decisions = decisions;
         }
+        if let Some(chained) = self.chain_fall_risk {
+            config.chain_fall_risk = chained;
+        }
         macro_rules! set {
             ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };
         }
@@ -348,6 +360,7 @@ mod tests {
             zmp_motion_mm: Some(1.5),
             retry_after: Some(6),
             handoff_decisions: Some(3),
+            chain_fall_risk: Some(true),
             alpha: Some(0.3),
             gamma: Some(0.95),
             temperature: Some(40.0),

@@ -197,6 +197,16 @@ pub struct TrainConfig {
     /// falls, and nothing unlearns it. 0 (the paper): the fall is the
     /// next phase's alone.
     pub handoff_decisions: usize,
+    /// Walking, phases not chained: whether a phase's end is charged the
+    /// fall reward times the chance, learned in a second value of every
+    /// entry, that the robot falls before the episode ends, in whichever
+    /// phase ([`crate::QTable::fall_risk`]). The phase's own goal stays
+    /// its own (no later phase's reward is looked on to, so hovering
+    /// never pays), but a phase that ends where the walk is doomed phases
+    /// later learns so. By the foot sensors and falls alone. Off (the
+    /// paper): a phase's end looks on to nothing of the next phase's
+    /// falls.
+    pub chain_fall_risk: bool,
     /// Temperature T of eq. (5), in episodes.
     pub temperature: f64,
     /// Independent runs, seeded `first_seed`, `first_seed + 1`, ...
@@ -305,6 +315,7 @@ impl Default for TrainConfig {
             first_step_stage: false,
             retry_after: 0,
             handoff_decisions: 0,
+            chain_fall_risk: false,
             temperature: 100.0,
             seeds: 20,
             first_seed: 0,
@@ -399,11 +410,19 @@ impl TrainConfig {
         }
     }
 
-    /// `table` made ready for this run's learning: this run's shield, and
-    /// an action model when fresh entries are valued by one (a transferred
-    /// table's own, or an empty one), none otherwise.
+    /// `table` made ready for this run's learning: this run's shield, an
+    /// action model when fresh entries are valued by one, and a fall-risk
+    /// table when a phase's end is charged by one (a transferred table's
+    /// own, or an empty one), none otherwise.
     pub fn prepare_table(&self, mut table: crate::QTable) -> crate::QTable {
         table.shield_visits = self.shield_visits;
+        let shape = table.values.dim();
+        table.fall_risk = self.chain_fall_risk.then(|| {
+            table
+                .fall_risk
+                .take()
+                .unwrap_or_else(|| ndarray::Array2::zeros(shape))
+        });
         table.effects = self.model_prior.then(|| {
             table.effects.take().unwrap_or_else(|| {
                 crate::model::ActionEffects::new(self.encoder().phases, table.values.ncols())

@@ -207,6 +207,8 @@ pub fn run_episode<E: Environment + ?Sized>(
                 trace.clear();
             }
             let difference = table.update(now.state, action, r, future, &step, gamma);
+            let onward = next.zmp.map(|_| (state, risk));
+            table.learn_fall_risk(now.state, action, onward, &step, gamma);
             if lambda > 0.0 {
                 table.credit(&trace, difference, &step);
                 match future {

@@ -13,7 +13,7 @@ use std::str::FromStr;
 
 /// The parameters that make a learner: a configuration whose values of
 /// these differ from its named preset's is a `custom` learner.
-pub const LEARNER_KEYS: [&str; 18] = [
+pub const LEARNER_KEYS: [&str; 19] = [
     "alpha",
     "step_size",
     "alpha_power",
@@ -31,6 +31,7 @@ pub const LEARNER_KEYS: [&str; 18] = [
     "first_step_stage",
     "retry_after",
     "handoff_decisions",
+    "chain_fall_risk",
     "initial_q",
 ];
 

@@ -111,6 +111,10 @@ pub struct QFile {
     /// by them ([`crate::model`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub effects: Option<crate::model::ActionEffects>,
+    /// Each entry's learned chance of a fall before the episode ends, when
+    /// the run charges a phase's end by it ([`QTable::fall_risk`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fall_risk: Option<Vec<Vec<f64>>>,
     /// See the module documentation.
     pub checksum: String,
 }
@@ -150,23 +154,27 @@ fn is_grid<T>(rows: &[Vec<T>], n: usize, m: usize) -> bool {
 }
 
 /// FNV-1a over the values' little-endian bytes, row by row, then the
-/// visit counts' and the action effects' (when the file has them).
+/// visit counts', the action effects' and the fall risks' (when the file
+/// has them).
 pub fn checksum(
     values: &[Vec<f64>],
     visits: Option<&[Vec<u32>]>,
     effects: Option<&crate::model::ActionEffects>,
+    fall_risk: Option<&[Vec<f64>]>,
 ) -> String {
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
     let counts = visits.into_iter().flatten().flatten();
     let shifts = effects
         .into_iter()
         .flat_map(|e| e.sums.iter().flatten().flatten());
+    let risks = fall_risk.into_iter().flatten().flatten();
     for byte in values
         .iter()
         .flatten()
         .flat_map(|v| v.to_le_bytes())
         .chain(counts.flat_map(|n| n.to_le_bytes()))
         .chain(shifts.flat_map(|x| x.to_le_bytes()))
+        .chain(risks.flat_map(|x| x.to_le_bytes()))
     {
         hash ^= u64::from(byte);
         hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
@@ -197,6 +205,10 @@ impl QFile {
                 .map(|r| r.to_vec())
                 .collect()
         });
+        let fall_risk: Option<Vec<Vec<f64>>> = table
+            .fall_risk
+            .as_ref()
+            .map(|risks| risks.rows().into_iter().map(|r| r.to_vec()).collect());
         QFile {
             format: FORMAT.into(),
             version: VERSION,
@@ -206,10 +218,16 @@ impl QFile {
             seed,
             episodes,
             config: config.clone(),
-            checksum: checksum(&values, visits.as_deref(), table.effects.as_ref()),
+            checksum: checksum(
+                &values,
+                visits.as_deref(),
+                table.effects.as_ref(),
+                fall_risk.as_deref(),
+            ),
             values,
             visits,
             effects: table.effects.clone(),
+            fall_risk,
         }
     }
 
@@ -228,6 +246,11 @@ impl QFile {
                 .expect("checked by `parse`"),
             effects: self.effects.clone(),
             shield_visits: self.config.shield_visits,
+            fall_risk: self.fall_risk.as_ref().map(|rows| {
+                let flat = rows.iter().flatten().copied().collect();
+                ndarray::Array2::from_shape_vec((rows.len(), columns), flat)
+                    .expect("checked by `parse`")
+            }),
         }
     }
 
@@ -309,7 +332,20 @@ impl QFile {
                 is_grid(&effects.sums, states.phases, actions),
             )?;
         }
-        let sum = checksum(&file.values, file.visits.as_deref(), file.effects.as_ref());
+        if let Some(risks) = &file.fall_risk {
+            shaped(
+                states.states,
+                "fall risks",
+                "chances",
+                is_grid(risks, states.states, actions),
+            )?;
+        }
+        let sum = checksum(
+            &file.values,
+            file.visits.as_deref(),
+            file.effects.as_ref(),
+            file.fall_risk.as_deref(),
+        );
         if sum != file.checksum {
             return Err(malformed(format!(
                 "checksum {} does not match the values ({sum})",

@@ -2,7 +2,7 @@
 //! visit-count rate, Watkins's trace, the exploration schedules of eq. (5),
 //! epsilon-greedy choice (with the shield) and the seeded random streams.
 
-use crate::{centring, episode, model, StateEncoder};
+use crate::{centring, episode, model, StateEncoder, FALL_REWARD};
 use ndarray::Array2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -88,6 +88,11 @@ pub struct QTable {
     /// all is acted in by the centring action ([`QTable::own_choice`]);
     /// 0 for no shield.
     pub shield_visits: u32,
+    /// Each entry's chance of a fall before the episode ends, discounted
+    /// by the decisions to it, learned across the gait's phases, when a
+    /// phase's end is charged the next phase's risk of a fall
+    /// ([`Successor::NextStage`]); `None` otherwise.
+    pub fall_risk: Option<Array2<f64>>,
 }
 
 impl QTable {
@@ -103,6 +108,7 @@ impl QTable {
             visits: Array2::zeros((states, actions)),
             effects: None,
             shield_visits: 0,
+            fall_risk: None,
         }
     }
 
@@ -163,6 +169,41 @@ impl QTable {
         }
     }
 
+    /// The chance of a fall that [`QTable::learn_fall_risk`] looks on to
+    /// from `state`: its greedy action's, plus `risk` of what a uniformly
+    /// random action there would add; 0 without a fall-risk table.
+    pub fn fall_risk_of(&self, state: usize, risk: f64) -> f64 {
+        let Some(falls) = &self.fall_risk else {
+            return 0.0;
+        };
+        let row = falls.row(state);
+        let greedy = row[self.greedy(state)];
+        greedy + risk * (row.mean().unwrap_or(greedy) - greedy)
+    }
+
+    /// Moves the fall risk of `(state, action)` toward its target: 1 after
+    /// a fall (`next` is `None`), else `gamma` times the risk of `next`'s
+    /// state, whatever its stage ([`QTable::fall_risk_of`]), at the rate of
+    /// the entry's visits so far. Nothing without a fall-risk table.
+    pub fn learn_fall_risk(
+        &mut self,
+        state: usize,
+        action: usize,
+        next: Option<(usize, f64)>,
+        step: &StepSize,
+        gamma: f64,
+    ) {
+        let target = match next {
+            None => 1.0,
+            Some((next, risk)) => gamma * self.fall_risk_of(next, risk),
+        };
+        let alpha = step.rate(self.visits[[state, action]]);
+        if let Some(falls) = &mut self.fall_risk {
+            let p = &mut falls[[state, action]];
+            *p += alpha * (target - *p);
+        }
+    }
+
     /// Eq. (1): `Q(s,a) += alpha (r + gamma V(s') - Q(s,a))`, alpha by
     /// `step` for this entry's visit, `V` as [`Successor`] says. Returns
     /// the temporal difference, `r + gamma V(s') - Q(s,a)` before the
@@ -184,6 +225,7 @@ impl QTable {
             // those measured in docs/MEASUREMENTS.md.
             Successor::NextStage { state, risk } => {
                 self.state_value(state, risk) - self.state_value(state, 0.0)
+                    + FALL_REWARD * self.fall_risk_of(state, risk)
             }
         };
         let n = &mut self.visits[[state, action]];
@@ -258,7 +300,10 @@ pub enum Successor {
     /// phase's end, phases not chained): not its value, only the risk
     /// part, `risk` of what a random action there would lose, so that a
     /// phase ending where one stray action fells the robot is worth less
-    /// than one ending where none does.
+    /// than one ending where none does; and, with a fall-risk table, the
+    /// fall reward times the state's chance of a fall before the episode
+    /// ends ([`QTable::fall_risk_of`]), so that a phase ending where the
+    /// walk is doomed phases later is worth less too.
     NextStage {
         /// The state reached.
         state: usize,
@@ -374,6 +419,35 @@ mod tests {
         table.values.row_mut(1).fill(-3.0);
         let q = looked_on(&mut table, next_stage(0.1));
         assert!((q + 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_phases_end_is_charged_a_fall_phases_later_only_with_a_fall_risk_table() {
+        // Three phases' states 0, 1 and 2: action 0 in state 2 falls, and
+        // state 1's greedy action 0 leads to state 2.
+        let constant = StepSize::Constant { alpha: 1.0 };
+        let ended_phase = |fall_risk: bool| {
+            let mut table = QTable::filled(3, 2, -1.0);
+            table.values[[2, 0]] = 0.0;
+            table.values[[1, 0]] = 0.0;
+            if fall_risk {
+                table.fall_risk = Some(Array2::zeros((3, 2)));
+            }
+            table.learn_fall_risk(2, 0, None, &constant, 0.9);
+            table.learn_fall_risk(1, 0, Some((2, 0.0)), &constant, 0.9);
+            let next = Successor::NextStage {
+                state: 1,
+                risk: 0.0,
+            };
+            table.update(0, 0, 0.0, next, &constant, 0.9);
+            (table.values[[0, 0]], table.fall_risk_of(1, 0.0))
+        };
+        // The fall two phases on is 0.9 likely, discounted, from state 1,
+        // and the end of phase 0 that reaches it is worth 0.9 x 10 x 0.9 less.
+        let (q, risk) = ended_phase(true);
+        assert!((risk - 0.9).abs() < 1e-12, "{risk}");
+        assert!((q + 8.1).abs() < 1e-12, "{q}");
+        assert_eq!(ended_phase(false), (0.0, 0.0));
     }
 
     #[test]

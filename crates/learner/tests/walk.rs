@@ -31,48 +31,80 @@ fn largest(direction: Direction) -> usize {
     action(direction, 3)
 }
 
-/// One episode of eq. (1) at alpha 1 without exploration, at most
-/// `max_steps` actions, from the walk's start on a table where E2 is the
-/// greedy first action (it brings phase 2's ZMP into the centre region,
-/// see above) and `phase_3` has set each phase-3 state's row. Returns the
-/// record, the phase the walk is in and what E2's entry learned.
-fn learn_after_e2(
-    walk: &Walk<Robot>,
+/// How [`learn_after_e2`] learns: `episodes` episodes of at most
+/// `max_steps` actions, on one table.
+struct AfterE2 {
     chain_stages: bool,
     handoff_decisions: usize,
+    fall_risk: bool,
     max_steps: usize,
+    episodes: usize,
+}
+
+impl Default for AfterE2 {
+    fn default() -> AfterE2 {
+        AfterE2 {
+            chain_stages: false,
+            handoff_decisions: 0,
+            fall_risk: false,
+            max_steps: 1,
+            episodes: 1,
+        }
+    }
+}
+
+/// Episodes of eq. (1) at alpha 1 without exploration from the walk's
+/// start, on a table where E2 is the greedy first action (it brings phase
+/// 2's ZMP into the centre region, see above; the start's other actions
+/// are valued -20) and `phase_3` has set each phase-3 state's row, with a
+/// fall-risk table as `how` says. Returns the last record, the phase the
+/// walk is in and what E2's entry learned.
+fn learn_after_e2(
+    walk: &Walk<Robot>,
+    how: AfterE2,
     phase_3: impl Fn(&mut QTable, usize),
 ) -> (learner::episode::EpisodeRecord, Phase, f64) {
     let east = action(Direction::E, 2);
-    let mut episode = walk.episode(false);
-    let start = episode.observe().state;
-    let mut table = QTable::zeros(walk.encoder().state_count(), actions::ACTION_COUNT);
+    let start = walk.episode(false).observe().state;
+    let states = walk.encoder().state_count();
+    let mut table = QTable::zeros(states, actions::ACTION_COUNT);
+    table.values.row_mut(start).fill(-20.0);
     table.values[[start, east]] = 1.0;
     let first = learner::walk::learned_index(Phase::RightSwing).unwrap() * 100;
     for state in first..first + 100 {
         phase_3(&mut table, state);
     }
+    if how.fall_risk {
+        table.fall_risk = Some(ndarray::Array2::zeros(table.values.dim()));
+    }
     let policy = Policy::Learn {
         epsilon: 0.0,
         step: learner::StepSize::Constant { alpha: 1.0 },
         gamma: 0.9,
-        chain_stages,
+        chain_stages: how.chain_stages,
         risk: 0.0,
         lambda: 0.0,
-        handoff_decisions,
+        handoff_decisions: how.handoff_decisions,
     };
     let reward = Reward::Continuous { psi: 0.35 };
-    let mut rng = episode_rng(0, 0, Stream::Actions);
-    let record = run_episode(
-        &mut episode,
-        &mut table,
-        policy,
-        &reward,
-        max_steps,
-        &mut rng,
-        false,
-    )
-    .unwrap();
+    let mut last = None;
+    let mut episode = walk.episode(false);
+    for k in 0..how.episodes {
+        episode = walk.episode(false);
+        let mut rng = episode_rng(0, k, Stream::Actions);
+        let record = run_episode(
+            &mut episode,
+            &mut table,
+            policy,
+            &reward,
+            how.max_steps,
+            &mut rng,
+            false,
+        )
+        .unwrap();
+        last = Some(record);
+    }
+    let record = last.expect("at least one episode");
     (record, episode.phase(), table.values[[start, east]])
 }
 
@@ -318,9 +350,14 @@ fn reaching_a_phase_region_bootstraps_from_the_next_phase_only_when_chained() {
     let walk = walk(Terrain::Plain);
     let learned_after = |chain_stages: bool| {
         // Phase 3's states look bad.
-        let (record, phase, learned) = learn_after_e2(&walk, chain_stages, 0, 1, |table, state| {
-            table.values.row_mut(state).fill(-50.0)
-        });
+        let (record, phase, learned) = learn_after_e2(
+            &walk,
+            AfterE2 {
+                chain_stages,
+                ..AfterE2::default()
+            },
+            |table, state| table.values.row_mut(state).fill(-50.0),
+        );
         assert_eq!((record.steps, record.fell), (1, false));
         assert_eq!(phase, Phase::RightSwing);
         learned
@@ -703,10 +740,15 @@ fn a_fall_soon_after_a_phases_start_is_the_handoffs_too_only_when_asked() {
     // What the action ending phase 2 learns when phase 3 then repeats
     // `toppling` until the robot falls, `handoff_decisions` as given.
     let learned_after = |toppling: usize, handoff_decisions: usize| {
-        let (record, _, learned) =
-            learn_after_e2(&walk, false, handoff_decisions, 5, |table, state| {
-                table.values[[state, toppling]] = 1.0
-            });
+        let (record, _, learned) = learn_after_e2(
+            &walk,
+            AfterE2 {
+                handoff_decisions,
+                max_steps: 5,
+                ..AfterE2::default()
+            },
+            |table, state| table.values[[state, toppling]] = 1.0,
+        );
         (record.steps, record.fell, learned)
     };
     // N3 fells the robot on phase 3's first decision, N1 on its second.
@@ -718,4 +760,32 @@ fn a_fall_soon_after_a_phases_start_is_the_handoffs_too_only_when_asked() {
     assert_eq!(learned_after(n3, 1), (2, true, fall));
     assert_eq!(learned_after(n1, 1), (3, true, 0.0));
     assert_eq!(learned_after(n1, 2), (3, true, fall));
+}
+
+#[test]
+fn a_phases_end_learns_the_next_phases_fall_only_with_a_fall_risk_table() {
+    let walk = walk(Terrain::Plain);
+    // Phase 3 repeats N3, which fells the robot on its first decision,
+    // every other action valued below a fall, so that N3 stays greedy.
+    let n3 = action(Direction::N, 3);
+    let learned_after = |episodes: usize, fall_risk: bool| {
+        let how = AfterE2 {
+            fall_risk,
+            max_steps: 5,
+            episodes,
+            ..AfterE2::default()
+        };
+        let (record, _, learned) = learn_after_e2(&walk, how, |table, state| {
+            table.values.row_mut(state).fill(-20.0);
+            table.values[[state, n3]] = 1.0;
+        });
+        (record.steps, record.fell, learned)
+    };
+    // The first episode's fall teaches its state's risk, 1; the second
+    // episode's E2 looks on to it: 0.9 x -10.
+    assert_eq!(learned_after(1, true), (2, true, 0.0));
+    let (steps, fell, learned) = learned_after(2, true);
+    assert_eq!((steps, fell), (2, true));
+    assert!((learned + 9.0).abs() < 1e-12, "{learned}");
+    assert_eq!(learned_after(2, false), (2, true, 0.0));
 }

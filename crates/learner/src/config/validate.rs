@@ -113,6 +113,12 @@ impl TrainConfig {
             "0 for balance and with chain_phases, where a phase's end looks on to the next one's value",
         )?;
         check(
+            !self.chain_fall_risk || (self.scenario == Scenario::Walk && !self.chain_phases),
+            "chain_fall_risk",
+            self.chain_fall_risk,
+            "false for balance and with chain_phases, where a phase's end looks on to the next one's value",
+        )?;
+        check(
             self.gamma >= 0.0 && self.gamma < 1.0,
             "gamma",
             self.gamma,
