@@ -345,10 +345,10 @@ fn a_learned_table_beats_the_random_policy() {
 fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
     let dir = scratch("learned-walk");
     let (out, paper) = (dir.join("run"), dir.join("paper"));
-    // 170 episodes of the default walk on seed 0, as few as show it: the
-    // default learner falls 15 times in its last 100 (5 in episodes 100
-    // to 199) and walks 0.50 m an episode (measured), the paper's still
-    // explores at eq. (5)'s epsilon of 0.4 to 0.5.
+    // 200 episodes of the default walk on seed 0, as few as show it: the
+    // default learner falls 10 times in its last 100 (4 in episodes 150
+    // to 199; 21 in episodes 70 to 169), the paper's still explores at
+    // eq. (5)'s epsilon of 0.4 to 0.5.
     let flags = |dir: &Path, learner: &str| -> Vec<String> {
         [
             "train",
@@ -357,7 +357,7 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
             "--learner",
             learner,
             "--episodes",
-            "170",
+            "200",
             "--seeds",
             "1",
             "--threads",
@@ -415,6 +415,7 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
         "model_prior = false",
         "retry_after = 0",
         "handoff_decisions = 0",
+        "chain_fall_risk = false",
     ] {
         assert!(config.contains(line), "{line} not in {config}");
     }
