@@ -261,30 +261,6 @@ impl ParamArgs {
         if let Some(step) = &self.step_size {
             config.step_size = step.parse().map_err(anyhow::Error::msg)?;
         }
-        if let Some(floor) = self.epsilon_min {
-            config.epsilon_min = floor;
-        }
-        if let Some(risk) = self.risk {
-            config.risk = risk;
-        }
-        if let Some(lambda) = self.trace_lambda {
-            config.trace_lambda = lambda;
-        }
-        if let Some(visits) = self.shield_visits {
-            config.shield_visits = visits;
-        }
-        if let Some(dead_band) = self.zmp_motion_mm {
-            config.zmp_motion_mm = dead_band;
-        }
-        if let Some(decisions) = self.retry_after {
-            config.retry_after = decisions;
-        }
-        if let Some(decisions) = self.handoff_decisions {
-            config.handoff_decisions = decisions;
-        }
-        if let Some(chained) = self.chain_fall_risk {
-            config.chain_fall_risk = chained;
-        }
         macro_rules! set {
             ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };
         }
@@ -292,7 +268,11 @@ impl ParamArgs {
              first_seed => config.first_seed, alpha => config.alpha, gamma => config.gamma,
              temperature => config.temperature, initial_q => config.initial_q,
              terrain => config.terrain, payload_kg => config.robot.payload_kg,
-             shift_m => config.gait.shift_m);
+             shift_m => config.gait.shift_m, epsilon_min => config.epsilon_min,
+             risk => config.risk, trace_lambda => config.trace_lambda,
+             shield_visits => config.shield_visits, zmp_motion_mm => config.zmp_motion_mm,
+             retry_after => config.retry_after, handoff_decisions => config.handoff_decisions,
+             chain_fall_risk => config.chain_fall_risk);
         if let Some(path) = &self.init_q {
             config.init_q = Some(path.clone());
         }

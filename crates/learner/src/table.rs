@@ -193,6 +193,9 @@ impl QTable {
         step: &StepSize,
         gamma: f64,
     ) {
+        if self.fall_risk.is_none() {
+            return;
+        }
         let target = match next {
             None => 1.0,
             Some((next, risk)) => gamma * self.fall_risk_of(next, risk),

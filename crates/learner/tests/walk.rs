@@ -88,9 +88,8 @@ fn learn_after_e2(
     };
     let reward = Reward::Continuous { psi: 0.35 };
     let mut last = None;
-    let mut episode = walk.episode(false);
     for k in 0..how.episodes {
-        episode = walk.episode(false);
+        let mut episode = walk.episode(false);
         let mut rng = episode_rng(0, k, Stream::Actions);
         let record = run_episode(
             &mut episode,
@@ -102,10 +101,10 @@ fn learn_after_e2(
             false,
         )
         .unwrap();
-        last = Some(record);
+        last = Some((record, episode.phase()));
     }
-    let record = last.expect("at least one episode");
-    (record, episode.phase(), table.values[[start, east]])
+    let (record, phase) = last.expect("at least one episode");
+    (record, phase, table.values[[start, east]])
 }
 
 #[test]
