@@ -149,13 +149,13 @@ fn a_run_killed_and_resumed_equals_an_uninterrupted_one() {
     );
     assert!(!killed.join("summary.json").exists());
 
-    // Without --resume the directory is refused; with it, the run finishes.
+    // Without --resume the directory is refused; with it alone, the run
+    // finishes with the parameters it was started with.
     let mut refused = biped(&args).output().unwrap();
     assert_eq!(refused.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&std::mem::take(&mut refused.stderr)).contains("--resume"));
-    let mut resumed = args.clone();
-    resumed.push("--resume");
-    succeeds(&resumed);
+    let out = killed.to_str().unwrap();
+    succeeds(&["train", "--out", out, "--resume", "--threads", "1"]);
     for seed in ["seed-0000.json", "seed-0001.json"] {
         let table = read(&whole.join("qtables").join(seed));
         assert!(table.contains("\"visits\"") && table.contains("\"effects\""));
@@ -171,8 +171,8 @@ fn a_run_killed_and_resumed_equals_an_uninterrupted_one() {
     );
 
     // Resuming with other parameters is refused, naming them.
-    let mut other = resumed.clone();
-    other.extend(["--alpha", "0.5"]);
+    let mut other = args.clone();
+    other.extend(["--resume", "--alpha", "0.5"]);
     fails_naming(biped(&other), "alpha");
 }
 

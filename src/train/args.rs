@@ -12,7 +12,8 @@ pub struct TrainArgs {
     /// Output directory (created; refused if it holds another run unless --resume).
     #[arg(long)]
     pub(super) out: PathBuf,
-    /// Continue the run in --out from its checkpoints.
+    /// Continue the run in --out from its checkpoints: with no learning
+    /// parameter, with the run's own (its config.toml).
     #[arg(long)]
     pub(super) resume: bool,
     /// Worker threads (default: every core). Results do not depend on it.

@@ -277,9 +277,15 @@ pub(crate) fn prepare_run(dir: &std::path::Path, config: &TrainConfig) -> Result
     RunDir(dir.to_path_buf()).prepare(config, true)
 }
 
-/// `biped train`.
+/// `biped train`. `--resume` with no learning parameter continues the
+/// run with the parameters it was started with (its `config.toml`).
 pub fn train(args: &TrainArgs) -> Result<()> {
-    print!("{}", run_training(args)?);
+    let mut args = args.clone();
+    let own_config = args.out.join("config.toml");
+    if args.resume && args.params == ParamArgs::default() && own_config.is_file() {
+        args.params.config = Some(own_config);
+    }
+    print!("{}", run_training(&args)?);
     Ok(())
 }
 
