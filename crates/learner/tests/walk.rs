@@ -560,8 +560,12 @@ fn design(change: impl FnOnce(&mut learner::config::TrainConfig)) -> learner::ta
 }
 
 /// The fine design of the first walks at the paper's grain: the default
-/// design with a fuller lean and short rests (0.15 s after every motion).
+/// design with a fuller lean, short rests (0.15 s after every motion),
+/// motions at 2.5 rad/s and a decision every 0.15 s.
 fn fine(config: &mut learner::config::TrainConfig) {
+    config.robot.control_interval_s = 0.15;
+    config.gait.speed_rad_s = 2.5;
+    config.gait.transfer_speed_rad_s = 2.5;
     config.gait.lean_rad = 0.15;
     config.gait.settle_s = 0.15;
     config.gait.transfer_settle_s = 0.15;
