@@ -322,30 +322,22 @@ fn bench_walk(
     policy: impl Fn(bioloid::gait::Phase, &learner::episode::Observation) -> usize,
 ) -> Result<serde_json::Value> {
     use learner::episode::Environment;
-    let gait = walk.gait();
     let mut episode = walk.episode(false);
     let mut seen = episode.observe();
-    let (mut actions, mut entries, mut transfers) = (0usize, 0usize, 0usize);
+    let mut actions = 0usize;
     let start = Instant::now();
     while actions < 100 && seen.zmp.is_some() {
         let reached = episode.act(policy(episode.phase(), &seen))?;
         actions += 1;
-        let phase = episode.phase();
         seen = if reached.zmp.is_some() {
             episode.advance(&reached)?
         } else {
             reached
         };
-        if episode.phase() != phase {
-            // Into the next learned phase, through a transfer on a change of foot.
-            entries += 1;
-            transfers += usize::from(phase.stance() != episode.phase().stance());
-        }
     }
     let cpu_s = start.elapsed().as_secs_f64();
     let record = episode.record();
-    let control_s = actions as f64 * episode.robot.config().control_interval_s;
-    let settle_s = entries as f64 * gait.settle_s + transfers as f64 * gait.transfer_settle_s;
+    let (control_s, settle_s) = (record.decision_s, record.rest_s);
     let n = actions.max(1) as f64;
     Ok(json!({
         "policy": policy_name,

@@ -61,12 +61,10 @@ pub fn replay_walk(
     };
     options.validate()?;
     let started = Instant::now();
-    let walk = learner::walk::Walk::place(
-        &robot,
-        file.config.gait,
-        file.config.grain,
-        file.config.phase_end,
-    )?;
+    // The walk as the table learned it: its state, reflex and timing too.
+    let learner::task::Task::Walk(walk) = learner::task::Task::new(&file.config, &robot)? else {
+        bail!("a balance table films with the balance scenario, not a walk");
+    };
     let table = file.table();
     let mut episode = walk.episode(false);
     let per_frame = frame_steps(&episode.robot, options);

@@ -127,6 +127,22 @@ pub struct TrainConfig {
     /// balance.
     #[serde(default)]
     pub phase_end: PhaseEnd,
+    /// Walking: a decision is taken once the robot is still, its seen ZMP
+    /// having moved less than this (mm) over the last `still_window_s`, at
+    /// the latest after the control interval, so that a quick settle is
+    /// decided on quickly and a swaying robot (or board) is waited for.
+    /// By the foot sensors and the clock alone. 0 (the paper): every
+    /// decision waits the control interval in full.
+    pub decide_when_still_mm: f64,
+    /// Walking: the rest after each scripted motion (`[gait] settle_s`,
+    /// `transfer_settle_s`) ends once the seen ZMP moved less than this
+    /// (mm) over the last `still_window_s`; 0 (the paper): every rest in
+    /// full.
+    pub rest_when_still_mm: f64,
+    /// Walking: the window over which `decide_when_still_mm` and
+    /// `rest_when_still_mm` measure the ZMP's move (s of the robot's time),
+    /// in (0, 1]; a decision or rest ends two windows in at the earliest.
+    pub still_window_s: f64,
     /// The value every Q-table entry starts from when no `init_q` is
     /// given (the paper: "initial Q(s,a) arbitrarily"). 0, the best any
     /// reward gives, makes every untried action look best, so a table
@@ -302,6 +318,9 @@ impl Default for TrainConfig {
             gamma: 0.9,
             chain_phases: true,
             phase_end: PhaseEnd::Zmp,
+            decide_when_still_mm: 0.0,
+            rest_when_still_mm: 0.0,
+            still_window_s: 0.04,
             initial_q: 0.0,
             episodes: 1000,
             max_steps: 100,

@@ -69,6 +69,12 @@ pub struct WalkRecord {
     /// How often the retry reflex acted ([`crate::config::TrainConfig::retry_after`]).
     #[serde(default)]
     pub retries: usize,
+    /// Time spent waiting on the decisions' outcomes (s).
+    #[serde(default)]
+    pub decision_s: f64,
+    /// Time spent resting after the scripted motions and the retries (s).
+    #[serde(default)]
+    pub rest_s: f64,
 }
 
 /// The most actions a walk may take per metre: the coarsest the paper's

@@ -4,7 +4,7 @@
 use crate::balance::Balance;
 use crate::config::{Scenario, TrainConfig};
 use crate::episode::{run_episode, Environment, EpisodeRecord, Policy};
-use crate::walk::{Unplaced, Walk};
+use crate::walk::{Stillness, Unplaced, Walk};
 use crate::{episode_rng, QTable, StateEncoder, Stream};
 use bioloid::{Backend, Simulated};
 use rand::RngExt;
@@ -189,12 +189,21 @@ impl<S> Task<S> {
     }
 }
 
-/// `walk` with the state and the reflex `config` gives it: the ZMP's
-/// motion, the first step's own stage, the retry reflex.
+/// `walk` with the state, the reflex and the timing `config` gives it: the
+/// ZMP's motion, the first step's own stage, the retry reflex, decisions
+/// once still.
 fn with_states_of<S>(walk: Walk<S>, config: &TrainConfig) -> Walk<S> {
+    let still = (config.decide_when_still_mm > 0.0 || config.rest_when_still_mm > 0.0).then_some(
+        Stillness {
+            decision_m: config.decide_when_still_mm / 1000.0,
+            rest_m: config.rest_when_still_mm / 1000.0,
+            window_s: config.still_window_s,
+        },
+    );
     walk.with_zmp_motion(config.zmp_motion_mm)
         .with_first_step_stage(config.first_step_stage)
         .with_retry_after(config.retry_after)
+        .with_stillness(still)
 }
 
 /// Runs `policy` in `env`, set up at start posture `start` for episode

@@ -115,6 +115,22 @@ pub struct Walk<S> {
     /// Decisions of a learned phase after which the retry reflex acts
     /// ([`crate::config::TrainConfig::retry_after`]); 0: never.
     retry_after: usize,
+    /// When a decision and a rest end before their full time.
+    still: Option<Stillness>,
+}
+
+/// When the robot counts as still, ending a decision's wait or a rest
+/// early: its seen ZMP moved less than a bound over the last `window_s`,
+/// read off the foot sensors
+/// ([`crate::config::TrainConfig::decide_when_still_mm`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stillness {
+    /// The bound for a decision (m); 0: it waits the control interval.
+    pub decision_m: f64,
+    /// The bound for a rest after a scripted motion (m); 0: in full.
+    pub rest_m: f64,
+    /// The window (s of the robot's time), at least one motion step.
+    pub window_s: f64,
 }
 
 impl Walk<Unplaced> {
@@ -207,6 +223,7 @@ impl<S> Walk<S> {
             zmp_motion_m: 0.0,
             first_step_stage: false,
             retry_after: 0,
+            still: None,
         }
     }
 
@@ -246,6 +263,13 @@ impl<S> Walk<S> {
             retry_after: decisions,
             ..self
         }
+    }
+
+    /// The scenario whose decisions and rests end once the robot is
+    /// still by `still`'s bounds, at the latest after the control interval
+    /// (the rest's full time); `None` for every one in full (the paper).
+    pub fn with_stillness(self, still: Option<Stillness>) -> Walk<S> {
+        Walk { still, ..self }
     }
 
     /// The stage of a learned phase: its index in [`LEARNED_PHASES`], or

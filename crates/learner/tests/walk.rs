@@ -792,3 +792,62 @@ fn a_phases_end_learns_the_next_phases_fall_only_with_a_fall_risk_table() {
     assert!((learned + 9.0).abs() < 1e-12, "{learned}");
     assert_eq!(learned_after(2, false), (2, true, 0.0));
 }
+
+#[test]
+fn a_decision_once_still_waits_two_windows_at_least_and_the_control_interval_at_most() {
+    use learner::centring::centring_table;
+    // The simulated time each of the centring table's first 20 decisions
+    // waited (s), by the episode's own account, and the seconds the walk
+    // took in all.
+    let waits = |change: fn(&mut learner::config::TrainConfig)| -> (Vec<f64>, f64) {
+        let task = design(change);
+        let learner::task::Task::Walk(walk) = &task else {
+            unreachable!("a walking design")
+        };
+        let table = centring_table(&task);
+        let mut episode = walk.episode(false);
+        let mut now = episode.observe();
+        let mut waits = Vec::new();
+        for _ in 0..20 {
+            let before = episode.record().decision_s;
+            let reached = episode.act(table.greedy(now.state)).unwrap();
+            waits.push(episode.record().decision_s - before);
+            assert!(reached.zmp.is_some(), "the centring table walks on");
+            now = episode.advance(&reached).unwrap();
+        }
+        (waits, episode.record().seconds)
+    };
+    let dt = 0.008;
+    let (full, full_s) = waits(|_| {});
+    assert!(
+        full.iter().all(|&w| (w - 19.0 * dt).abs() < 1e-9),
+        "{full:?}"
+    );
+    // A bound no sway meets: never still, so every decision waits in full.
+    let (never, _) = waits(|config| config.decide_when_still_mm = 1e-6);
+    assert!(
+        never.iter().all(|&w| (w - 19.0 * dt).abs() < 1e-9),
+        "{never:?}"
+    );
+    // A bound every sway meets: still at the second window (2 x 5 steps).
+    let (soon, soon_s) = waits(|config| config.decide_when_still_mm = 1000.0);
+    assert!(
+        soon.iter().all(|&w| (w - 10.0 * dt).abs() < 1e-9),
+        "{soon:?}"
+    );
+    // Between the two, some decisions end early and some wait in full.
+    let (some, _) = waits(|config| config.decide_when_still_mm = 4.0);
+    assert!(
+        some.iter().any(|&w| w < 18.5 * dt) && some.iter().all(|&w| w >= 10.0 * dt - 1e-9),
+        "{some:?}"
+    );
+    // Rests that end once still shorten the walk beyond its decisions.
+    let (_, rests_s) = waits(|config| {
+        config.decide_when_still_mm = 1000.0;
+        config.rest_when_still_mm = 1000.0;
+    });
+    assert!(
+        soon_s < full_s && rests_s < soon_s,
+        "{full_s} {soon_s} {rests_s}"
+    );
+}

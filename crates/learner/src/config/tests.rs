@@ -88,6 +88,13 @@ fn out_of_range_values_are_named() {
     );
     assert_eq!(field(|c| c.grain.region_labels = 0), "grain.region_labels");
     assert_eq!(field(|c| c.grain.region_labels = 11), "grain.region_labels");
+    // Balance (the default scenario) has no walking decisions to time.
+    assert_eq!(
+        field(|c| c.decide_when_still_mm = 3.0),
+        "decide_when_still_mm"
+    );
+    assert_eq!(field(|c| c.still_window_s = 0.0), "still_window_s");
+    assert_eq!(field(|c| c.rest_when_still_mm = -1.0), "rest_when_still_mm");
     assert!("sparse"
         .parse::<RewardKind>()
         .unwrap_err()

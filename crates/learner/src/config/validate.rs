@@ -94,6 +94,23 @@ impl TrainConfig {
             self.zmp_motion_mm,
             "a dead band in mm, at least 0, and 0 for balance",
         )?;
+        for (field, mm) in [
+            ("decide_when_still_mm", self.decide_when_still_mm),
+            ("rest_when_still_mm", self.rest_when_still_mm),
+        ] {
+            check(
+                mm >= 0.0 && mm.is_finite() && (mm == 0.0 || self.scenario == Scenario::Walk),
+                field,
+                mm,
+                "a ZMP move in mm, at least 0, and 0 for balance",
+            )?;
+        }
+        check(
+            self.still_window_s > 0.0 && self.still_window_s <= 1.0,
+            "still_window_s",
+            self.still_window_s,
+            "a time in (0, 1] s",
+        )?;
         check(
             !self.first_step_stage || self.scenario == Scenario::Walk,
             "first_step_stage",

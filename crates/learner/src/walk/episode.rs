@@ -131,17 +131,65 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
         }
     }
 
-    /// One control interval, watching for a fall.
+    /// One decision's wait, watching for a fall: a control interval, or
+    /// with [`Walk::with_stillness`] until the robot is still, at most a
+    /// control interval.
     fn interval(&mut self) -> Result<(), B::Error> {
-        self.robot.step_control()?;
-        self.note_tilt();
-        self.fell |= self.robot.fallen();
+        let start = self.robot.time_s();
+        let bound = self.scenario.still.map_or(0.0, |still| still.decision_m);
+        if bound > 0.0 {
+            self.hold(self.robot.motion_steps_per_control(), 0, bound)?;
+        } else {
+            self.robot.step_control()?;
+            self.note_tilt();
+            self.fell |= self.robot.fallen();
+        }
+        self.record.decision_s += self.robot.time_s() - start;
+        Ok(())
+    }
+
+    /// Holds the present goal for `steps` motion steps, watching for a
+    /// fall every control interval counted from `done` steps before and at
+    /// the end; with a `bound` above 0 (m), every
+    /// [`super::Stillness::window_s`] instead, stopping early once the
+    /// seen ZMP moved less than `bound` over a window, so at the earliest
+    /// after two windows.
+    fn hold(&mut self, steps: usize, done: usize, bound: f64) -> Result<(), B::Error> {
+        let still = self.scenario.still.filter(|_| bound > 0.0);
+        let every = match still {
+            Some(still) => ((still.window_s / self.robot.motion_step_s()).round() as usize).max(1),
+            None => self.robot.motion_steps_per_control(),
+        };
+        let mut window_ago: Option<Option<Zmp>> = None;
+        for k in 1..=steps {
+            self.robot.step_motion()?;
+            let counted = if still.is_some() { k } else { done + k };
+            if counted % every != 0 && k != steps {
+                continue;
+            }
+            self.note_tilt();
+            if self.robot.fallen() {
+                self.fell = true;
+                return Ok(());
+            }
+            if still.is_none() {
+                continue;
+            }
+            let now = self.seen_zmp();
+            if let (Some(Some(before)), Some(now)) = (window_ago, now) {
+                if before.distance(&now) < bound {
+                    return Ok(());
+                }
+            }
+            window_ago = Some(now);
+        }
         Ok(())
     }
 
     /// Moves the goal to `target` at `speed_rad_s`, a little
     /// every physics step so the servos follow smoothly, then rests for
-    /// `rest_s`; stops early at a fall.
+    /// `rest_s` (or until still, by [`super::Stillness::rest_m`]); stops
+    /// early at a fall.
     fn move_to(&mut self, target: &Posture, speed_rad_s: f64, rest_s: f64) -> Result<(), B::Error> {
         let from = *self.robot.goal();
         let largest = from
@@ -153,14 +201,12 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
         let steps = (largest / speed_rad_s / dt).ceil().max(1.0) as usize;
         let rest = (rest_s / dt).round() as usize;
         let per_check = self.robot.motion_steps_per_control();
-        for k in 1..=steps + rest {
-            if k <= steps {
-                let t = k as f64 / steps as f64;
-                let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
-                self.robot.set_goal(&goal);
-            }
+        for k in 1..=steps {
+            let t = k as f64 / steps as f64;
+            let goal: Posture = std::array::from_fn(|j| from[j] + t * (target[j] - from[j]));
+            self.robot.set_goal(&goal);
             self.robot.step_motion()?;
-            if k % per_check == 0 || k == steps + rest {
+            if k % per_check == 0 || (k == steps && rest == 0) {
                 self.note_tilt();
                 if self.robot.fallen() {
                     self.fell = true;
@@ -168,6 +214,10 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
                 }
             }
         }
+        let bound = self.scenario.still.map_or(0.0, |still| still.rest_m);
+        let start = self.robot.time_s();
+        self.hold(rest, steps, bound)?;
+        self.record.rest_s += self.robot.time_s() - start;
         Ok(())
     }
 
