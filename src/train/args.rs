@@ -107,6 +107,10 @@ pub struct ParamArgs {
     /// The least epsilon of any episode, whatever the schedule gives.
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) epsilon_min: Option<f64>,
+    /// The least epsilon per share of the last 100 episodes that fell, in
+    /// [0, 1]: a run that keeps falling explores again.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) explore_on_falls: Option<f64>,
     /// The share of random actions the value eq. (1) looks on to allows
     /// for, in [0, 1]: 0 is the paper's max (Q-learning), 0.1 the value
     /// of acting randomly a tenth of the time (expected SARSA).
@@ -194,6 +198,7 @@ impl ParamArgs {
         flag("learner", text(&self.learner));
         flag("step-size", text(&self.step_size));
         flag("epsilon-min", number(self.epsilon_min));
+        flag("explore-on-falls", number(self.explore_on_falls));
         flag("risk", number(self.risk));
         flag("trace-lambda", number(self.trace_lambda));
         flag("shield-visits", self.shield_visits.map(|v| v.to_string()));
@@ -270,6 +275,7 @@ impl ParamArgs {
              temperature => config.temperature, initial_q => config.initial_q,
              terrain => config.terrain, payload_kg => config.robot.payload_kg,
              shift_m => config.gait.shift_m, epsilon_min => config.epsilon_min,
+             explore_on_falls => config.explore_on_falls,
              risk => config.risk, trace_lambda => config.trace_lambda,
              shield_visits => config.shield_visits, zmp_motion_mm => config.zmp_motion_mm,
              retry_after => config.retry_after, handoff_decisions => config.handoff_decisions,
@@ -335,6 +341,7 @@ mod tests {
             learner: Some("paper".into()),
             step_size: Some("visits".into()),
             epsilon_min: Some(0.05),
+            explore_on_falls: Some(0.2),
             risk: Some(0.1),
             trace_lambda: Some(0.8),
             shield_visits: Some(10),

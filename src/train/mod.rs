@@ -203,7 +203,7 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
     let started = Instant::now();
     while run.records.len() < config.episodes {
         let episode = run.records.len();
-        let policy = config.learning_policy(episode);
+        let policy = config.learning_policy(&run.records);
         let record = task.run_on(
             &mut robot,
             &mut run.table,

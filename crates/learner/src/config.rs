@@ -82,6 +82,10 @@ named_enum!(RewardKind, "reward", "discrete" => RewardKind::Discrete, "continuou
 named_enum!(StepSizeKind, "step size", "constant" => StepSizeKind::Constant, "visits" => StepSizeKind::Visits);
 named_enum!(ExplorationKind, "exploration", "constant" => ExplorationKind::Constant, "logistic" => ExplorationKind::Logistic);
 
+/// The episodes over which [`TrainConfig::explore_on_falls`] counts the
+/// falls: the window of the paper's measures.
+pub const FALL_WINDOW: usize = 100;
+
 /// A training run's parameters. Defaults are the paper's Table 1 where it
 /// gives them (alpha, gamma, episodes, steps); the rest are ours, documented
 /// per field.
@@ -165,6 +169,12 @@ pub struct TrainConfig {
     /// floor of exploration that keeps the table learning to recover
     /// from stray actions. 0 (the paper) for none.
     pub epsilon_min: f64,
+    /// The least epsilon of an episode per share of the run's last
+    /// [`FALL_WINDOW`] episodes that fell, in [0, 1]: a run that keeps
+    /// falling after its schedule has all but stopped exploring explores
+    /// again, in proportion, and one that walks does not. 0 (the paper)
+    /// for none.
+    pub explore_on_falls: f64,
     /// The share of random actions the value eq. (1) looks on to allows
     /// for, in [0, 1]: 0 (the paper) looks on to the best entry, as
     /// Q-learning does; a share above 0 values a state by what acting
@@ -327,6 +337,7 @@ impl Default for TrainConfig {
             exploration: ExplorationKind::Logistic,
             epsilon: 0.05,
             epsilon_min: 0.0,
+            explore_on_falls: 0.0,
             risk: 0.0,
             trace_lambda: 0.0,
             shield_visits: 0,
@@ -462,11 +473,24 @@ impl TrainConfig {
         }
     }
 
-    /// How episode `episode` of a training run acts and learns: eq. (1)
-    /// with this configuration's rates, exploring by its schedule.
-    pub fn learning_policy(&self, episode: usize) -> crate::episode::Policy {
+    /// How the next episode of a training run that has learned the
+    /// episodes `earlier` acts and learns: eq. (1) with this
+    /// configuration's rates, exploring by its schedule, at least
+    /// `epsilon_min` and at least `explore_on_falls` times the share of
+    /// the last [`FALL_WINDOW`] episodes that fell.
+    pub fn learning_policy(
+        &self,
+        earlier: &[crate::record::EpisodeRecord],
+    ) -> crate::episode::Policy {
+        let recent = &earlier[earlier.len().saturating_sub(FALL_WINDOW)..];
+        let fell = recent.iter().filter(|record| record.fell).count();
+        let fall_share = fell as f64 / recent.len().max(1) as f64;
         crate::episode::Policy::Learn {
-            epsilon: self.schedule().epsilon(episode).max(self.epsilon_min),
+            epsilon: self
+                .schedule()
+                .epsilon(earlier.len())
+                .max(self.epsilon_min)
+                .max(self.explore_on_falls * fall_share),
             step: self.step(),
             gamma: self.gamma,
             chain_stages: self.chain_phases,

@@ -13,7 +13,7 @@ use std::str::FromStr;
 
 /// The parameters that make a learner: a configuration whose values of
 /// these differ from its named preset's is a `custom` learner.
-pub const LEARNER_KEYS: [&str; 19] = [
+pub const LEARNER_KEYS: [&str; 20] = [
     "alpha",
     "step_size",
     "alpha_power",
@@ -24,6 +24,7 @@ pub const LEARNER_KEYS: [&str; 19] = [
     "epsilon",
     "temperature",
     "epsilon_min",
+    "explore_on_falls",
     "risk",
     "trace_lambda",
     "shield_visits",

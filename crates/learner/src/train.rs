@@ -82,7 +82,7 @@ pub fn train_seed<S: Simulated, E: From<S::Error>>(
     mut after_episode: impl FnMut(&SeedRun) -> Result<(), E>,
 ) -> Result<(), E> {
     for episode in run.records.len()..config.episodes {
-        let policy = config.learning_policy(episode);
+        let policy = config.learning_policy(&run.records);
         let record = scenario.run(
             &mut run.table,
             policy,

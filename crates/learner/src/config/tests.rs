@@ -117,3 +117,37 @@ fn an_earlier_versions_gait_phase_end_is_read_as_the_walks() {
     assert_eq!(config.phase_end, PhaseEnd::Unloaded);
     assert_eq!(config.gait.lean_rad, 0.14);
 }
+
+#[test]
+fn a_run_that_keeps_falling_explores_in_proportion_to_its_recent_falls() {
+    let record = |fell| crate::record::EpisodeRecord {
+        start: 0,
+        steps: 1,
+        fell,
+        total_reward: 0.0,
+        steps_to_center: None,
+        steps_in_center_after: 0,
+        zmp: Vec::new(),
+        walk: None,
+    };
+    let epsilon = |config: &TrainConfig, earlier: &[crate::record::EpisodeRecord]| match config
+        .learning_policy(earlier)
+    {
+        crate::episode::Policy::Learn { epsilon, .. } => epsilon,
+        other => panic!("{other:?}"),
+    };
+    // 1000 episodes, where eq. (5) at T = 40 explores 1e-11; the last 100
+    // hold 30 falls, the 100 before them all fell and count no more.
+    let mut earlier: Vec<_> = (0..900).map(|k| record(k >= 800)).collect();
+    earlier.extend((0..100).map(|k| record(k % 10 < 3)));
+    let mut config = TrainConfig {
+        temperature: 40.0,
+        ..TrainConfig::default()
+    };
+    assert!(epsilon(&config, &earlier) < 1e-10);
+    config.explore_on_falls = 0.2;
+    assert!((epsilon(&config, &earlier) - 0.2 * 0.3).abs() < 1e-12);
+    // Early on the schedule's larger epsilon holds.
+    let schedule = 1.0 / (1.0 + (1.0f64 / 40.0).exp());
+    assert_eq!(epsilon(&config, &earlier[..1]), schedule);
+}

@@ -81,6 +81,12 @@ impl TrainConfig {
             "a share of random actions in [0, 1]",
         )?;
         check(
+            (0.0..=1.0).contains(&self.explore_on_falls),
+            "explore_on_falls",
+            self.explore_on_falls,
+            "an epsilon per share of falls in [0, 1]",
+        )?;
+        check(
             (0.0..1.0).contains(&self.trace_lambda),
             "trace_lambda",
             self.trace_lambda,
