@@ -7,7 +7,11 @@ use crate::{ZmpMotion, FREE_FOOT_LOAD_FRACTION};
 use bioloid::actions::{self, ActionAngles};
 use bioloid::gait::{Phase, HIP_HALF_SPACING_M};
 use bioloid::posture::Posture;
-use bioloid::{Backend, Foot, Zmp};
+use bioloid::{Backend, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
+
+/// How near a sole's edge (m) a ZMP counts as on it: eq. (2) puts the ZMP
+/// of a foot tipped onto two sensors on the line between them.
+const EDGE_M: f64 = 0.0005;
 
 /// One walking episode of a [`Walk`] placed on `S`: a robot of its own (on
 /// a simulation, a copy of the start).
@@ -177,13 +181,32 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
             }
             let now = self.seen_zmp();
             if let (Some(Some(before)), Some(now)) = (window_ago, now) {
-                if before.distance(&now) < bound {
+                if before.distance(&now) < bound && !self.on_an_edge() {
                     return Ok(());
                 }
             }
             window_ago = Some(now);
         }
         Ok(())
+    }
+
+    /// Whether the ZMP of the foot carrying the more weight lies on its
+    /// sole's edge, where eq. (2) reads the same however far the robot
+    /// tips: a still reading there is no sign of a still robot.
+    fn on_an_edge(&self) -> bool {
+        let (right, left) = (
+            self.robot.foot_load_n(Foot::Right),
+            self.robot.foot_load_n(Foot::Left),
+        );
+        let bearing = if right >= left {
+            Foot::Right
+        } else {
+            Foot::Left
+        };
+        let inside = |half: f64, at: f64| at.abs() < half - EDGE_M;
+        self.robot.zmp(bearing).is_some_and(|zmp| {
+            !inside(FOOT_LENGTH_M / 2.0, zmp.forward) || !inside(FOOT_WIDTH_M / 2.0, zmp.right)
+        })
     }
 
     /// Moves the goal to `target` at `speed_rad_s`, a little
