@@ -193,13 +193,11 @@ impl<S> Task<S> {
 /// ZMP's motion, the first step's own stage, the retry reflex, decisions
 /// once still.
 fn with_states_of<S>(walk: Walk<S>, config: &TrainConfig) -> Walk<S> {
-    let still = (config.decide_when_still_mm > 0.0 || config.rest_when_still_mm > 0.0).then_some(
-        Stillness {
-            decision_m: config.decide_when_still_mm / 1000.0,
-            rest_m: config.rest_when_still_mm / 1000.0,
-            window_s: config.still_window_s,
-        },
-    );
+    let still = Stillness {
+        decision_m: config.decide_when_still_mm / 1000.0,
+        rest_m: config.rest_when_still_mm / 1000.0,
+        window_s: config.still_window_s,
+    };
     walk.with_zmp_motion(config.zmp_motion_mm)
         .with_first_step_stage(config.first_step_stage)
         .with_retry_after(config.retry_after)

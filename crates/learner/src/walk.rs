@@ -116,14 +116,14 @@ pub struct Walk<S> {
     /// ([`crate::config::TrainConfig::retry_after`]); 0: never.
     retry_after: usize,
     /// When a decision and a rest end before their full time.
-    still: Option<Stillness>,
+    still: Stillness,
 }
 
 /// When the robot counts as still, ending a decision's wait or a rest
 /// early: its seen ZMP moved less than a bound over the last `window_s`,
 /// read off the foot sensors
 /// ([`crate::config::TrainConfig::decide_when_still_mm`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Stillness {
     /// The bound for a decision (m); 0: it waits the control interval.
     pub decision_m: f64,
@@ -223,7 +223,7 @@ impl<S> Walk<S> {
             zmp_motion_m: 0.0,
             first_step_stage: false,
             retry_after: 0,
-            still: None,
+            still: Stillness::default(),
         }
     }
 
@@ -267,8 +267,9 @@ impl<S> Walk<S> {
 
     /// The scenario whose decisions and rests end once the robot is
     /// still by `still`'s bounds, at the latest after the control interval
-    /// (the rest's full time); `None` for every one in full (the paper).
-    pub fn with_stillness(self, still: Option<Stillness>) -> Walk<S> {
+    /// (the rest's full time); bounds of 0 for every one in full (the
+    /// paper).
+    pub fn with_stillness(self, still: Stillness) -> Walk<S> {
         Walk { still, ..self }
     }
 

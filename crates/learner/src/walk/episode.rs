@@ -140,7 +140,7 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
     /// control interval.
     fn interval(&mut self) -> Result<(), B::Error> {
         let start = self.robot.time_s();
-        let bound = self.scenario.still.map_or(0.0, |still| still.decision_m);
+        let bound = self.scenario.still.decision_m;
         if bound > 0.0 {
             self.hold(self.robot.motion_steps_per_control(), 0, bound)?;
         } else {
@@ -159,15 +159,17 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
     /// seen ZMP moved less than `bound` over a window, so at the earliest
     /// after two windows.
     fn hold(&mut self, steps: usize, done: usize, bound: f64) -> Result<(), B::Error> {
-        let still = self.scenario.still.filter(|_| bound > 0.0);
-        let every = match still {
-            Some(still) => ((still.window_s / self.robot.motion_step_s()).round() as usize).max(1),
-            None => self.robot.motion_steps_per_control(),
+        let until_still = bound > 0.0;
+        let every = if until_still {
+            let window_s = self.scenario.still.window_s;
+            ((window_s / self.robot.motion_step_s()).round() as usize).max(1)
+        } else {
+            self.robot.motion_steps_per_control()
         };
         let mut window_ago: Option<Option<Zmp>> = None;
         for k in 1..=steps {
             self.robot.step_motion()?;
-            let counted = if still.is_some() { k } else { done + k };
+            let counted = if until_still { k } else { done + k };
             if counted % every != 0 && k != steps {
                 continue;
             }
@@ -176,7 +178,7 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
                 self.fell = true;
                 return Ok(());
             }
-            if still.is_none() {
+            if !until_still {
                 continue;
             }
             let now = self.seen_zmp();
@@ -237,7 +239,7 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
                 }
             }
         }
-        let bound = self.scenario.still.map_or(0.0, |still| still.rest_m);
+        let bound = self.scenario.still.rest_m;
         let start = self.robot.time_s();
         self.hold(rest, steps, bound)?;
         self.record.rest_s += self.robot.time_s() - start;
