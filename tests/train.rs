@@ -346,10 +346,10 @@ fn a_learned_table_beats_the_random_policy() {
 fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
     let dir = scratch("learned-walk");
     let (out, paper) = (dir.join("run"), dir.join("paper"));
-    // 200 episodes of the default walk on seed 0, as few as show it: the
-    // default learner falls 10 times in its last 100 (4 in episodes 150
-    // to 199; 21 in episodes 70 to 169), the paper's still explores at
-    // eq. (5)'s epsilon of 0.4 to 0.5.
+    // 300 episodes of the default walk on seed 0, as few as show it: the
+    // default learner falls 16 times in its last 100 and walks 0.50 m an
+    // episode (at 200 episodes 32 falls, its eq. (5) still exploring at
+    // 0.16 to 0.30), the paper's still explores at 0.4 to 0.5.
     let flags = |dir: &Path, learner: &str| -> Vec<String> {
         [
             "train",
@@ -358,7 +358,7 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
             "--learner",
             learner,
             "--episodes",
-            "200",
+            "300",
             "--seeds",
             "1",
             "--threads",
