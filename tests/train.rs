@@ -967,10 +967,10 @@ fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
     let report = json(&args);
     let rows = report["learners"].as_array().unwrap();
     let row = |label: &str| rows.iter().find(|r| r["label"] == label).unwrap().clone();
-    // Each learner at its own episode count, scaled: 3000, 600, 400.
+    // Each learner at its own episode count, scaled: 3000, 1200, 400.
     for (label, learner, episodes) in [
         ("paper", "paper", 15),
-        ("default", "default", 3),
+        ("default", "default", 6),
         ("averaged", "custom", 2),
     ] {
         let r = row(label);
