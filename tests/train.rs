@@ -617,6 +617,30 @@ fn walking_runs_write_the_gait_measures_and_transfer_starts_from_the_given_table
         .concat(),
     );
     assert_ne!(table(&from_plain), table(&from_zero));
+    // A transfer goes on with eq. (5) from the plain table's 12 episodes:
+    // at T = 1 all but greedy (epsilon 6e-6), so it learns what a greedy
+    // run learns, where a schedule restarted explores half the time.
+    let greedy = dir.join("greedy.toml");
+    std::fs::write(&greedy, "exploration = \"constant\"\nepsilon = 0.0\n").unwrap();
+    let transfer = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let start = [
+            "train",
+            "--out",
+            out.to_str().unwrap(),
+            "--init-q",
+            q.to_str().unwrap(),
+        ];
+        succeeds(&[&start[..], &base[..], &seesaw[..], extra].concat());
+        table(&out)
+    };
+    let continued = transfer("continued", &["--temperature", "1"]);
+    let restart = ["--temperature", "1", "--transfer-exploration", "restart"];
+    assert_eq!(
+        continued,
+        transfer("greedy", &["--config", greedy.to_str().unwrap()])
+    );
+    assert_ne!(continued, transfer("restarted", &restart));
     // A balance table is refused as a walking start, naming the file.
     let balance = dir.join("balance");
     succeeds(&[

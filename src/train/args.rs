@@ -104,6 +104,10 @@ pub struct ParamArgs {
     /// visits (alpha / n^alpha_power on an entry's n-th update, at least alpha_min).
     #[arg(long)]
     pub(crate) step_size: Option<String>,
+    /// Where eq. (5) starts from an --init-q table: restart (at episode 0,
+    /// as a fresh table) or continue (at the table's own episodes).
+    #[arg(long)]
+    pub(crate) transfer_exploration: Option<String>,
     /// The least epsilon of any episode, whatever the schedule gives.
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) epsilon_min: Option<f64>,
@@ -197,6 +201,7 @@ impl ParamArgs {
         flag("first-seed", self.first_seed.map(|v| v.to_string()));
         flag("learner", text(&self.learner));
         flag("step-size", text(&self.step_size));
+        flag("transfer-exploration", text(&self.transfer_exploration));
         flag("epsilon-min", number(self.epsilon_min));
         flag("explore-on-falls", number(self.explore_on_falls));
         flag("risk", number(self.risk));
@@ -266,6 +271,9 @@ impl ParamArgs {
         config.reward = reward;
         if let Some(step) = &self.step_size {
             config.step_size = step.parse().map_err(anyhow::Error::msg)?;
+        }
+        if let Some(schedule) = &self.transfer_exploration {
+            config.transfer_exploration = schedule.parse().map_err(anyhow::Error::msg)?;
         }
         macro_rules! set {
             ($($flag:ident => $field:expr),+) => { $(if let Some(v) = &self.$flag { $field = v.clone(); })+ };
@@ -340,6 +348,7 @@ mod tests {
             first_seed: Some(100),
             learner: Some("paper".into()),
             step_size: Some("visits".into()),
+            transfer_exploration: Some("continue".into()),
             epsilon_min: Some(0.05),
             explore_on_falls: Some(0.2),
             risk: Some(0.1),

@@ -91,6 +91,7 @@ fn fresh_run<S>(config: &TrainConfig, seed: u64, scenario: &Task<S>) -> Result<S
         let file = QFile::load(&path, &scenario.encoder())
             .with_context(|| format!("--init-q: seed {seed}'s starting table"))?;
         same_actions(&path, &file, config)?;
+        run.schedule_start = config.schedule_start(file.episodes);
         run.table = file.table().for_transfer();
     }
     run.table = config.prepare_table(run.table);
@@ -203,7 +204,7 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
     let started = Instant::now();
     while run.records.len() < config.episodes {
         let episode = run.records.len();
-        let policy = config.learning_policy(&run.records);
+        let policy = config.learning_policy(&run.records, run.schedule_start);
         let record = task.run_on(
             &mut robot,
             &mut run.table,

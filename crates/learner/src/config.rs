@@ -43,6 +43,16 @@ pub enum ExplorationKind {
     Logistic,
 }
 
+/// Where the exploration schedule starts for a run from a learned table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TransferExploration {
+    /// At episode 0, as for a fresh table.
+    Restart,
+    /// At the episodes the starting table was learned for.
+    Continue,
+}
+
 /// How eq. (1)'s learning rate follows an entry's visits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -81,6 +91,7 @@ named_enum!(Scenario, "scenario", "balance" => Scenario::Balance, "walk" => Scen
 named_enum!(RewardKind, "reward", "discrete" => RewardKind::Discrete, "continuous" => RewardKind::Continuous);
 named_enum!(StepSizeKind, "step size", "constant" => StepSizeKind::Constant, "visits" => StepSizeKind::Visits);
 named_enum!(ExplorationKind, "exploration", "constant" => ExplorationKind::Constant, "logistic" => ExplorationKind::Logistic);
+named_enum!(TransferExploration, "transfer exploration", "restart" => TransferExploration::Restart, "continue" => TransferExploration::Continue);
 
 /// The episodes over which [`TrainConfig::explore_on_falls`] counts the
 /// falls: the window of the paper's measures.
@@ -163,6 +174,14 @@ pub struct TrainConfig {
     /// eq. (5) with a temperature of 100 explores early (0.5, 0.12 at
     /// episode 200) and is all but greedy in the last 100 of 1000 episodes.
     pub exploration: ExplorationKind,
+    /// Where eq. (5) starts in a run from a learned table (`init_q`):
+    /// `restart` at episode 0, exploring half the time as a fresh table
+    /// does; `continue` at the episodes the table was learned for (its
+    /// file's `episodes`), so a table that walks goes on exploring as
+    /// little as it did when it stopped and what it learned is not spent
+    /// on random actions. No effect without `init_q` or with the constant
+    /// schedule.
+    pub transfer_exploration: TransferExploration,
     /// Epsilon of the constant schedule.
     pub epsilon: f64,
     /// The least epsilon of any episode, whatever the schedule gives: a
@@ -335,6 +354,7 @@ impl Default for TrainConfig {
             episodes: 1000,
             max_steps: 100,
             exploration: ExplorationKind::Logistic,
+            transfer_exploration: TransferExploration::Restart,
             epsilon: 0.05,
             epsilon_min: 0.0,
             explore_on_falls: 0.0,
@@ -365,8 +385,15 @@ pub const WALK_DESIGN: &str = include_str!("../designs/walk.toml");
 
 /// Brings a configuration table written by an earlier version to today's
 /// keys: `phase_end` was the gait's (`[gait] phase_end`) and is now the
-/// walk's, at the top level.
+/// walk's, at the top level; a run's transfer written before
+/// `transfer_exploration` (its `config.toml`, naming its learner and
+/// `init_q`) restarted eq. (5), and resumes so.
 pub fn upgrade(table: &mut toml::Table) {
+    if table.contains_key("learner") && table.contains_key("init_q") {
+        table
+            .entry("transfer_exploration")
+            .or_insert_with(|| "restart".into());
+    }
     let moved = table
         .get_mut("gait")
         .and_then(toml::Value::as_table_mut)
@@ -461,6 +488,15 @@ impl TrainConfig {
         table
     }
 
+    /// The exploration schedule's episode at the first of a run that
+    /// starts from a table learned for `table_episodes` episodes.
+    pub fn schedule_start(&self, table_episodes: usize) -> usize {
+        match self.transfer_exploration {
+            TransferExploration::Restart => 0,
+            TransferExploration::Continue => table_episodes,
+        }
+    }
+
     /// Eq. (1)'s learning rate.
     pub fn step(&self) -> StepSize {
         match self.step_size {
@@ -475,12 +511,14 @@ impl TrainConfig {
 
     /// How the next episode of a training run that has learned the
     /// episodes `earlier` acts and learns: eq. (1) with this
-    /// configuration's rates, exploring by its schedule, at least
+    /// configuration's rates, exploring by its schedule at episode
+    /// `schedule_start + earlier.len()`, at least
     /// `epsilon_min` and at least `explore_on_falls` times the share of
     /// the last [`FALL_WINDOW`] episodes that fell.
     pub fn learning_policy(
         &self,
         earlier: &[crate::record::EpisodeRecord],
+        schedule_start: usize,
     ) -> crate::episode::Policy {
         let recent = &earlier[earlier.len().saturating_sub(FALL_WINDOW)..];
         let fell = recent.iter().filter(|record| record.fell).count();
@@ -488,7 +526,7 @@ impl TrainConfig {
         crate::episode::Policy::Learn {
             epsilon: self
                 .schedule()
-                .epsilon(earlier.len())
+                .epsilon(schedule_start + earlier.len())
                 .max(self.epsilon_min)
                 .max(self.explore_on_falls * fall_share),
             step: self.step(),

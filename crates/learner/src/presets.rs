@@ -13,7 +13,7 @@ use std::str::FromStr;
 
 /// The parameters that make a learner: a configuration whose values of
 /// these differ from its named preset's is a `custom` learner.
-pub const LEARNER_KEYS: [&str; 20] = [
+pub const LEARNER_KEYS: [&str; 21] = [
     "alpha",
     "step_size",
     "alpha_power",
@@ -23,6 +23,7 @@ pub const LEARNER_KEYS: [&str; 20] = [
     "exploration",
     "epsilon",
     "temperature",
+    "transfer_exploration",
     "epsilon_min",
     "explore_on_falls",
     "risk",

@@ -18,6 +18,10 @@ pub struct SeedRun {
     pub table: QTable,
     /// Every finished episode, in order.
     pub records: Vec<EpisodeRecord>,
+    /// The exploration schedule's episode at this run's first: 0, or the
+    /// starting table's episodes when a transfer continues its schedule
+    /// ([`crate::config::TransferExploration::Continue`]).
+    pub schedule_start: usize,
     /// Walking only: the greedy walk of the table after every
     /// `checkpoint_every` episodes.
     pub greedy: Vec<GreedyCheck>,
@@ -61,6 +65,7 @@ impl SeedRun {
             seed,
             table: QTable::filled(states, bioloid::actions::ACTION_COUNT, initial_q),
             records: Vec::new(),
+            schedule_start: 0,
             greedy: Vec::new(),
         }
     }
@@ -82,7 +87,7 @@ pub fn train_seed<S: Simulated, E: From<S::Error>>(
     mut after_episode: impl FnMut(&SeedRun) -> Result<(), E>,
 ) -> Result<(), E> {
     for episode in run.records.len()..config.episodes {
-        let policy = config.learning_policy(&run.records);
+        let policy = config.learning_policy(&run.records, run.schedule_start);
         let record = scenario.run(
             &mut run.table,
             policy,

@@ -25,7 +25,14 @@ pub(super) fn markdown(
             .spec
             .transfer_from
             .as_ref()
-            .map_or(String::new(), |f| format!(" and from the table each seed learned on `{f}`")),
+            .map_or(String::new(), |f| format!(
+                " and from the table each seed learned on `{f}` (its exploration {})",
+                match config.transfer_exploration {
+                    learner::config::TransferExploration::Continue =>
+                        "continuing eq. (5) from that table's episodes",
+                    learner::config::TransferExploration::Restart => "restarting at episode 0",
+                }
+            )),
         config.episodes,
         config.max_steps,
         config.reward,

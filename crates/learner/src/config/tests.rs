@@ -106,7 +106,7 @@ fn out_of_range_values_are_named() {
 }
 
 #[test]
-fn an_earlier_versions_gait_phase_end_is_read_as_the_walks() {
+fn an_earlier_versions_configuration_reads_as_it_ran() {
     let mut table: toml::Table =
         "scenario = \"walk\"\n[gait]\nlean_rad = 0.14\nphase_end = \"unloaded\"\n"
             .parse()
@@ -116,6 +116,15 @@ fn an_earlier_versions_gait_phase_end_is_read_as_the_walks() {
     let config: TrainConfig = table.try_into().unwrap();
     assert_eq!(config.phase_end, PhaseEnd::Unloaded);
     assert_eq!(config.gait.lean_rad, 0.14);
+    // A transfer run written before `transfer_exploration` resumes as it began.
+    let mut run: toml::Table = "learner = \"default\"\ninit_q = \"runs/plain\"\n"
+        .parse()
+        .unwrap();
+    upgrade(&mut run);
+    assert_eq!(run["transfer_exploration"].as_str(), Some("restart"));
+    let mut design: toml::Table = "init_q = \"runs/plain\"\n".parse().unwrap();
+    upgrade(&mut design);
+    assert!(!design.contains_key("transfer_exploration"));
 }
 
 #[test]
@@ -131,7 +140,7 @@ fn a_run_that_keeps_falling_explores_in_proportion_to_its_recent_falls() {
         walk: None,
     };
     let epsilon = |config: &TrainConfig, earlier: &[crate::record::EpisodeRecord]| match config
-        .learning_policy(earlier)
+        .learning_policy(earlier, 0)
     {
         crate::episode::Policy::Learn { epsilon, .. } => epsilon,
         other => panic!("{other:?}"),
@@ -150,4 +159,30 @@ fn a_run_that_keeps_falling_explores_in_proportion_to_its_recent_falls() {
     // Early on the schedule's larger epsilon holds.
     let schedule = 1.0 / (1.0 + (1.0f64 / 40.0).exp());
     assert_eq!(epsilon(&config, &earlier[..1]), schedule);
+}
+
+#[test]
+fn a_transfer_continues_the_tables_schedule_or_restarts_it() {
+    let epsilon = |config: &TrainConfig, table_episodes| match config
+        .learning_policy(&[], config.schedule_start(table_episodes))
+    {
+        crate::episode::Policy::Learn { epsilon, .. } => epsilon,
+        other => panic!("{other:?}"),
+    };
+    let default =
+        TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Default);
+    assert_eq!(default.transfer_exploration, TransferExploration::Continue);
+    // A table learned for 1200 episodes at T = 120 explores 1/(1 + e^10).
+    let continued = epsilon(&default, 1200);
+    assert!(
+        (continued - 1.0 / (1.0 + 10f64.exp())).abs() < 1e-15,
+        "{continued}"
+    );
+    assert_eq!(epsilon(&default, 0), 0.5);
+    let paper = TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Paper);
+    assert_eq!(epsilon(&paper, 3000), 0.5);
+    assert_eq!(
+        "resume".parse::<TransferExploration>().unwrap_err(),
+        "unknown transfer exploration `resume`: expected one of restart, continue"
+    );
 }
