@@ -185,6 +185,11 @@ fn bad_parameters_are_refused_by_name() {
         ("--alpha", "1.5", "alpha"),
         ("--learner", "gradient", "learner"),
         ("--step-size", "adam", "step size"),
+        (
+            "--transfer-exploration",
+            "resume",
+            "transfer exploration `resume`",
+        ),
         ("--epsilon-min", "2", "epsilon_min"),
         ("--explore-on-falls", "1.5", "explore_on_falls"),
         ("--risk", "-0.1", "risk"),
