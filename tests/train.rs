@@ -177,6 +177,35 @@ fn a_run_killed_and_resumed_equals_an_uninterrupted_one() {
 }
 
 #[test]
+fn a_run_begun_under_an_earlier_preset_resumes() {
+    let dir = scratch("earlier-preset");
+    let out = dir.join("run");
+    let out = out.to_str().unwrap();
+    let walk = ["--scenario", "walk", "--episodes", "2", "--max-steps", "5"];
+    succeeds(&[&["train", "--out", out, "--seeds", "1"][..], &walk[..]].concat());
+    // The configuration as a version before `transfer_exploration`, with
+    // the default's exploration of then, wrote it.
+    let config = Path::new(out).join("config.toml");
+    let text: String = read(&config)
+        .lines()
+        .filter(|line| !line.starts_with("transfer_exploration"))
+        .map(|line| match line.starts_with("temperature") {
+            true => "temperature = 40.0\n".to_string(),
+            false => format!("{line}\n"),
+        })
+        .collect();
+    assert!(text.contains("learner = \"default\""));
+    std::fs::write(&config, text).unwrap();
+    succeeds(&["train", "--out", out, "--resume", "--threads", "1"]);
+    let summary: Value = serde_json::from_str(&read(&Path::new(out).join("summary.json"))).unwrap();
+    assert_eq!(summary["learner"], "custom", "{summary}");
+    fails_naming(
+        biped(&["train", "--out", out, "--resume", "--alpha", "0.5"]),
+        "alpha",
+    );
+}
+
+#[test]
 fn bad_parameters_are_refused_by_name() {
     let dir = scratch("bad");
     let out = dir.join("out");

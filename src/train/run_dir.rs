@@ -65,7 +65,10 @@ impl RunDir {
             let unreadable = |e: toml::de::Error| anyhow::anyhow!("{}: {e}", stored.display());
             let mut table: toml::Table = toml::from_str(&text).map_err(unreadable)?;
             learner::config::upgrade(&mut table);
-            let before: TrainConfig = table.try_into().map_err(unreadable)?;
+            let mut before: TrainConfig = table.try_into().map_err(unreadable)?;
+            // Named by today's presets, as the resolved configuration is:
+            // a preset changed since the run began makes both `custom`.
+            before.learner = learner::config::Learner::renaming(before.learner, &before);
             if &before != config {
                 let differing = differing_fields(&before, config);
                 bail!(

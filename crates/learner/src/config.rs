@@ -385,11 +385,12 @@ pub const WALK_DESIGN: &str = include_str!("../designs/walk.toml");
 
 /// Brings a configuration table written by an earlier version to today's
 /// keys: `phase_end` was the gait's (`[gait] phase_end`) and is now the
-/// walk's, at the top level; a run's transfer written before
-/// `transfer_exploration` (its `config.toml`, naming its learner and
-/// `init_q`) restarted eq. (5), and resumes so.
+/// walk's, at the top level; a run written before `transfer_exploration`
+/// (its `config.toml`, which lists every key, `learner` and
+/// `checkpoint_every` among them) restarted eq. (5) from an `init_q`
+/// table, and resumes so.
 pub fn upgrade(table: &mut toml::Table) {
-    if table.contains_key("learner") && table.contains_key("init_q") {
+    if table.contains_key("learner") && table.contains_key("checkpoint_every") {
         table
             .entry("transfer_exploration")
             .or_insert_with(|| "restart".into());

@@ -104,6 +104,16 @@ impl Learner {
             .collect()
     }
 
+    /// The name today's presets give a configuration that a file names
+    /// `stated` (a run's `config.toml` of any version): `custom` is the
+    /// default's preset with changes.
+    pub fn renaming(stated: Learner, config: &TrainConfig) -> Learner {
+        match stated {
+            Learner::Custom => Learner::naming(Learner::Default, config),
+            named => Learner::naming(named, config),
+        }
+    }
+
     /// `chosen` when `config`'s learning parameters are that preset's for
     /// its scenario and reward, else [`Learner::Custom`].
     pub fn naming(chosen: Learner, config: &TrainConfig) -> Learner {

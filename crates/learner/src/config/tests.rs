@@ -117,7 +117,7 @@ fn an_earlier_versions_configuration_reads_as_it_ran() {
     assert_eq!(config.phase_end, PhaseEnd::Unloaded);
     assert_eq!(config.gait.lean_rad, 0.14);
     // A transfer run written before `transfer_exploration` resumes as it began.
-    let mut run: toml::Table = "learner = \"default\"\ninit_q = \"runs/plain\"\n"
+    let mut run: toml::Table = "learner = \"default\"\ncheckpoint_every = 50\n"
         .parse()
         .unwrap();
     upgrade(&mut run);
