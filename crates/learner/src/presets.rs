@@ -108,10 +108,11 @@ impl Learner {
     /// `stated` (a run's `config.toml` of any version): `custom` is the
     /// default's preset with changes.
     pub fn renaming(stated: Learner, config: &TrainConfig) -> Learner {
-        match stated {
-            Learner::Custom => Learner::naming(Learner::Default, config),
-            named => Learner::naming(named, config),
-        }
+        let chosen = match stated {
+            Learner::Custom => Learner::Default,
+            named => named,
+        };
+        Learner::naming(chosen, config)
     }
 
     /// `chosen` when `config`'s learning parameters are that preset's for

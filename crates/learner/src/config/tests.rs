@@ -116,7 +116,8 @@ fn an_earlier_versions_configuration_reads_as_it_ran() {
     let config: TrainConfig = table.try_into().unwrap();
     assert_eq!(config.phase_end, PhaseEnd::Unloaded);
     assert_eq!(config.gait.lean_rad, 0.14);
-    // A transfer run written before `transfer_exploration` resumes as it began.
+    // A run written before `transfer_exploration` resumes as it began (a
+    // transfer restarting eq. (5)); a design file is left as written.
     let mut run: toml::Table = "learner = \"default\"\ncheckpoint_every = 50\n"
         .parse()
         .unwrap();
