@@ -206,6 +206,46 @@ fn a_run_begun_under_an_earlier_preset_resumes() {
 }
 
 #[test]
+fn randomized_training_is_the_same_at_any_thread_count_and_not_the_plain_one() {
+    let dir = scratch("randomize");
+    let config = dir.join("tilt.toml");
+    std::fs::write(&config, "[randomize]\ntilt_deg = 3.0\n").unwrap();
+    let config = config.to_str().unwrap();
+    let (one, two, level) = (dir.join("one"), dir.join("two"), dir.join("level"));
+    train(&one, &["--config", config, "--threads", "1"]);
+    train(&two, &["--config", config, "--threads", "2"]);
+    train(&level, &["--threads", "1"]);
+    let table = |run: &Path, seed: &str| read(&run.join("qtables").join(seed));
+    for seed in ["seed-0000.json", "seed-0001.json"] {
+        assert_eq!(
+            table(&one, seed),
+            table(&two, seed),
+            "{seed}: 1 and 2 threads"
+        );
+        assert_ne!(
+            table(&one, seed),
+            table(&level, seed),
+            "{seed}: no tilt drawn"
+        );
+    }
+    assert!(read(&one.join("config.toml")).contains("[randomize]\ntilt_deg = 3.0"));
+    assert!(!read(&level.join("config.toml")).contains("randomize"));
+    std::fs::write(dir.join("steep.toml"), "[randomize]\ntilt_deg = 9.0\n").unwrap();
+    let steep = dir.join("steep.toml");
+    let out = dir.join("steep");
+    fails_naming(
+        biped(&[
+            "train",
+            "--out",
+            out.to_str().unwrap(),
+            "--config",
+            steep.to_str().unwrap(),
+        ]),
+        &["randomize.tilt_deg = 9", "0 to 5 degrees"],
+    );
+}
+
+#[test]
 fn bad_parameters_are_refused_by_name() {
     let dir = scratch("bad");
     let out = dir.join("out");

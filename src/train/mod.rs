@@ -188,6 +188,12 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
             config.seeds
         );
     }
+    if !config.randomize.is_off() {
+        bail!(
+            "[randomize] in the configuration: the robot's world cannot be drawn; \
+             randomized training runs in simulation only"
+        );
+    }
     let seed = config.first_seed;
     // The robot's own scenario: no simulation (balance finds its start
     // postures on the robot).

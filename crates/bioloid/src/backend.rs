@@ -141,6 +141,11 @@ pub trait Simulated: Backend + Clone {
 
     /// The robot's weight, payload included (N).
     fn weight_n(&self) -> f64;
+
+    /// Tilts the ground under the robot by `degrees` about its lateral
+    /// axis (uphill along the walk positive) until changed, resets
+    /// included: a floor that is not quite level.
+    fn set_ground_tilt_deg(&mut self, degrees: f64);
 }
 
 /// The Bioloid's mass without a payload (kg), as `models/bioloid.xml` has

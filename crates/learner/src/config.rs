@@ -277,6 +277,29 @@ pub struct TrainConfig {
     /// from before it existed) has [`Grain::default`].
     #[serde(default)]
     pub grain: Grain,
+    /// Per-episode draws of the simulated world while learning; off
+    /// unless set (and then left out of `config.toml`).
+    #[serde(skip_serializing_if = "Randomize::is_off")]
+    pub randomize: Randomize,
+}
+
+/// Domain randomization: each learning episode in simulation draws the
+/// world it walks in from the seed and the episode alone, so a seed's
+/// tables are the same at any thread count and across `--resume`. Greedy
+/// checks, evaluations and the random baseline see the scene as it is.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Randomize {
+    /// The ground's tilt about the lateral axis, uniform in [-tilt_deg,
+    /// tilt_deg] degrees (uphill positive).
+    pub tilt_deg: f64,
+}
+
+impl Randomize {
+    /// No draw at all: every episode in the scene as it is.
+    pub fn is_off(&self) -> bool {
+        *self == Randomize::default()
+    }
 }
 
 /// What sets the grain of a decision: the actions' magnitudes and the ideal
@@ -375,6 +398,7 @@ impl Default for TrainConfig {
             robot: RobotConfig::default(),
             gait: Gait::default(),
             grain: Grain::default(),
+            randomize: Randomize::default(),
         }
     }
 }

@@ -334,6 +334,8 @@ pub enum Stream {
     Start,
     /// The random actions of an episode.
     Actions,
+    /// The world a learning episode's simulation draws (`[randomize]`).
+    World,
 }
 
 /// The generator of one seed's episode and purpose. Every episode has its
@@ -341,7 +343,14 @@ pub enum Stream {
 /// one would, whatever ran before it on the thread.
 pub fn episode_rng(seed: u64, episode: usize, stream: Stream) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(2 * episode as u64 + stream as u64);
+    let episode = episode as u64;
+    rng.set_stream(match stream {
+        Stream::Start => 2 * episode,
+        Stream::Actions => 2 * episode + 1,
+        // Counted down from the top, clear of the two streams above, which
+        // every earlier run's tables were drawn with.
+        Stream::World => u64::MAX - episode,
+    });
     rng
 }
 

@@ -54,9 +54,24 @@ impl<S: Simulated> Task<S> {
         open_loop: bool,
     ) -> Result<EpisodeRecord, S::Error> {
         let start = start_of(seed, episode, self.start_count());
+        let tilt_deg = matches!(policy, Policy::Learn { .. })
+            .then(|| world_tilt_deg(config, seed, episode))
+            .flatten();
         let mut env: Box<dyn Environment<Error = S::Error> + '_> = match self {
-            Task::Balance(balance) => Box::new(balance.episode(start)),
-            Task::Walk(walk) => Box::new(walk.episode(open_loop)),
+            Task::Balance(balance) => {
+                let mut env = balance.episode(start);
+                if let Some(degrees) = tilt_deg {
+                    env.robot.set_ground_tilt_deg(degrees);
+                }
+                Box::new(env)
+            }
+            Task::Walk(walk) => {
+                let mut env = walk.episode(open_loop);
+                if let Some(degrees) = tilt_deg {
+                    env.robot.set_ground_tilt_deg(degrees);
+                }
+                Box::new(env)
+            }
         };
         self.value_fresh_entries(table, policy, config);
         run_placed(
@@ -231,6 +246,13 @@ fn run_placed<E: Environment + ?Sized>(
     )?;
     record.start = start;
     Ok(record)
+}
+
+/// The ground's tilt a learning episode draws (`[randomize] tilt_deg`), or
+/// `None` when the configuration draws none.
+fn world_tilt_deg(config: &TrainConfig, seed: u64, episode: usize) -> Option<f64> {
+    let most = config.randomize.tilt_deg;
+    (most > 0.0).then(|| episode_rng(seed, episode, Stream::World).random_range(-most..=most))
 }
 
 /// The start of a seed's episode, the same for every policy.

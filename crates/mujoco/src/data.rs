@@ -253,6 +253,14 @@ impl<M: ModelHandle> Data<M> {
         self.slice_mut(self.raw().ctrl, n)
     }
 
+    /// The force and torque applied to each body at its centre of mass,
+    /// six numbers a body (force, then torque, world frame), writable.
+    /// [`Data::reset`] zeroes them.
+    pub fn xfrc_applied_mut(&mut self) -> &mut [f64] {
+        let n = 6 * self.model.nbody();
+        self.slice_mut(self.raw().xfrc_applied, n)
+    }
+
     /// Actuator forces of the last step.
     pub fn actuator_force(&self) -> &[f64] {
         self.slice(self.raw().actuator_force, self.model.nu())

@@ -89,4 +89,8 @@ impl Simulated for Robot {
     fn weight_n(&self) -> f64 {
         self.weight()
     }
+
+    fn set_ground_tilt_deg(&mut self, degrees: f64) {
+        Robot::set_ground_tilt_deg(self, degrees);
+    }
 }

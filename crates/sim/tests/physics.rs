@@ -220,3 +220,35 @@ fn the_payload_adds_its_mass() {
     let ratio = carrying.forces().iter().sum::<f64>() / carrying.weight();
     assert!((0.99..=1.01).contains(&ratio), "force sum / weight {ratio}");
 }
+
+#[test]
+fn a_tilted_ground_loads_the_feet_as_a_slope_of_that_angle_does() {
+    let settled = |terrain: Terrain, tilt_deg: f64| {
+        let mut robot = robot(terrain);
+        robot.set_ground_tilt_deg(tilt_deg);
+        robot.reset().unwrap();
+        robot.wait(2.0).unwrap();
+        assert!(!robot.fallen(), "fell standing at {tilt_deg} degrees");
+        Foot::BOTH.map(|foot| robot.zmp(foot).expect("both feet carry weight"))
+    };
+    let level = settled(Terrain::Plain, 0.0);
+    for degrees in [3.0, -3.0] {
+        let tilted = settled(Terrain::Plain, degrees);
+        let slope = settled(Terrain::Slope(degrees), 0.0);
+        for k in 0..2 {
+            let (shift, error) = (
+                (tilted[k].forward - level[k].forward) * 1e3,
+                tilted[k].distance(&slope[k]) * 1e3,
+            );
+            // Uphill the weight moves back on the soles, downhill forward.
+            assert!(
+                shift * -degrees.signum() > 5.0,
+                "{degrees} degrees moved foot {k}'s ZMP {shift} mm forward"
+            );
+            assert!(
+                error < 0.01,
+                "{degrees} degrees: {error} mm from the slope's ZMP"
+            );
+        }
+    }
+}

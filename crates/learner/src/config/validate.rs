@@ -4,6 +4,10 @@ use super::{Scenario, TrainConfig};
 use bioloid::Terrain;
 use std::fmt;
 
+/// The largest `randomize.tilt_deg`: the walk's gait is meant for floors
+/// within a few degrees of level.
+const MAX_RANDOM_TILT_DEG: f64 = 5.0;
+
 /// A parameter out of its range.
 #[derive(Debug, thiserror::Error)]
 #[error("{field} = {value}: expected {expected}")]
@@ -211,6 +215,12 @@ impl TrainConfig {
             "grain.region_labels",
             self.grain.region_labels,
             "a region side of 1 to 10 labels",
+        )?;
+        check(
+            (0.0..=MAX_RANDOM_TILT_DEG).contains(&self.randomize.tilt_deg),
+            "randomize.tilt_deg",
+            self.randomize.tilt_deg,
+            &format!("a tilt of 0 to {MAX_RANDOM_TILT_DEG} degrees"),
         )?;
         if self.terrain.parse::<Terrain>().is_err() {
             return Err(ConfigError {

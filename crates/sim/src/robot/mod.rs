@@ -61,6 +61,8 @@ pub struct Robot {
     history_next: usize,
     start_height: f64,
     trace: Option<Trace>,
+    /// The ground's tilt about the lateral axis ([`Robot::set_ground_tilt_deg`]).
+    ground_tilt_rad: f64,
 }
 
 impl Robot {
@@ -112,6 +114,7 @@ impl Robot {
             history_next: 0,
             start_height: 0.0,
             trace: None,
+            ground_tilt_rad: 0.0,
         };
         robot.reset()?;
         Ok(robot)
@@ -149,6 +152,7 @@ impl Robot {
     /// None today; kept fallible for scenes that need settling.
     pub fn reset_to(&mut self, posture: &Posture, stance: Option<Foot>) -> Result<(), RobotError> {
         self.data.reset();
+        self.apply_ground_tilt();
         let posture = self.clamped(posture);
         self.place_at_start(&posture, stance);
         self.goal = posture;
@@ -159,6 +163,36 @@ impl Robot {
         self.start_height = self.torso_position()[2] - self.start_position()[2];
         self.fill_history();
         Ok(())
+    }
+
+    /// Tilts the ground by `degrees` about the lateral (y) axis, uphill
+    /// along +x positive, as a slope of that many degrees would: gravity
+    /// turns by the angle, each body's extra weight applied at its centre of
+    /// mass, so the feet, the sensors and the scene's start stay where they
+    /// are. It lasts through resets; 0 is the scene as it is.
+    pub fn set_ground_tilt_deg(&mut self, degrees: f64) {
+        self.ground_tilt_rad = degrees.to_radians();
+        self.apply_ground_tilt();
+    }
+
+    /// The ground's tilt (degrees, uphill positive).
+    pub fn ground_tilt_deg(&self) -> f64 {
+        self.ground_tilt_rad.to_degrees()
+    }
+
+    /// Writes the tilt's forces: each body's mass times the turned gravity
+    /// less the scene's.
+    fn apply_ground_tilt(&mut self) {
+        let g = self.model().gravity();
+        let (sin, cos) = self.ground_tilt_rad.sin_cos();
+        // The scene's gravity turned about +y: an uphill tilt pulls back (-x).
+        let turned = [g[0] * cos + g[2] * sin, g[1], g[2] * cos - g[0] * sin];
+        let extra = [0, 1, 2].map(|k| turned[k] - g[k]);
+        let masses = self.model().body_mass().to_vec();
+        let forces = self.data.xfrc_applied_mut();
+        for (body, mass) in masses.iter().enumerate() {
+            forces[6 * body..6 * body + 3].copy_from_slice(&extra.map(|a| mass * a));
+        }
     }
 
     fn clamped(&self, posture: &Posture) -> Posture {
