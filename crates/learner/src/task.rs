@@ -54,22 +54,23 @@ impl<S: Simulated> Task<S> {
         open_loop: bool,
     ) -> Result<EpisodeRecord, S::Error> {
         let start = start_of(seed, episode, self.start_count());
-        let tilt_deg = matches!(policy, Policy::Learn { .. })
-            .then(|| world_tilt_deg(config, seed, episode))
-            .flatten();
+        // Only learning draws a world; checks and baselines see the scene.
+        let tilt_deg = world_tilt_deg(config, seed, episode)
+            .filter(|_| matches!(policy, Policy::Learn { .. }));
+        let tilt = |robot: &mut S| {
+            if let Some(degrees) = tilt_deg {
+                robot.set_ground_tilt_deg(degrees);
+            }
+        };
         let mut env: Box<dyn Environment<Error = S::Error> + '_> = match self {
             Task::Balance(balance) => {
                 let mut env = balance.episode(start);
-                if let Some(degrees) = tilt_deg {
-                    env.robot.set_ground_tilt_deg(degrees);
-                }
+                tilt(&mut env.robot);
                 Box::new(env)
             }
             Task::Walk(walk) => {
                 let mut env = walk.episode(open_loop);
-                if let Some(degrees) = tilt_deg {
-                    env.robot.set_ground_tilt_deg(degrees);
-                }
+                tilt(&mut env.robot);
                 Box::new(env)
             }
         };
