@@ -175,11 +175,6 @@ impl Robot {
         self.apply_ground_tilt();
     }
 
-    /// The ground's tilt (degrees, uphill positive).
-    pub fn ground_tilt_deg(&self) -> f64 {
-        self.ground_tilt_rad.to_degrees()
-    }
-
     /// Writes the tilt's forces: each body's mass times the turned gravity
     /// less the scene's.
     fn apply_ground_tilt(&mut self) {
