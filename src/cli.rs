@@ -53,6 +53,47 @@ impl SceneArgs {
     }
 }
 
+/// The `--perturb NAME=VALUE` options of a command that builds a robot.
+#[derive(clap::Args, Clone, Debug, Default, PartialEq)]
+pub struct PerturbArgs {
+    /// The simulated robot unlike its model: `NAME=VALUE` pairs,
+    /// comma-separated or repeated, NAME a `[robot.perturb]` field
+    /// (mass_scale, link_mass_jitter, friction_scale, fsr_gain_jitter,
+    /// fsr_offset_n, fsr_noise_n, servo_backlash_deg, sensor_latency_ms,
+    /// tilt_deg; docs/LAB.md).
+    #[arg(long, value_delimiter = ',', value_name = "NAME=VALUE")]
+    pub perturb: Vec<String>,
+    /// Seed of the perturbation's random parts.
+    #[arg(long, default_value_t = 0)]
+    pub perturb_seed: u64,
+}
+
+impl PerturbArgs {
+    /// `base` with the pairs set, in order, and the seed.
+    ///
+    /// # Errors
+    /// A pair that is not `NAME=VALUE`, an unknown name or a value out of
+    /// its range, named.
+    pub fn apply(&self, base: bioloid::Perturbation) -> Result<bioloid::Perturbation> {
+        let mut perturb = base;
+        for pair in &self.perturb {
+            let parsed = pair
+                .split_once('=')
+                .and_then(|(name, value)| Some((name.trim(), value.trim().parse::<f64>().ok()?)));
+            let Some((name, value)) = parsed else {
+                bail!("--perturb {pair}: expected NAME=VALUE, VALUE a number");
+            };
+            perturb
+                .set(name, value)
+                .map_err(|e| anyhow::anyhow!("--perturb {pair}: {e}"))?;
+        }
+        if !self.perturb.is_empty() {
+            perturb.seed = self.perturb_seed;
+        }
+        Ok(perturb)
+    }
+}
+
 /// Refuses an `--epsilon` outside [0, 1], naming the value.
 ///
 /// # Errors

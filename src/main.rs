@@ -11,6 +11,7 @@ mod plots;
 mod probe;
 mod render;
 mod reproduce;
+mod robustness;
 mod slurm;
 mod study;
 mod summary;
@@ -77,6 +78,8 @@ enum Lab {
     CentringTable(Box<centring::CentringArgs>),
     /// Walking learners side by side on the same seeds and gait: learning curves, stability, tolerance, grain, pace and cost.
     Compare(Box<compare::CompareArgs>),
+    /// A table on robots unlike its model (masses, friction, sensors, servo play, latency, tilt): falls, distance and stay per cell, and a heat map.
+    Robustness(Box<robustness::RobustnessArgs>),
 }
 
 fn main() {
@@ -91,6 +94,7 @@ fn main() {
         Command::Lab(Lab::Probe(args)) => probe::probe(&args),
         Command::Lab(Lab::CentringTable(args)) => centring::centring(&args),
         Command::Lab(Lab::Compare(args)) => compare::compare(&args),
+        Command::Lab(Lab::Robustness(args)) => robustness::robustness(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
         Command::Study(args) => study::study(&args),
         Command::Robot(args) => hardware_cli::robot(&args),

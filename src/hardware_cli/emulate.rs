@@ -39,6 +39,8 @@ pub struct EmulateArgs {
     /// Stop after this many wall-clock seconds (0: run until `quit` or a signal).
     #[arg(long, default_value_t = 0.0)]
     seconds: f64,
+    #[command(flatten)]
+    perturb: crate::cli::PerturbArgs,
 }
 
 /// Prints one JSON line on stdout, at once.
@@ -52,6 +54,7 @@ fn emit(value: &Value) {
 pub fn emulate(args: &EmulateArgs) -> Result<()> {
     let config = RobotConfig {
         payload_kg: args.payload_kg,
+        perturb: args.perturb.apply(Default::default())?,
         ..RobotConfig::default()
     };
     config

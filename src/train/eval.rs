@@ -59,6 +59,9 @@ pub struct EvalArgs {
     pub(crate) backend: BackendArg,
     #[command(flatten)]
     pub(crate) link: crate::hardware_cli::LinkArgs,
+    /// The simulated robot unlike its model (simulation only).
+    #[command(flatten)]
+    pub(crate) perturb: crate::cli::PerturbArgs,
 }
 
 impl EvalArgs {
@@ -76,6 +79,7 @@ impl EvalArgs {
             json: false,
             backend: BackendArg::Sim,
             link: crate::hardware_cli::LinkArgs::default(),
+            perturb: crate::cli::PerturbArgs::default(),
         }
     }
 }
@@ -167,6 +171,10 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
     if let Some(shift) = args.shift_m {
         config.gait.shift_m = shift;
     }
+    config.robot.perturb = args.perturb.apply(config.robot.perturb)?;
+    if args.backend == BackendArg::Hardware && !args.perturb.perturb.is_empty() {
+        bail!("--perturb changes the simulated robot; give it to `biped emulate` for the hardware path");
+    }
     config.validate()?;
     // A greedy walk is the same every time: one episode tells it all.
     let episodes = match config.scenario {
@@ -220,6 +228,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
         "greedy_episodes": greedy,
         "random_policy": window_json(&r),
     });
+    if !config.robot.perturb.is_nominal() {
+        value["perturb"] = serde_json::to_value(config.robot.perturb)?;
+    }
     let done = |json, text| Evaluation {
         json,
         text,

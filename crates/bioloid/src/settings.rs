@@ -53,6 +53,145 @@ pub struct RobotConfig {
     pub median_window: usize,
     /// Mass carried on the torso's back (kg): the paper's item is 0.2.
     pub payload_kg: f64,
+    /// How the simulated robot differs from the model (`[robot.perturb]`;
+    /// none unless given). The real robot ignores it.
+    #[serde(skip_serializing_if = "Perturbation::is_nominal")]
+    pub perturb: Perturbation,
+}
+
+/// Ways a robot can differ from the model it was learned on: what a
+/// robustness map varies and randomized training draws. Every field's
+/// default is the model as it is; random parts (per-link masses, per-sensor
+/// gains, sensor noise) are drawn from `seed`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Perturbation {
+    /// Every body's mass and inertia times this.
+    pub mass_scale: f64,
+    /// Each body's mass and inertia also times its own draw, uniform in
+    /// 1 +- this.
+    pub link_mass_jitter: f64,
+    /// Every geom's sliding friction times this.
+    pub friction_scale: f64,
+    /// Each force sensor's reading times its own draw, uniform in 1 +- this.
+    pub fsr_gain_jitter: f64,
+    /// Added to every force sensor's reading (N).
+    pub fsr_offset_n: f64,
+    /// Standard deviation of the Gaussian noise on each force sample (N).
+    pub fsr_noise_n: f64,
+    /// Play of each servo (degrees): a servo stops anywhere within this of
+    /// its goal, on the side it came from.
+    pub servo_backlash_deg: f64,
+    /// Age of the force readings a controller gets (ms, rounded to physics
+    /// steps).
+    pub sensor_latency_ms: f64,
+    /// The ground tilted about the lateral axis (degrees, uphill positive),
+    /// as `Robot::set_ground_tilt_deg` does.
+    pub tilt_deg: f64,
+    /// Seed of the random parts.
+    pub seed: u64,
+}
+
+impl Default for Perturbation {
+    fn default() -> Self {
+        Perturbation {
+            mass_scale: 1.0,
+            link_mass_jitter: 0.0,
+            friction_scale: 1.0,
+            fsr_gain_jitter: 0.0,
+            fsr_offset_n: 0.0,
+            fsr_noise_n: 0.0,
+            servo_backlash_deg: 0.0,
+            sensor_latency_ms: 0.0,
+            tilt_deg: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// The fields of [`Perturbation`] that take a number, with the range each
+/// takes: `(name, lowest, highest)`.
+pub const PERTURBATIONS: [(&str, f64, f64); 9] = [
+    ("mass_scale", 0.5, 2.0),
+    ("link_mass_jitter", 0.0, 0.5),
+    ("friction_scale", 0.1, 3.0),
+    ("fsr_gain_jitter", 0.0, 0.5),
+    ("fsr_offset_n", -5.0, 5.0),
+    ("fsr_noise_n", 0.0, 5.0),
+    ("servo_backlash_deg", 0.0, 5.0),
+    ("sensor_latency_ms", 0.0, 100.0),
+    ("tilt_deg", -5.0, 5.0),
+];
+
+impl Perturbation {
+    /// True when the robot is the model as it is (the seed aside).
+    pub fn is_nominal(&self) -> bool {
+        *self
+            == Perturbation {
+                seed: self.seed,
+                ..Perturbation::default()
+            }
+    }
+
+    /// The value of the field `name` of [`PERTURBATIONS`], or `None`.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        let mut copy = *self;
+        copy.slot(name).copied()
+    }
+
+    /// Sets the field `name` to `value`, checked against its range.
+    ///
+    /// # Errors
+    /// An unknown name (the error lists the known ones), or a value out of
+    /// the field's range.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), SettingError> {
+        let Some(&(field, lo, hi)) = PERTURBATIONS.iter().find(|(n, ..)| *n == name) else {
+            let known: Vec<&str> = PERTURBATIONS.iter().map(|(n, ..)| *n).collect();
+            return Err(SettingError {
+                field: "perturbation",
+                value,
+                expected: format!("one of {} (not `{name}`)", known.join(", ")),
+            });
+        };
+        SettingError::check(
+            (lo..=hi).contains(&value),
+            field,
+            value,
+            &format!("a value in [{lo}, {hi}]"),
+        )?;
+        if let Some(slot) = self.slot(name) {
+            *slot = value;
+        }
+        Ok(())
+    }
+
+    fn slot(&mut self, name: &str) -> Option<&mut f64> {
+        Some(match name {
+            "mass_scale" => &mut self.mass_scale,
+            "link_mass_jitter" => &mut self.link_mass_jitter,
+            "friction_scale" => &mut self.friction_scale,
+            "fsr_gain_jitter" => &mut self.fsr_gain_jitter,
+            "fsr_offset_n" => &mut self.fsr_offset_n,
+            "fsr_noise_n" => &mut self.fsr_noise_n,
+            "servo_backlash_deg" => &mut self.servo_backlash_deg,
+            "sensor_latency_ms" => &mut self.sensor_latency_ms,
+            "tilt_deg" => &mut self.tilt_deg,
+            _ => return None,
+        })
+    }
+
+    /// Checks every field against its range.
+    ///
+    /// # Errors
+    /// The first field out of its range.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let mut copy = *self;
+        for (name, ..) in PERTURBATIONS {
+            let value = self.get(name).unwrap_or_default();
+            copy.set(name, value)?;
+        }
+        Ok(())
+    }
 }
 
 /// The AX-12A's no-load speed, 59 rpm (rad/s).
@@ -66,6 +205,7 @@ impl Default for RobotConfig {
             moving_speed_rad_s: MAX_SPEED_RAD_S,
             median_window: 8,
             payload_kg: 0.0,
+            perturb: Perturbation::default(),
         }
     }
 }
@@ -113,6 +253,7 @@ impl RobotConfig {
             "payload_kg",
             self.payload_kg,
             "a mass in [0, 2] kg",
-        )
+        )?;
+        self.perturb.validate()
     }
 }

@@ -185,7 +185,7 @@ fn send_frame(
 ) -> Result<(), EmulatorError> {
     let newtons = match s.mode {
         SensorMode::Silent => return Ok(()),
-        SensorMode::Simulated => s.robot.raw_forces(),
+        SensorMode::Simulated => s.robot.sensed_forces(),
         SensorMode::Fixed(forces) => forces,
     };
     let frame = SensorFrame {

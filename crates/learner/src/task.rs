@@ -57,9 +57,10 @@ impl<S: Simulated> Task<S> {
         // Only learning draws a world; checks and baselines see the scene.
         let tilt_deg = world_tilt_deg(config, seed, episode)
             .filter(|_| matches!(policy, Policy::Learn { .. }));
+        // A drawn tilt adds to the robot's own (`[robot.perturb] tilt_deg`).
         let tilt = |robot: &mut S| {
             if let Some(degrees) = tilt_deg {
-                robot.set_ground_tilt_deg(degrees);
+                robot.set_ground_tilt_deg(config.robot.perturb.tilt_deg + degrees);
             }
         };
         let mut env: Box<dyn Environment<Error = S::Error> + '_> = match self {

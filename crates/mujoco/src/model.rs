@@ -421,6 +421,57 @@ impl Model {
         }
     }
 
+    /// Multiplies each body's mass and inertia by its factor (`factors`
+    /// has one per body, the world first), then recomputes the model's
+    /// derived constants once.
+    ///
+    /// # Panics
+    /// `factors` does not have one entry per body (a caller's bug).
+    pub fn scale_body_masses(&mut self, factors: &[f64]) {
+        let nbody = self.nbody();
+        assert_eq!(factors.len(), nbody, "one mass factor per body");
+        // SAFETY: `&mut self` gives exclusive access; the arrays have
+        // `nbody` and `3 * nbody` entries.
+        unsafe {
+            let raw = self.ptr.as_mut();
+            let masses = std::slice::from_raw_parts_mut(raw.body_mass, nbody);
+            let inertia = std::slice::from_raw_parts_mut(raw.body_inertia, 3 * nbody);
+            for (body, &factor) in factors.iter().enumerate() {
+                masses[body] *= factor;
+                inertia[3 * body..3 * body + 3]
+                    .iter_mut()
+                    .for_each(|i| *i *= factor);
+            }
+            let data = sys::mj_makeData(raw);
+            if !data.is_null() {
+                sys::mj_setConst(raw, data);
+                sys::mj_deleteData(data);
+            }
+        }
+    }
+
+    /// Every geom's sliding friction (the first of its three coefficients).
+    pub fn geom_sliding_friction(&self) -> Vec<f64> {
+        let ngeom = self.ngeom();
+        let all = self.slice(self.raw().geom_friction, 3 * ngeom);
+        all.iter().step_by(3).copied().collect()
+    }
+
+    /// Multiplies every geom's sliding friction by `factor`.
+    pub fn scale_sliding_friction(&mut self, factor: f64) {
+        let ngeom = self.ngeom();
+        // SAFETY: `&mut self` gives exclusive access; `geom_friction` has
+        // `3 * ngeom` entries.
+        let friction =
+            unsafe { std::slice::from_raw_parts_mut(self.ptr.as_mut().geom_friction, 3 * ngeom) };
+        friction.iter_mut().step_by(3).for_each(|f| *f *= factor);
+    }
+
+    /// Number of geoms.
+    pub fn ngeom(&self) -> usize {
+        self.raw().ngeom as usize
+    }
+
     fn slice<T>(&self, ptr: *const T, len: usize) -> &[T] {
         if len == 0 || ptr.is_null() {
             return &[];

@@ -87,7 +87,7 @@ impl Simulated for Robot {
     }
 
     fn weight_n(&self) -> f64 {
-        self.weight()
+        self.believed_weight()
     }
 
     fn set_ground_tilt_deg(&mut self, degrees: f64) {

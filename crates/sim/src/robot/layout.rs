@@ -24,6 +24,8 @@ pub(super) struct Layout {
     pub(super) seesaw_joint: Option<usize>,
     pub(super) seesaw_qpos: Option<usize>,
     pub(super) mass: f64,
+    /// The bodies of the robot's subtree, the payload among them.
+    pub(super) robot_bodies: Vec<usize>,
 }
 
 impl Layout {
@@ -45,6 +47,7 @@ impl Layout {
             seesaw_joint: model.id(ObjKind::Joint, "seesaw").ok(),
             seesaw_qpos: None,
             mass: 0.0,
+            robot_bodies: Vec::new(),
         };
         for (i, name) in JOINTS.iter().enumerate() {
             let joint = model.id(ObjKind::Joint, name)?;
@@ -93,9 +96,11 @@ impl Layout {
             .iter()
             .map(|&b| in_robot(b as usize))
             .collect();
-        layout.mass = (0..model.nbody())
-            .filter(|&b| in_robot(b))
-            .map(|b| model.body_mass()[b])
+        layout.robot_bodies = (0..model.nbody()).filter(|&b| in_robot(b)).collect();
+        layout.mass = layout
+            .robot_bodies
+            .iter()
+            .map(|&b| model.body_mass()[b])
             .sum();
         Ok(layout)
     }

@@ -5,6 +5,7 @@
 
 mod ground_truth;
 mod layout;
+mod perturb;
 mod sensing;
 mod trace;
 
@@ -48,6 +49,9 @@ pub enum RobotError {
 /// servo's commanded position toward its goal by at most `speed x timestep`
 /// (the AX-12A's speed limit), then records the 8 force sensors; the forces
 /// a controller reads are the median of the last `median_window` samples.
+/// A [`bioloid::Perturbation`] in the settings makes it a robot unlike the
+/// model: other masses and friction, sensors with gains, offset, noise and
+/// latency, servos with play.
 #[derive(Clone)]
 pub struct Robot {
     data: Data<Arc<Model>>,
@@ -55,6 +59,8 @@ pub struct Robot {
     config: RobotConfig,
     goal: Posture,
     command: Posture,
+    /// Where the servos' outputs are: the command, less any play.
+    played: Posture,
     /// How fast each commanded position moved in the last step (rad/s).
     command_rate: Posture,
     history: Vec<[f64; 8]>,
@@ -63,6 +69,7 @@ pub struct Robot {
     trace: Option<Trace>,
     /// The ground's tilt about the lateral axis ([`Robot::set_ground_tilt_deg`]).
     ground_tilt_rad: f64,
+    effects: perturb::Effects,
 }
 
 impl Robot {
@@ -91,7 +98,8 @@ impl Robot {
             let payload = model.id(ObjKind::Body, "payload")?;
             model.set_body_mass(payload, config.payload_kg, 0.05);
         }
-        Layout::resolve(&model)?;
+        let bodies = Layout::resolve(&model)?.robot_bodies;
+        perturb::apply_to_model(&mut model, &config.perturb, &bodies);
         Ok(Arc::new(model))
     }
 
@@ -102,19 +110,22 @@ impl Robot {
     pub fn new(model: Arc<Model>, config: RobotConfig) -> Result<Robot, RobotError> {
         config.validate()?;
         let layout = Arc::new(Layout::resolve(&model)?);
+        let effects = perturb::Effects::new(&config.perturb, &model, &layout.robot_bodies);
         let data = Data::new(model)?;
         let mut robot = Robot {
             data,
             layout,
-            history: vec![[0.0; 8]; config.median_window],
+            history: vec![[0.0; 8]; config.median_window + effects.latency_steps],
+            ground_tilt_rad: config.perturb.tilt_deg.to_radians(),
             config,
             goal: HOME,
             command: HOME,
+            played: HOME,
             command_rate: [0.0; 18],
             history_next: 0,
             start_height: 0.0,
             trace: None,
-            ground_tilt_rad: 0.0,
+            effects,
         };
         robot.reset()?;
         Ok(robot)
@@ -157,6 +168,7 @@ impl Robot {
         self.place_at_start(&posture, stance);
         self.goal = posture;
         self.command = posture;
+        self.played = posture;
         self.command_rate = [0.0; 18];
         self.write_ctrl();
         self.data.forward();
@@ -247,13 +259,15 @@ impl Robot {
 
     fn fill_history(&mut self) {
         let now = self.raw_forces();
-        self.history.iter_mut().for_each(|h| *h = now);
+        for slot in 0..self.history.len() {
+            self.history[slot] = self.effects.sample(now);
+        }
         self.history_next = 0;
     }
 
     fn write_ctrl(&mut self) {
         let layout = Arc::clone(&self.layout);
-        let (command, rate) = (self.command, self.command_rate);
+        let (command, rate) = (self.played, self.command_rate);
         let ctrl = self.data.ctrl_mut();
         for (i, &a) in layout.actuators.iter().enumerate() {
             ctrl[a] = command[i] + layout.servo_lead_s[i] * rate[i];
@@ -322,6 +336,12 @@ impl Robot {
         self.mass() * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt()
     }
 
+    /// The weight a controller takes the robot to have (N): the model's,
+    /// whatever a perturbation did to the masses (the payload counted).
+    pub fn believed_weight(&self) -> f64 {
+        self.weight() / self.effects.mass_ratio
+    }
+
     /// Range `[lo, hi]` of each joint (rad), in servo-ID order.
     pub fn joint_ranges(&self) -> [[f64; 2]; 18] {
         self.layout.joint_range
@@ -374,9 +394,17 @@ impl Robot {
             *command += step;
             *rate = step / dt;
         }
+        let half_play = self.effects.backlash_rad / 2.0;
+        for (played, command) in self.played.iter_mut().zip(&self.command) {
+            *played = if half_play > 0.0 {
+                played.clamp(command - half_play, command + half_play)
+            } else {
+                *command
+            };
+        }
         self.write_ctrl();
         self.data.step()?;
-        let now = self.raw_forces();
+        let now = self.effects.sample(self.raw_forces());
         self.history[self.history_next] = now;
         self.history_next = (self.history_next + 1) % self.history.len();
         let due = self.trace.as_mut().is_some_and(|trace| {

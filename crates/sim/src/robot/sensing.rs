@@ -11,13 +11,27 @@ impl Robot {
         self.layout.sensor_adr.map(|adr| data[adr])
     }
 
+    /// The newest sample the force sensors give (N), as the sensor hardware
+    /// sends it before any filter: the physics' forces with the
+    /// perturbation's gain, offset and noise, as old as its latency.
+    pub fn sensed_forces(&self) -> [f64; 8] {
+        let len = self.history.len();
+        self.history[(self.history_next + self.config.median_window - 1) % len]
+    }
+
     /// The 8 force sensors as a controller reads them: each the median of
-    /// its last `median_window` samples (N), in [`FORCE_SENSORS`] order.
+    /// its last `median_window` samples (N), in [`FORCE_SENSORS`] order;
+    /// with a sensor latency, of the samples that long ago.
     pub fn forces(&self) -> [f64; 8] {
         let mut out = [0.0; 8];
-        let mut window = vec![0.0; self.history.len()];
+        let window_len = self.config.median_window;
+        let mut window = vec![0.0; window_len];
+        // The ring's oldest sample is the next to be overwritten.
+        let len = self.history.len();
+        let oldest = (0..window_len).map(|i| &self.history[(self.history_next + i) % len]);
+        let samples: Vec<&[f64; 8]> = oldest.collect();
         for (k, value) in out.iter_mut().enumerate() {
-            for (w, sample) in window.iter_mut().zip(&self.history) {
+            for (w, sample) in window.iter_mut().zip(&samples) {
                 *w = sample[k];
             }
             // `median_window`, validated at least 1, samples.
@@ -41,7 +55,7 @@ impl Robot {
 
     /// The feet carrying at least `fraction` of the robot's weight.
     pub fn support(&self, fraction: f64) -> Vec<Foot> {
-        let weight = self.weight();
+        let weight = self.believed_weight();
         Foot::BOTH
             .into_iter()
             .filter(|&foot| self.foot_forces(foot).iter().sum::<f64>() >= fraction * weight)

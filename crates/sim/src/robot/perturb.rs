@@ -1,0 +1,130 @@
+//! A robot that is not the model ([`Perturbation`]): the model's masses and
+//! friction changed at load, and the force sensors' gains, offset, noise
+//! and age and the servos' play applied as the robot steps.
+
+use super::*;
+use bioloid::Perturbation;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// The random streams of a perturbation's seed, one per random part.
+enum Draw {
+    LinkMasses,
+    SensorGains,
+    SensorNoise,
+}
+
+fn rng(perturb: &Perturbation, draw: Draw) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(perturb.seed);
+    rng.set_stream(draw as u64);
+    rng
+}
+
+/// Each body's mass factor (the world's first): for the robot's `bodies`
+/// the common scale times the body's own draw, for the scene's 1.
+pub(super) fn mass_factors(perturb: &Perturbation, nbody: usize, bodies: &[usize]) -> Vec<f64> {
+    let mut draws = rng(perturb, Draw::LinkMasses);
+    let jitter = perturb.link_mass_jitter;
+    let mut factors = vec![1.0; nbody];
+    for &body in bodies {
+        let own = if jitter > 0.0 {
+            1.0 + draws.random_range(-jitter..=jitter)
+        } else {
+            1.0
+        };
+        factors[body] = perturb.mass_scale * own;
+    }
+    factors
+}
+
+/// Changes `model`'s masses (of the robot's `bodies`) and friction as
+/// `perturb` says; nothing when they are the model's own.
+pub(super) fn apply_to_model(model: &mut Model, perturb: &Perturbation, bodies: &[usize]) {
+    let factors = mass_factors(perturb, model.nbody(), bodies);
+    if factors.iter().any(|&f| f != 1.0) {
+        model.scale_body_masses(&factors);
+    }
+    if perturb.friction_scale != 1.0 {
+        model.scale_sliding_friction(perturb.friction_scale);
+    }
+}
+
+/// What a robot does differently as it steps.
+#[derive(Clone, Debug)]
+pub(super) struct Effects {
+    /// Each force sensor's gain.
+    gain: [f64; 8],
+    offset_n: f64,
+    noise_n: f64,
+    noise: ChaCha8Rng,
+    /// Force samples between a sample and its reading.
+    pub(super) latency_steps: usize,
+    /// Each servo's play (rad).
+    pub(super) backlash_rad: f64,
+    /// True mass over the mass the controller believes.
+    pub(super) mass_ratio: f64,
+}
+
+impl Effects {
+    /// The effects of `perturb` on a robot in `model`, whose robot bodies
+    /// are `bodies`.
+    pub(super) fn new(perturb: &Perturbation, model: &Model, bodies: &[usize]) -> Effects {
+        let mut gains = rng(perturb, Draw::SensorGains);
+        let jitter = perturb.fsr_gain_jitter;
+        let gain = [(); 8].map(|()| {
+            if jitter > 0.0 {
+                1.0 + gains.random_range(-jitter..=jitter)
+            } else {
+                1.0
+            }
+        });
+        let factors = mass_factors(perturb, model.nbody(), bodies);
+        let masses = model.body_mass();
+        let true_mass: f64 = bodies.iter().map(|&b| masses[b]).sum();
+        let believed: f64 = bodies.iter().map(|&b| masses[b] / factors[b]).sum();
+        let steps = perturb.sensor_latency_ms / 1000.0 / model.timestep();
+        Effects {
+            gain,
+            offset_n: perturb.fsr_offset_n,
+            noise_n: perturb.fsr_noise_n,
+            noise: rng(perturb, Draw::SensorNoise),
+            latency_steps: steps.round() as usize,
+            backlash_rad: perturb.servo_backlash_deg.to_radians(),
+            mass_ratio: if believed > 0.0 {
+                true_mass / believed
+            } else {
+                1.0
+            },
+        }
+    }
+
+    /// True when the sensors read what the physics gives.
+    fn exact_sensors(&self) -> bool {
+        self.gain == [1.0; 8] && self.offset_n == 0.0 && self.noise_n == 0.0
+    }
+
+    /// The sample the sensors give for the physics' forces `raw` (N, never
+    /// below zero).
+    pub(super) fn sample(&mut self, raw: [f64; 8]) -> [f64; 8] {
+        if self.exact_sensors() {
+            return raw;
+        }
+        let mut out = [0.0; 8];
+        for ((out, raw), gain) in out.iter_mut().zip(raw).zip(self.gain) {
+            let noise = if self.noise_n > 0.0 {
+                self.noise_n * standard_normal(&mut self.noise)
+            } else {
+                0.0
+            };
+            *out = (raw * gain + self.offset_n + noise).max(0.0);
+        }
+        out
+    }
+}
+
+/// A standard normal draw (Box-Muller).
+fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u: f64 = 1.0 - rng.random::<f64>();
+    let v: f64 = rng.random();
+    (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+}

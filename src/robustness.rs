@@ -1,0 +1,472 @@
+//! `biped lab robustness`: a saved table on robots unlike the model it was
+//! learned on. Each cell of a grid changes one thing ([`bioloid::Perturbation`], or
+//! the payload) and walks the table a few seeded episodes; falls, distance
+//! and stay per cell go to `robustness.json` and a heat map,
+//! `robustness.png`.
+
+use crate::cli::{check_epsilon, print};
+use crate::plots::{png, register_font};
+use crate::train::scenario_for;
+use anyhow::{bail, Context, Result};
+use bioloid::RobotConfig;
+use learner::episode::{EpisodeRecord, Policy};
+use learner::qfile::{write_atomic, QFile};
+use learner::record::Metrics;
+use learner::train::run_policy;
+use learner::walk::WalkMetrics;
+use plotters::prelude::*;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Options of `biped lab robustness`.
+#[derive(clap::Args)]
+pub struct RobustnessArgs {
+    /// A Q-table file written by `biped train` (qtables/seed-NNNN.json).
+    #[arg(long)]
+    q: PathBuf,
+    /// Directory of `robustness.json` and `robustness.png` (created).
+    #[arg(long)]
+    out: PathBuf,
+    /// A TOML grid (`[[row]]` tables of `perturbation` and `values`; see
+    /// docs/LAB.md). Default: the built-in grid.
+    #[arg(long)]
+    grid: Option<PathBuf>,
+    /// Episodes per cell; episode k of a cell draws its random parts with
+    /// seed `--seed` + k.
+    #[arg(long, default_value_t = 3)]
+    episodes: usize,
+    /// Actions per episode (default: the table's).
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Probability of a random action in each decision (0: greedy).
+    #[arg(long, default_value_t = 0.0)]
+    epsilon: f64,
+    /// The first seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (default: every core). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Machine-readable output (JSON on stdout).
+    #[arg(long)]
+    json: bool,
+}
+
+/// A grid: rows of one perturbation each, a cell per value, every other
+/// setting the table's own.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grid {
+    /// The rows, in the figure's order.
+    pub row: Vec<GridRow>,
+}
+
+/// One row of a [`Grid`].
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridRow {
+    /// A field of `[robot.perturb]` ([`bioloid::PERTURBATIONS`]) or `payload_kg`.
+    pub perturbation: String,
+    /// Its values, one cell each.
+    pub values: Vec<f64>,
+}
+
+/// The payload, the one row that is a `[robot]` setting, not a perturbation.
+const PAYLOAD: &str = "payload_kg";
+
+impl Grid {
+    /// The built-in grid: the masses +-10% (all, and each link its own
+    /// draw), the paper's 0.2 kg payload, friction 0.6 to 1.4, the force
+    /// sensors' gains +-20% (each its own draw), offset and noise, servo
+    /// play, sensor latency to 30 ms, the ground tilted +-1 degree.
+    pub fn built_in() -> Grid {
+        let row = |perturbation: &str, values: &[f64]| GridRow {
+            perturbation: perturbation.into(),
+            values: values.to_vec(),
+        };
+        Grid {
+            row: vec![
+                row("mass_scale", &[0.9, 0.95, 1.05, 1.1]),
+                row("link_mass_jitter", &[0.05, 0.1]),
+                row(PAYLOAD, &[0.1, 0.2]),
+                row("friction_scale", &[0.6, 0.8, 1.2, 1.4]),
+                row("fsr_gain_jitter", &[0.1, 0.2]),
+                row("fsr_offset_n", &[-0.5, -0.25, 0.25, 0.5]),
+                row("fsr_noise_n", &[0.1, 0.25, 0.5]),
+                row("servo_backlash_deg", &[0.5, 1.0, 2.0]),
+                row("sensor_latency_ms", &[8.0, 16.0, 32.0]),
+                row("tilt_deg", &[-1.0, -0.5, 0.5, 1.0]),
+            ],
+        }
+    }
+
+    /// Reads a grid file, every row checked.
+    ///
+    /// # Errors
+    /// An unreadable or malformed file, an unknown perturbation, an empty
+    /// row or a value out of its range, named with the file.
+    pub fn load(path: &Path) -> Result<Grid> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let grid: Grid = toml::from_str(&text).with_context(|| path.display().to_string())?;
+        grid.validate(&RobotConfig::default())
+            .with_context(|| path.display().to_string())?;
+        Ok(grid)
+    }
+
+    /// Checks that every cell can be built on a robot of `base`.
+    ///
+    /// # Errors
+    /// The first row or cell that cannot.
+    pub fn validate(&self, base: &RobotConfig) -> Result<()> {
+        if self.row.is_empty() {
+            bail!("a grid needs at least one [[row]]");
+        }
+        for (k, row) in self.row.iter().enumerate() {
+            if row.values.is_empty() {
+                bail!(
+                    "row {} ({}): expected at least one value",
+                    k + 1,
+                    row.perturbation
+                );
+            }
+            for &value in &row.values {
+                perturbed(base, &row.perturbation, value, 0)
+                    .with_context(|| format!("row {} ({})", k + 1, row.perturbation))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `base` with `name` set to `value` and the random parts drawn from `seed`.
+fn perturbed(base: &RobotConfig, name: &str, value: f64, seed: u64) -> Result<RobotConfig> {
+    let mut config = base.clone();
+    config.perturb.seed = seed;
+    if name == PAYLOAD {
+        config.payload_kg = value;
+    } else {
+        config.perturb.set(name, value)?;
+    }
+    config.validate()?;
+    Ok(config)
+}
+
+/// What one cell's episodes did.
+#[derive(Clone, Debug, Serialize)]
+pub struct Cell {
+    /// The perturbation of the row.
+    pub perturbation: String,
+    /// Its value in this cell.
+    pub value: f64,
+    /// Episodes walked.
+    pub episodes: usize,
+    /// Of them, those that fell.
+    pub falls: usize,
+    /// Mean forward distance per episode (m, ground truth).
+    pub distance_m: f64,
+    /// Mean share of each learned phase's actions spent in its ideal region
+    /// after reaching it ([`Metrics::stay_fraction`]).
+    pub stay_fraction: f64,
+}
+
+/// `biped lab robustness`.
+pub fn robustness(args: &RobustnessArgs) -> Result<()> {
+    let grid = match &args.grid {
+        Some(path) => Grid::load(path)?,
+        None => Grid::built_in(),
+    };
+    if args.episodes == 0 {
+        bail!("--episodes 0: expected at least one episode per cell");
+    }
+    check_epsilon(args.epsilon)?;
+    let file = QFile::load_any(&args.q)?;
+    let mut config = file.config.clone();
+    if let Some(steps) = args.steps {
+        if steps == 0 {
+            bail!("--steps 0: expected at least one action");
+        }
+        config.max_steps = steps;
+    }
+    config.validate()?;
+    grid.validate(&config.robot)?;
+    let table = file.table();
+    let policy = if args.epsilon > 0.0 {
+        Policy::Explore {
+            epsilon: args.epsilon,
+        }
+    } else {
+        Policy::Greedy
+    };
+    // The table's robot as it is, then every cell.
+    let mut jobs = vec![("nominal".to_string(), 0.0)];
+    for row in &grid.row {
+        jobs.extend(row.values.iter().map(|&v| (row.perturbation.clone(), v)));
+    }
+    let bar = indicatif::ProgressBar::new((jobs.len() * args.episodes) as u64);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("robustness {bar:40} {pos}/{len} episodes ({eta})")
+    {
+        bar.set_style(style);
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()?;
+    let cells: Vec<Cell> = pool.install(|| {
+        jobs.par_iter()
+            .map(|(name, value)| {
+                let mut records: Vec<EpisodeRecord> = Vec::new();
+                for k in 0..args.episodes {
+                    let mut cell = config.clone();
+                    let seed = args.seed + k as u64;
+                    if name != "nominal" {
+                        cell.robot = perturbed(&config.robot, name, *value, seed)?;
+                    }
+                    let task = scenario_for(&cell)?;
+                    records.extend(run_policy(
+                        &task,
+                        &table,
+                        policy,
+                        &cell,
+                        seed,
+                        k..k + 1,
+                        false,
+                    )?);
+                    bar.inc(1);
+                }
+                let metrics = Metrics::of(&records, config.max_steps);
+                Ok(Cell {
+                    perturbation: name.clone(),
+                    value: *value,
+                    episodes: records.len(),
+                    falls: metrics.falls,
+                    distance_m: WalkMetrics::of(&records).map_or(0.0, |w| w.distance_m),
+                    stay_fraction: metrics.stay_fraction,
+                })
+            })
+            .collect::<Result<Vec<Cell>>>()
+    })?;
+    bar.finish_and_clear();
+    std::fs::create_dir_all(&args.out).with_context(|| args.out.display().to_string())?;
+    let report = Report::of(args, &cells);
+    let json = serde_json::to_value(&report)?;
+    let path = args.out.join("robustness.json");
+    write_atomic(&path, serde_json::to_string_pretty(&json)?.as_bytes())
+        .with_context(|| path.display().to_string())?;
+    heat_map(&args.out.join("robustness.png"), &report)?;
+    print(args.json, &json, || report.text());
+    Ok(())
+}
+
+/// The share of the nominal distance a cell without a fall must walk to
+/// count as holding.
+const HOLDS_DISTANCE: f64 = 0.5;
+
+/// The map and its summary.
+#[derive(Serialize)]
+struct Report {
+    q: PathBuf,
+    episodes_per_cell: usize,
+    epsilon: f64,
+    first_seed: u64,
+    /// Cells (the nominal one aside) in which no episode fell.
+    cells_without_fall: usize,
+    /// Of them, those that also walked at least [`HOLDS_DISTANCE`] of the
+    /// nominal cell's distance: a table that stands still does not fall.
+    cells_holding: usize,
+    /// Cells, the nominal one aside.
+    cells: usize,
+    /// The cell with the most falls, the shortest distance among equals.
+    worst: Cell,
+    /// The nominal cell first, then the grid's rows in order.
+    map: Vec<Cell>,
+}
+
+impl Report {
+    fn of(args: &RobustnessArgs, cells: &[Cell]) -> Report {
+        let perturbed = &cells[1..];
+        let worst = perturbed
+            .iter()
+            .max_by(|a, b| {
+                a.falls
+                    .cmp(&b.falls)
+                    .then(b.distance_m.total_cmp(&a.distance_m))
+            })
+            .unwrap_or(&cells[0])
+            .clone();
+        Report {
+            q: args.q.clone(),
+            episodes_per_cell: args.episodes,
+            epsilon: args.epsilon,
+            first_seed: args.seed,
+            cells_without_fall: perturbed.iter().filter(|c| c.falls == 0).count(),
+            cells_holding: perturbed.iter().filter(|c| holds(c, &cells[0])).count(),
+            cells: perturbed.len(),
+            worst,
+            map: cells.to_vec(),
+        }
+    }
+
+    fn text(&self) -> String {
+        let mut text = format!(
+            "{} of {} cells without a fall, {} of them walking at least half the nominal distance ({} episodes each); worst: {} = {} ({} of {} fell, {:.2} m)\n",
+            self.cells_without_fall,
+            self.cells,
+            self.cells_holding,
+            self.episodes_per_cell,
+            self.worst.perturbation,
+            self.worst.value,
+            self.worst.falls,
+            self.worst.episodes,
+            self.worst.distance_m
+        );
+        for cell in &self.map {
+            text += &format!(
+                "{:>20} {:>6}  falls {}/{}  {:.2} m  stay {:.2}\n",
+                cell.perturbation,
+                cell.value,
+                cell.falls,
+                cell.episodes,
+                cell.distance_m,
+                cell.stay_fraction
+            );
+        }
+        text
+    }
+}
+
+/// True when `cell` did not fall and walked at least [`HOLDS_DISTANCE`] of
+/// the `nominal` cell's distance.
+fn holds(cell: &Cell, nominal: &Cell) -> bool {
+    cell.falls == 0 && cell.distance_m >= HOLDS_DISTANCE * nominal.distance_m
+}
+
+/// The heat map: a row per perturbation, a cell per value, its colour the
+/// share of its episodes that fell (green none, red all; amber for no fall
+/// but less than half the nominal distance), its text the value, the falls
+/// and the distance.
+fn heat_map(path: &Path, report: &Report) -> Result<()> {
+    let mut rows: Vec<(String, Vec<&Cell>)> = Vec::new();
+    for cell in &report.map {
+        match rows.last_mut() {
+            Some((name, cells)) if *name == cell.perturbation => cells.push(cell),
+            _ => rows.push((cell.perturbation.clone(), vec![cell])),
+        }
+    }
+    let columns = rows.iter().map(|(_, c)| c.len()).max().unwrap_or(1);
+    let (cell_w, cell_h, label_w, title_h) = (150, 44, 190, 50);
+    let size = (
+        (label_w + columns * cell_w + 20) as u32,
+        (title_h + rows.len() * cell_h + 20) as u32,
+    );
+    png(path, |path| {
+        register_font()?;
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        root.draw(&Text::new(
+            format!(
+                "{}: {} of {} cells without a fall, {} walking (amber: stood), {} episodes each",
+                report.q.display(),
+                report.cells_without_fall,
+                report.cells,
+                report.cells_holding,
+                report.episodes_per_cell
+            ),
+            (10, 15),
+            ("sans-serif", 16),
+        ))?;
+        for (r, (name, cells)) in rows.iter().enumerate() {
+            let y = (title_h + r * cell_h) as i32;
+            root.draw(&Text::new(
+                name.clone(),
+                (10, y + cell_h as i32 / 2 - 7),
+                ("sans-serif", 14),
+            ))?;
+            for (c, cell) in cells.iter().enumerate() {
+                let x = (label_w + c * cell_w) as i32;
+                let share = cell.falls as f64 / cell.episodes.max(1) as f64;
+                let colour = if cell.falls == 0 && !holds(cell, &report.map[0]) {
+                    RGBColor(240, 180, 60)
+                } else {
+                    RGBColor(
+                        (90.0 + 165.0 * share) as u8,
+                        (200.0 - 140.0 * share) as u8,
+                        90,
+                    )
+                };
+                root.draw(&Rectangle::new(
+                    [(x, y), (x + cell_w as i32 - 4, y + cell_h as i32 - 4)],
+                    colour.filled(),
+                ))?;
+                let text = format!(
+                    "{}: {}/{} fell, {:.2} m",
+                    cell.value, cell.falls, cell.episodes, cell.distance_m
+                );
+                root.draw(&Text::new(
+                    text,
+                    (x + 6, y + cell_h as i32 / 2 - 8),
+                    ("sans-serif", 12),
+                ))?;
+            }
+        }
+        root.present()?;
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parsed(text: &str) -> Result<Grid> {
+        let grid: Grid = toml::from_str(text)?;
+        grid.validate(&RobotConfig::default())?;
+        Ok(grid)
+    }
+
+    #[test]
+    fn the_built_in_grid_is_valid_and_a_file_reads_in_order() {
+        Grid::built_in().validate(&RobotConfig::default()).unwrap();
+        let grid = parsed(
+            "[[row]]\nperturbation = \"tilt_deg\"\nvalues = [1.0]\n[[row]]\nperturbation = \"payload_kg\"\nvalues = [0.2, 0.4]\n",
+        )
+        .unwrap();
+        let names: Vec<&str> = grid.row.iter().map(|r| r.perturbation.as_str()).collect();
+        assert_eq!(names, ["tilt_deg", "payload_kg"]);
+    }
+
+    #[test]
+    fn a_bad_grid_is_refused_naming_what_is_wrong() {
+        for (text, named) in [
+            (
+                "[[row]]\nperturbation = \"mass\"\nvalues = [1.0]\n",
+                "`mass`",
+            ),
+            (
+                "[[row]]\nperturbation = \"friction_scale\"\nvalues = [0.0]\n",
+                "friction_scale",
+            ),
+            (
+                "[[row]]\nperturbation = \"mass_scale\"\nvalues = [-1.0]\n",
+                "mass_scale",
+            ),
+            (
+                "[[row]]\nperturbation = \"payload_kg\"\nvalues = [-0.1]\n",
+                "payload_kg",
+            ),
+            (
+                "[[row]]\nperturbation = \"tilt_deg\"\nvalues = []\n",
+                "at least one value",
+            ),
+            ("row = []\n", "at least one [[row]]"),
+            (
+                "[[row]]\nperturbation = \"tilt_deg\"\nvalue = [1.0]\n",
+                "value",
+            ),
+        ] {
+            let error = format!("{:#}", parsed(text).unwrap_err());
+            assert!(error.contains(named), "{text}: {error}");
+        }
+    }
+}
