@@ -209,7 +209,11 @@ fn a_run_begun_under_an_earlier_preset_resumes() {
 fn randomized_training_is_the_same_at_any_thread_count_and_not_the_plain_one() {
     let dir = scratch("randomize");
     let config = dir.join("tilt.toml");
-    std::fs::write(&config, "[randomize]\ntilt_deg = 3.0\n").unwrap();
+    std::fs::write(
+        &config,
+        "[randomize]\ntilt_deg = 3.0\nfsr_gain_jitter = 0.1\nfsr_offset_n = 0.2\nfsr_noise_n = 0.3\nservo_backlash_deg = 1.0\nsensor_latency_ms = 16.0\n",
+    )
+    .unwrap();
     let config = config.to_str().unwrap();
     let (one, two, level) = (dir.join("one"), dir.join("two"), dir.join("level"));
     train(&one, &["--config", config, "--threads", "1"]);
@@ -242,6 +246,18 @@ fn randomized_training_is_the_same_at_any_thread_count_and_not_the_plain_one() {
             steep.to_str().unwrap(),
         ]),
         &["randomize.tilt_deg = 9", "0 to 5 degrees"],
+    );
+    std::fs::write(dir.join("offset.toml"), "[randomize]\nfsr_offset_n = 9.0\n").unwrap();
+    let offset = dir.join("offset.toml");
+    fails_naming(
+        biped(&[
+            "train",
+            "--out",
+            out.to_str().unwrap(),
+            "--config",
+            offset.to_str().unwrap(),
+        ]),
+        &["randomize.fsr_offset_n = 9", "[-5, 5]", "reaches -9"],
     );
 }
 

@@ -194,6 +194,12 @@ fn train_on_hardware(args: &TrainArgs, config: &TrainConfig, dir: &RunDir) -> Re
              randomized training runs in simulation only"
         );
     }
+    if !config.robot.perturb.is_nominal() {
+        bail!(
+            "[robot.perturb] in the configuration: it changes the simulated robot only; \
+             give the perturbation to `biped emulate --perturb` instead"
+        );
+    }
     let seed = config.first_seed;
     // The robot's own scenario: no simulation (balance finds its start
     // postures on the robot).

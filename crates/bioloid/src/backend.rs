@@ -139,13 +139,15 @@ pub trait Simulated: Backend + Clone {
     /// The simulation fails.
     fn wait(&mut self, seconds: f64) -> Result<(), Self::Error>;
 
-    /// The robot's weight, payload included (N).
+    /// The robot's weight, payload included, as its controller takes it
+    /// to be (N).
     fn weight_n(&self) -> f64;
 
-    /// Tilts the ground under the robot by `degrees` about its lateral
-    /// axis (uphill along the walk positive) until changed, resets
-    /// included: a floor that is not quite level.
-    fn set_ground_tilt_deg(&mut self, degrees: f64);
+    /// From now on, resets included, the robot `perturb` describes in all
+    /// that can change between episodes: the ground's tilt, the force
+    /// sensors' gains, offset, noise and latency, the servos' play. Its
+    /// masses and friction stay those it was loaded with.
+    fn set_live_perturbation(&mut self, perturb: &crate::Perturbation);
 }
 
 /// The Bioloid's mass without a payload (kg), as `models/bioloid.xml` has

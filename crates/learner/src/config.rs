@@ -293,12 +293,85 @@ pub struct Randomize {
     /// The ground's tilt about the lateral axis, uniform in [-tilt_deg,
     /// tilt_deg] degrees (uphill positive).
     pub tilt_deg: f64,
+    /// Each force sensor's gain drawn in 1 +- this, anew every episode.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub fsr_gain_jitter: f64,
+    /// An offset on every force sample, uniform in +- this (N).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub fsr_offset_n: f64,
+    /// The force samples' noise, its standard deviation uniform in [0,
+    /// this] (N).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub fsr_noise_n: f64,
+    /// The servos' play, uniform in [0, this] degrees.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub servo_backlash_deg: f64,
+    /// The force readings' age, uniform in [0, this] ms (whole physics
+    /// steps).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub sensor_latency_ms: f64,
+}
+
+/// For `skip_serializing_if`: a range that draws nothing, left out of
+/// `config.toml` so that a run's file names only what it draws.
+fn is_zero(value: &f64) -> bool {
+    *value == 0.0
 }
 
 impl Randomize {
     /// No draw at all: every episode in the scene as it is.
     pub fn is_off(&self) -> bool {
         *self == Randomize::default()
+    }
+
+    /// The robot of one episode: `base` with this table's draws from `rng`
+    /// (the tilt first, then each other key that draws, in the order of
+    /// the fields, then the seed of the random parts).
+    pub fn draw(
+        &self,
+        base: &bioloid::Perturbation,
+        rng: &mut impl rand::Rng,
+    ) -> bioloid::Perturbation {
+        use rand::RngExt;
+        let mut world = *base;
+        let mut symmetric = |most: f64, value: &mut f64| {
+            if most > 0.0 {
+                *value += rng.random_range(-most..=most);
+            }
+        };
+        symmetric(self.tilt_deg, &mut world.tilt_deg);
+        if self.fsr_gain_jitter > 0.0 {
+            world.fsr_gain_jitter = self.fsr_gain_jitter;
+        }
+        symmetric(self.fsr_offset_n, &mut world.fsr_offset_n);
+        let mut up_to = |most: f64, value: &mut f64| {
+            if most > 0.0 {
+                *value = rng.random_range(0.0..=most);
+            }
+        };
+        up_to(self.fsr_noise_n, &mut world.fsr_noise_n);
+        up_to(self.servo_backlash_deg, &mut world.servo_backlash_deg);
+        up_to(self.sensor_latency_ms, &mut world.sensor_latency_ms);
+        if self.fsr_gain_jitter > 0.0 || self.fsr_noise_n > 0.0 {
+            world.seed = rng.random();
+        }
+        world
+    }
+
+    /// The two extremes of [`Randomize::draw`] from `base`.
+    pub fn extremes(&self, base: &bioloid::Perturbation) -> [bioloid::Perturbation; 2] {
+        [-1.0, 1.0].map(|sign| {
+            let mut world = *base;
+            world.tilt_deg += sign * self.tilt_deg;
+            world.fsr_offset_n += sign * self.fsr_offset_n;
+            if sign > 0.0 {
+                world.fsr_gain_jitter = world.fsr_gain_jitter.max(self.fsr_gain_jitter);
+                world.fsr_noise_n = world.fsr_noise_n.max(self.fsr_noise_n);
+                world.servo_backlash_deg = world.servo_backlash_deg.max(self.servo_backlash_deg);
+                world.sensor_latency_ms = world.sensor_latency_ms.max(self.sensor_latency_ms);
+            }
+            world
+        })
     }
 }
 

@@ -55,23 +55,22 @@ impl<S: Simulated> Task<S> {
     ) -> Result<EpisodeRecord, S::Error> {
         let start = start_of(seed, episode, self.start_count());
         // Only learning draws a world; checks and baselines see the scene.
-        let tilt_deg = world_tilt_deg(config, seed, episode)
-            .filter(|_| matches!(policy, Policy::Learn { .. }));
-        // A drawn tilt adds to the robot's own (`[robot.perturb] tilt_deg`).
-        let tilt = |robot: &mut S| {
-            if let Some(degrees) = tilt_deg {
-                robot.set_ground_tilt_deg(config.robot.perturb.tilt_deg + degrees);
+        let world =
+            episode_world(config, seed, episode).filter(|_| matches!(policy, Policy::Learn { .. }));
+        let perturb = |robot: &mut S| {
+            if let Some(world) = &world {
+                robot.set_live_perturbation(world);
             }
         };
         let mut env: Box<dyn Environment<Error = S::Error> + '_> = match self {
             Task::Balance(balance) => {
                 let mut env = balance.episode(start);
-                tilt(&mut env.robot);
+                perturb(&mut env.robot);
                 Box::new(env)
             }
             Task::Walk(walk) => {
                 let mut env = walk.episode(open_loop);
-                tilt(&mut env.robot);
+                perturb(&mut env.robot);
                 Box::new(env)
             }
         };
@@ -250,11 +249,16 @@ fn run_placed<E: Environment + ?Sized>(
     Ok(record)
 }
 
-/// The ground's tilt a learning episode draws (`[randomize] tilt_deg`), or
-/// `None` when the configuration draws none.
-fn world_tilt_deg(config: &TrainConfig, seed: u64, episode: usize) -> Option<f64> {
-    let most = config.randomize.tilt_deg;
-    (most > 0.0).then(|| episode_rng(seed, episode, Stream::World).random_range(-most..=most))
+/// The robot a learning episode draws (`[randomize]` on the robot's own
+/// `[robot.perturb]`), or `None` when the configuration draws nothing.
+fn episode_world(config: &TrainConfig, seed: u64, episode: usize) -> Option<bioloid::Perturbation> {
+    let randomize = &config.randomize;
+    (!randomize.is_off()).then(|| {
+        randomize.draw(
+            &config.robot.perturb,
+            &mut episode_rng(seed, episode, Stream::World),
+        )
+    })
 }
 
 /// The start of a seed's episode, the same for every policy.

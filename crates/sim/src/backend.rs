@@ -90,7 +90,7 @@ impl Simulated for Robot {
         self.believed_weight()
     }
 
-    fn set_ground_tilt_deg(&mut self, degrees: f64) {
-        Robot::set_ground_tilt_deg(self, degrees);
+    fn set_live_perturbation(&mut self, perturb: &bioloid::Perturbation) {
+        Robot::set_live_perturbation(self, perturb);
     }
 }

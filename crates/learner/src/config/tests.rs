@@ -187,3 +187,32 @@ fn a_transfer_continues_the_tables_schedule_or_restarts_it() {
         "unknown transfer exploration `resume`: expected one of restart, continue"
     );
 }
+
+#[test]
+fn a_tilt_alone_draws_one_number_so_earlier_tilted_tables_stay() {
+    use rand::{RngExt, SeedableRng};
+    let randomize = Randomize {
+        tilt_deg: 1.5,
+        ..Randomize::default()
+    };
+    let rng = || rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let world = randomize.draw(&bioloid::Perturbation::default(), &mut rng());
+    let alone: f64 = rng().random_range(-1.5..=1.5);
+    assert_eq!(world.tilt_deg, alone);
+    assert_eq!(
+        bioloid::Perturbation {
+            tilt_deg: 0.0,
+            ..world
+        },
+        bioloid::Perturbation::default()
+    );
+    let all = Randomize {
+        fsr_noise_n: 0.5,
+        sensor_latency_ms: 30.0,
+        ..randomize
+    };
+    let drawn = all.draw(&bioloid::Perturbation::default(), &mut rng());
+    assert_eq!(drawn.tilt_deg, alone, "the tilt is drawn first");
+    assert!((0.0..=0.5).contains(&drawn.fsr_noise_n) && drawn.fsr_noise_n > 0.0);
+    assert!((0.0..=30.0).contains(&drawn.sensor_latency_ms));
+}

@@ -222,6 +222,36 @@ impl TrainConfig {
             self.randomize.tilt_deg,
             &format!("a tilt of 0 to {MAX_RANDOM_TILT_DEG} degrees"),
         )?;
+        let r = &self.randomize;
+        for (field, value) in [
+            ("randomize.fsr_gain_jitter", r.fsr_gain_jitter),
+            ("randomize.fsr_offset_n", r.fsr_offset_n),
+            ("randomize.fsr_noise_n", r.fsr_noise_n),
+            ("randomize.servo_backlash_deg", r.servo_backlash_deg),
+            ("randomize.sensor_latency_ms", r.sensor_latency_ms),
+        ] {
+            check(value >= 0.0, field, value, "a range of 0 or more")?;
+        }
+        for world in r.extremes(&self.robot.perturb) {
+            if let Err(e) = world.validate() {
+                let drawn = match e.field {
+                    "tilt_deg" => r.tilt_deg,
+                    "fsr_gain_jitter" => r.fsr_gain_jitter,
+                    "fsr_offset_n" => r.fsr_offset_n,
+                    "fsr_noise_n" => r.fsr_noise_n,
+                    "servo_backlash_deg" => r.servo_backlash_deg,
+                    _ => r.sensor_latency_ms,
+                };
+                return Err(ConfigError {
+                    field: format!("randomize.{}", e.field),
+                    value: drawn.to_string(),
+                    expected: format!(
+                        "a range whose draws, with [robot.perturb], are each {} (one reaches {})",
+                        e.expected, e.value
+                    ),
+                });
+            }
+        }
         if self.terrain.parse::<Terrain>().is_err() {
             return Err(ConfigError {
                 field: "terrain".into(),

@@ -187,6 +187,21 @@ impl Robot {
         self.apply_ground_tilt();
     }
 
+    /// From now on, resets included, the robot `perturb` describes in all
+    /// that can change without a new model: the ground's tilt, the force
+    /// sensors' gains, offset, noise and latency, the servos' play. Its
+    /// masses and friction stay those it was loaded with. A change of the
+    /// sensors refills their history from this instant's forces.
+    pub fn set_live_perturbation(&mut self, perturb: &bioloid::Perturbation) {
+        self.set_ground_tilt_deg(perturb.tilt_deg);
+        let timestep = self.timestep();
+        if self.effects.set_live(perturb, timestep) {
+            let len = self.config.median_window + self.effects.latency_steps;
+            self.history = vec![[0.0; 8]; len];
+            self.fill_history();
+        }
+    }
+
     /// Writes the tilt's forces: each body's mass times the turned gravity
     /// less the scene's.
     fn apply_ground_tilt(&mut self) {

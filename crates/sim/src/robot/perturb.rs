@@ -69,6 +69,30 @@ impl Effects {
     /// The effects of `perturb` on a robot in `model`, whose robot bodies
     /// are `bodies`.
     pub(super) fn new(perturb: &Perturbation, model: &Model, bodies: &[usize]) -> Effects {
+        let factors = mass_factors(perturb, model.nbody(), bodies);
+        let masses = model.body_mass();
+        let true_mass: f64 = bodies.iter().map(|&b| masses[b]).sum();
+        let believed: f64 = bodies.iter().map(|&b| masses[b] / factors[b]).sum();
+        let mut effects = Effects {
+            gain: [1.0; 8],
+            offset_n: 0.0,
+            noise_n: 0.0,
+            noise: rng(perturb, Draw::SensorNoise),
+            latency_steps: 0,
+            backlash_rad: 0.0,
+            mass_ratio: if believed > 0.0 {
+                true_mass / believed
+            } else {
+                1.0
+            },
+        };
+        effects.set_live(perturb, model.timestep());
+        effects
+    }
+
+    /// Takes `perturb`'s sensor and servo effects (the mass ratio stays);
+    /// true when the sensors' part changed.
+    pub(super) fn set_live(&mut self, perturb: &Perturbation, timestep: f64) -> bool {
         let mut gains = rng(perturb, Draw::SensorGains);
         let jitter = perturb.fsr_gain_jitter;
         let gain = [(); 8].map(|()| {
@@ -78,24 +102,19 @@ impl Effects {
                 1.0
             }
         });
-        let factors = mass_factors(perturb, model.nbody(), bodies);
-        let masses = model.body_mass();
-        let true_mass: f64 = bodies.iter().map(|&b| masses[b]).sum();
-        let believed: f64 = bodies.iter().map(|&b| masses[b] / factors[b]).sum();
-        let steps = perturb.sensor_latency_ms / 1000.0 / model.timestep();
-        Effects {
-            gain,
-            offset_n: perturb.fsr_offset_n,
-            noise_n: perturb.fsr_noise_n,
-            noise: rng(perturb, Draw::SensorNoise),
-            latency_steps: steps.round() as usize,
-            backlash_rad: perturb.servo_backlash_deg.to_radians(),
-            mass_ratio: if believed > 0.0 {
-                true_mass / believed
-            } else {
-                1.0
-            },
-        }
+        let latency_steps = (perturb.sensor_latency_ms / 1000.0 / timestep).round() as usize;
+        self.backlash_rad = perturb.servo_backlash_deg.to_radians();
+        let changed = gain != self.gain
+            || perturb.fsr_offset_n != self.offset_n
+            || perturb.fsr_noise_n != self.noise_n
+            || latency_steps != self.latency_steps
+            || perturb.fsr_noise_n > 0.0;
+        self.gain = gain;
+        self.offset_n = perturb.fsr_offset_n;
+        self.noise_n = perturb.fsr_noise_n;
+        self.noise = rng(perturb, Draw::SensorNoise);
+        self.latency_steps = latency_steps;
+        changed
     }
 
     /// True when the sensors read what the physics gives.
