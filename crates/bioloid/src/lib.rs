@@ -32,7 +32,7 @@ mod zmp;
 pub use backend::{
     Backend, GroundTruth, NotStanding, Simulated, DEFAULT_CONTROL_INTERVAL_S, GRAVITY_M_S2, MASS_KG,
 };
-pub use settings::{Perturbation, RobotConfig, SettingError, PERTURBATIONS};
+pub use settings::{Channel, Perturbation, RobotConfig, SettingError, PERTURBATIONS};
 pub use terrain::Terrain;
 pub use zmp::{
     foot_zmp, zmp_from_forces, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M, FORCE_SENSORS,

@@ -57,6 +57,60 @@ pub struct RobotConfig {
     /// none unless given). The real robot ignores it.
     #[serde(skip_serializing_if = "Perturbation::is_nominal")]
     pub perturb: Perturbation,
+    /// How the controller reaches the simulated robot (`[robot.channel]`;
+    /// the simulation's own unless given). The real robot ignores it.
+    #[serde(skip_serializing_if = "Channel::is_direct")]
+    pub channel: Channel,
+}
+
+/// The controller's channel to the simulated robot: by default direct
+/// (goals every physics step, a force sample every physics step); or as
+/// the hardware path has it, goals at the servo bus's period and force
+/// frames at the foot sensor board's rate, each filtered by the same
+/// median (`median_window`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Channel {
+    /// Time between two servo goals of a scripted motion, and between two
+    /// force readings while waiting (s); 0: every physics step. The
+    /// hardware path's: 0.024.
+    pub motion_step_s: f64,
+    /// Force sensor frames per second; 0: one a physics step. The foot
+    /// sensor board's: 100.
+    pub sensor_rate_hz: f64,
+}
+
+impl Channel {
+    /// The hardware path's channel (`biped train --backend hardware`,
+    /// `biped emulate` at its defaults).
+    pub const HARDWARE: Channel = Channel {
+        motion_step_s: 0.024,
+        sensor_rate_hz: 100.0,
+    };
+
+    /// True for the simulation's own channel.
+    pub fn is_direct(&self) -> bool {
+        *self == Channel::default()
+    }
+
+    /// Checks both settings.
+    ///
+    /// # Errors
+    /// A setting out of its range.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        SettingError::check(
+            self.motion_step_s == 0.0 || (0.001..=0.1).contains(&self.motion_step_s),
+            "channel.motion_step_s",
+            self.motion_step_s,
+            "0 (every physics step) or a period in [0.001, 0.1] s",
+        )?;
+        SettingError::check(
+            self.sensor_rate_hz == 0.0 || (10.0..=1000.0).contains(&self.sensor_rate_hz),
+            "channel.sensor_rate_hz",
+            self.sensor_rate_hz,
+            "0 (every physics step) or a rate in [10, 1000] Hz",
+        )
+    }
 }
 
 /// Ways a robot can differ from the model it was learned on: what a
@@ -206,6 +260,7 @@ impl Default for RobotConfig {
             median_window: 8,
             payload_kg: 0.0,
             perturb: Perturbation::default(),
+            channel: Channel::default(),
         }
     }
 }
@@ -254,6 +309,7 @@ impl RobotConfig {
             self.payload_kg,
             "a mass in [0, 2] kg",
         )?;
-        self.perturb.validate()
+        self.perturb.validate()?;
+        self.channel.validate()
     }
 }

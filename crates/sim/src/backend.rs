@@ -48,15 +48,25 @@ impl Backend for Robot {
     }
 
     fn motion_step_s(&self) -> f64 {
-        self.timestep()
+        self.timestep() * self.physics_steps_per_motion() as f64
     }
 
     fn step_motion(&mut self) -> Result<(), RobotError> {
-        self.step_physics()
+        for _ in 0..self.physics_steps_per_motion() {
+            self.step_physics()?;
+        }
+        Ok(())
     }
 
     fn motion_steps_per_control(&self) -> usize {
-        self.steps_per_control()
+        if self.config().channel.motion_step_s > 0.0 {
+            let per_motion = self.physics_steps_per_motion();
+            (self.steps_per_control() as f64 / per_motion as f64)
+                .round()
+                .max(1.0) as usize
+        } else {
+            self.steps_per_control()
+        }
     }
 
     fn time_s(&self) -> f64 {

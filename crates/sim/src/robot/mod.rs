@@ -110,7 +110,9 @@ impl Robot {
     pub fn new(model: Arc<Model>, config: RobotConfig) -> Result<Robot, RobotError> {
         config.validate()?;
         let layout = Arc::new(Layout::resolve(&model)?);
-        let effects = perturb::Effects::new(&config.perturb, &model, &layout.robot_bodies);
+        let sample_s = sample_period_s(&config.channel, model.timestep());
+        let effects =
+            perturb::Effects::new(&config.perturb, &model, &layout.robot_bodies, sample_s);
         let data = Data::new(model)?;
         let mut robot = Robot {
             data,
@@ -194,8 +196,7 @@ impl Robot {
     /// sensors refills their history from this instant's forces.
     pub fn set_live_perturbation(&mut self, perturb: &bioloid::Perturbation) {
         self.set_ground_tilt_deg(perturb.tilt_deg);
-        let timestep = self.timestep();
-        if self.effects.set_live(perturb, timestep) {
+        if self.effects.set_live(perturb, self.sample_period_s()) {
             let len = self.config.median_window + self.effects.latency_steps;
             self.history = vec![[0.0; 8]; len];
             self.fill_history();
@@ -335,6 +336,23 @@ impl Robot {
         ((self.config.control_interval_s / self.timestep()).round() as usize).max(1)
     }
 
+    /// Time between two force samples (s): a physics step, or a frame of
+    /// `[robot.channel] sensor_rate_hz`.
+    pub fn sample_period_s(&self) -> f64 {
+        sample_period_s(&self.config.channel, self.timestep())
+    }
+
+    /// Physics steps between two servo goals of a scripted motion: 1, or
+    /// as `[robot.channel] motion_step_s` says.
+    pub fn physics_steps_per_motion(&self) -> usize {
+        let period = self.config.channel.motion_step_s;
+        if period > 0.0 {
+            ((period / self.timestep()).round() as usize).max(1)
+        } else {
+            1
+        }
+    }
+
     /// Simulated time (s).
     pub fn time(&self) -> f64 {
         self.data.time()
@@ -418,10 +436,17 @@ impl Robot {
             };
         }
         self.write_ctrl();
+        let before = self.data.time();
         self.data.step()?;
-        let now = self.effects.sample(self.raw_forces());
-        self.history[self.history_next] = now;
-        self.history_next = (self.history_next + 1) % self.history.len();
+        let rate = self.config.channel.sensor_rate_hz;
+        // A frame of the sensor board is due when the clock passes one of
+        // its instants.
+        let frame_due = rate == 0.0 || (self.data.time() * rate).floor() > (before * rate).floor();
+        if frame_due {
+            let now = self.effects.sample(self.raw_forces());
+            self.history[self.history_next] = now;
+            self.history_next = (self.history_next + 1) % self.history.len();
+        }
         let due = self.trace.as_mut().is_some_and(|trace| {
             trace.steps += 1;
             trace.steps % trace.every == 0
@@ -481,6 +506,15 @@ impl Robot {
             self.step_physics()?;
         }
         self.wait(settle_s)
+    }
+}
+
+/// Time between two force samples over `channel` (s).
+fn sample_period_s(channel: &bioloid::Channel, timestep: f64) -> f64 {
+    if channel.sensor_rate_hz > 0.0 {
+        1.0 / channel.sensor_rate_hz
+    } else {
+        timestep
     }
 }
 

@@ -68,7 +68,13 @@ pub(super) struct Effects {
 impl Effects {
     /// The effects of `perturb` on a robot in `model`, whose robot bodies
     /// are `bodies`.
-    pub(super) fn new(perturb: &Perturbation, model: &Model, bodies: &[usize]) -> Effects {
+    /// `sample_s` is the time between two force samples.
+    pub(super) fn new(
+        perturb: &Perturbation,
+        model: &Model,
+        bodies: &[usize],
+        sample_s: f64,
+    ) -> Effects {
         let factors = mass_factors(perturb, model.nbody(), bodies);
         let masses = model.body_mass();
         let true_mass: f64 = bodies.iter().map(|&b| masses[b]).sum();
@@ -86,13 +92,13 @@ impl Effects {
                 1.0
             },
         };
-        effects.set_live(perturb, model.timestep());
+        effects.set_live(perturb, sample_s);
         effects
     }
 
-    /// Takes `perturb`'s sensor and servo effects (the mass ratio stays);
-    /// true when the sensors' part changed.
-    pub(super) fn set_live(&mut self, perturb: &Perturbation, timestep: f64) -> bool {
+    /// Takes `perturb`'s sensor and servo effects (the mass ratio stays),
+    /// force samples `sample_s` apart; true when the sensors' part changed.
+    pub(super) fn set_live(&mut self, perturb: &Perturbation, sample_s: f64) -> bool {
         let mut gains = rng(perturb, Draw::SensorGains);
         let jitter = perturb.fsr_gain_jitter;
         let gain = [(); 8].map(|()| {
@@ -102,7 +108,7 @@ impl Effects {
                 1.0
             }
         });
-        let latency_steps = (perturb.sensor_latency_ms / 1000.0 / timestep).round() as usize;
+        let latency_steps = (perturb.sensor_latency_ms / 1000.0 / sample_s).round() as usize;
         self.backlash_rad = perturb.servo_backlash_deg.to_radians();
         let changed = gain != self.gain
             || perturb.fsr_offset_n != self.offset_n

@@ -1,0 +1,85 @@
+//! The hardware path's channel in simulation (`[robot.channel]`): goals at
+//! the bus's period, force frames at the sensor board's rate, and what
+//! that, the median filter and a latency do to a reading.
+
+use bioloid::{Backend, Channel, Foot, Perturbation, RobotConfig, Terrain};
+use sim::{ModelFiles, Robot};
+
+fn robot(channel: Channel, sensor_latency_ms: f64) -> Robot {
+    let config = RobotConfig {
+        channel,
+        perturb: Perturbation {
+            sensor_latency_ms,
+            ..Perturbation::default()
+        },
+        ..RobotConfig::default()
+    };
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    Robot::load(&files, &Terrain::Plain, config).expect("the scene loads")
+}
+
+#[test]
+fn a_motion_step_is_the_buss_period() {
+    let mut direct = robot(Channel::default(), 0.0);
+    let mut bus = robot(Channel::HARDWARE, 0.0);
+    assert_eq!(direct.motion_step_s(), direct.timestep());
+    assert!((bus.motion_step_s() - 0.024).abs() < 1e-12);
+    // 0.3 s decisions: 12.5 bus periods, rounded.
+    assert_eq!(bus.motion_steps_per_control(), 13);
+    let (t0, t1) = (direct.time(), bus.time());
+    direct.step_motion().unwrap();
+    bus.step_motion().unwrap();
+    assert!((direct.time() - t0 - 0.008).abs() < 1e-12);
+    assert!((bus.time() - t1 - 0.024).abs() < 1e-12);
+}
+
+/// When the filtered ZMP of the right foot first passes half of a step
+/// change of load (the ground tilted 3 degrees at once), less when the
+/// physics' own ZMP first passes it (s).
+fn delay_s(channel: Channel, latency_ms: f64) -> f64 {
+    let mut robot = robot(channel, latency_ms);
+    robot.wait(1.0).unwrap();
+    let before = robot.zmp(Foot::Right).unwrap().forward;
+    let raw_zmp = |robot: &Robot| {
+        let f = robot.raw_forces();
+        bioloid::zmp_from_forces([f[0], f[1], f[2], f[3]], bioloid::MIN_FOOT_FORCE_N)
+            .unwrap()
+            .forward
+    };
+    let mut settled = robot.clone();
+    settled.set_ground_tilt_deg(3.0);
+    settled.wait(1.0).unwrap();
+    let half = (before + settled.zmp(Foot::Right).unwrap().forward) / 2.0;
+    let passed = |value: f64| (value - half).signum() != (before - half).signum();
+    robot.set_ground_tilt_deg(3.0);
+    let start = robot.time();
+    let (mut raw_at, mut read_at) = (None, None);
+    while read_at.is_none() && robot.time() - start < 1.0 {
+        robot.step_physics().unwrap();
+        if raw_at.is_none() && passed(raw_zmp(&robot)) {
+            raw_at = Some(robot.time());
+        }
+        if read_at.is_none() && passed(robot.zmp(Foot::Right).unwrap().forward) {
+            read_at = Some(robot.time());
+        }
+    }
+    read_at.expect("the reading follows") - raw_at.expect("the load changes")
+}
+
+#[test]
+fn a_step_of_load_reaches_the_reading_after_the_filter_and_the_latency() {
+    let direct = delay_s(Channel::default(), 0.0);
+    let frames = delay_s(Channel::HARDWARE, 0.0);
+    let late = delay_s(Channel::HARDWARE, 20.0);
+    // The median of 8 passes half once about 4 new samples are in: 8 ms
+    // apart directly, 10 ms as frames (measured 24 and 32 ms); the latency
+    // is two frames, seen at the physics steps (measured 16 ms).
+    assert!((0.016..=0.048).contains(&direct), "direct: {direct} s");
+    assert!((0.024..=0.060).contains(&frames), "frames: {frames} s");
+    assert!(frames > direct, "frames {frames} s, direct {direct} s");
+    let added = late - frames;
+    assert!(
+        (added - 0.020).abs() <= 0.0081,
+        "latency 20 ms added {added} s"
+    );
+}
