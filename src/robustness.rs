@@ -32,8 +32,10 @@ pub struct RobustnessArgs {
     /// docs/LAB.md). Default: the built-in grid.
     #[arg(long)]
     grid: Option<PathBuf>,
-    /// Episodes per cell; episode k of a cell draws its random parts with
-    /// seed `--seed` + k.
+    /// Episodes per cell whose robot has random parts (drawn masses, gains
+    /// or noise) or whose walk has random actions; episode k draws with
+    /// seed `--seed` + k. Any other cell walks once: a greedy walk on it is
+    /// the same every time.
     #[arg(long, default_value_t = 3)]
     episodes: usize,
     /// Actions per episode (default: the table's).
@@ -71,6 +73,10 @@ pub struct GridRow {
     /// Its values, one cell each.
     pub values: Vec<f64>,
 }
+
+/// The perturbations drawn from a seed: a cell of them walks
+/// `--episodes` robots, each drawn anew.
+const RANDOM_PARTS: [&str; 3] = ["link_mass_jitter", "fsr_gain_jitter", "fsr_noise_n"];
 
 /// The payload, the one row that is a `[robot]` setting, not a perturbation.
 const PAYLOAD: &str = "payload_kg";
@@ -199,12 +205,21 @@ pub fn robustness(args: &RobustnessArgs) -> Result<()> {
     } else {
         Policy::Greedy
     };
-    // The table's robot as it is, then every cell.
+    // The table's robot as it is, then every cell; a greedy walk on a
+    // robot without random parts is the same every time, so it runs once.
+    let episodes_of = |name: &str| {
+        if args.epsilon == 0.0 && !RANDOM_PARTS.contains(&name) {
+            1
+        } else {
+            args.episodes
+        }
+    };
     let mut jobs = vec![("nominal".to_string(), 0.0)];
     for row in &grid.row {
         jobs.extend(row.values.iter().map(|&v| (row.perturbation.clone(), v)));
     }
-    let bar = indicatif::ProgressBar::new((jobs.len() * args.episodes) as u64);
+    let total: usize = jobs.iter().map(|(name, _)| episodes_of(name)).sum();
+    let bar = indicatif::ProgressBar::new(total as u64);
     if let Ok(style) =
         indicatif::ProgressStyle::with_template("robustness {bar:40} {pos}/{len} episodes ({eta})")
     {
@@ -217,7 +232,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<()> {
         jobs.par_iter()
             .map(|(name, value)| {
                 let mut records: Vec<EpisodeRecord> = Vec::new();
-                for k in 0..args.episodes {
+                for k in 0..episodes_of(name) {
                     let mut cell = config.clone();
                     let seed = args.seed + k as u64;
                     if name != "nominal" {
@@ -267,6 +282,8 @@ const HOLDS_DISTANCE: f64 = 0.5;
 #[derive(Serialize)]
 struct Report {
     q: PathBuf,
+    /// Episodes of a cell with random parts or random actions (the others
+    /// walk once).
     episodes_per_cell: usize,
     epsilon: f64,
     first_seed: u64,
@@ -310,7 +327,7 @@ impl Report {
 
     fn text(&self) -> String {
         let mut text = format!(
-            "{} of {} cells without a fall, {} of them walking at least half the nominal distance ({} episodes each); worst: {} = {} ({} of {} fell, {:.2} m)\n",
+            "{} of {} cells without a fall, {} of them walking at least half the nominal distance (up to {} episodes each); worst: {} = {} ({} of {} fell, {:.2} m)\n",
             self.cells_without_fall,
             self.cells,
             self.cells_holding,
@@ -366,7 +383,7 @@ fn heat_map(path: &Path, report: &Report) -> Result<()> {
         root.fill(&WHITE)?;
         root.draw(&Text::new(
             format!(
-                "{}: {} of {} cells without a fall, {} walking (amber: stood), {} episodes each",
+                "{}: {} of {} cells without a fall, {} walking (amber: stood), up to {} episodes each",
                 report.q.display(),
                 report.cells_without_fall,
                 report.cells,
