@@ -243,6 +243,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
         let finished = walked.walk.is_some_and(|w| w.finished);
         value["finished"] = json!(finished);
         value["distance_m"] = json!(w.distance_m);
+        // What the robot, which has no position sensor, reports: two steps
+        // a cycle; beside the simulation's ground truth, for parity.
+        value["gait_distance_m"] = json!(w.cycles * 2.0 * config.gait.step_m);
         value["speed_m_per_min"] = json!(w.speed_m_per_min);
         value["max_board_tilt_deg"] = json!(w.max_board_tilt_deg);
         let record = walked.walk.unwrap_or_default();
