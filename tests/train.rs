@@ -234,31 +234,30 @@ fn randomized_training_is_the_same_at_any_thread_count_and_not_the_plain_one() {
     }
     assert!(read(&one.join("config.toml")).contains("[randomize]\ntilt_deg = 3.0"));
     assert!(!read(&level.join("config.toml")).contains("randomize"));
-    std::fs::write(dir.join("steep.toml"), "[randomize]\ntilt_deg = 9.0\n").unwrap();
-    let steep = dir.join("steep.toml");
-    let out = dir.join("steep");
-    fails_naming(
-        biped(&[
-            "train",
-            "--out",
-            out.to_str().unwrap(),
-            "--config",
-            steep.to_str().unwrap(),
-        ]),
-        &["randomize.tilt_deg = 9", "0 to 5 degrees"],
-    );
-    std::fs::write(dir.join("offset.toml"), "[randomize]\nfsr_offset_n = 9.0\n").unwrap();
-    let offset = dir.join("offset.toml");
-    fails_naming(
-        biped(&[
-            "train",
-            "--out",
-            out.to_str().unwrap(),
-            "--config",
-            offset.to_str().unwrap(),
-        ]),
-        &["randomize.fsr_offset_n = 9", "[-5, 5]", "reaches -9"],
-    );
+    let out = dir.join("refused");
+    for (text, named) in [
+        (
+            "[randomize]\ntilt_deg = 9.0\n",
+            &["randomize.tilt_deg = 9", "0 to 5 degrees"][..],
+        ),
+        (
+            "[randomize]\nfsr_offset_n = 9.0\n",
+            &["randomize.fsr_offset_n = 9", "[-5, 5]", "reaches -9"],
+        ),
+    ] {
+        let file = dir.join("refused.toml");
+        std::fs::write(&file, text).unwrap();
+        fails_naming(
+            biped(&[
+                "train",
+                "--out",
+                out.to_str().unwrap(),
+                "--config",
+                file.to_str().unwrap(),
+            ]),
+            named,
+        );
+    }
 }
 
 #[test]

@@ -54,6 +54,12 @@ impl Needles for &str {
     }
 }
 
+impl Needles for &[&str] {
+    fn all(&self) -> Vec<&str> {
+        self.to_vec()
+    }
+}
+
 impl<const N: usize> Needles for &[&str; N] {
     fn all(&self) -> Vec<&str> {
         self.to_vec()
