@@ -170,10 +170,17 @@ fn a_run_killed_and_resumed_equals_an_uninterrupted_one() {
         summary_without_timings(&killed)
     );
 
-    // Resuming with other parameters is refused, naming them.
+    // Resuming with other parameters is refused, naming them; a flag
+    // given alone is named alone, the run's own parameters under it.
     let mut other = args.clone();
     other.extend(["--resume", "--alpha", "0.5"]);
     fails_naming(biped(&other), "alpha");
+    let out = killed.to_str().unwrap();
+    let longer = ["train", "--out", out, "--resume", "--episodes", "40"];
+    fails_naming(
+        biped(&longer),
+        "other parameters (episodes: 30 then, 40 now)",
+    );
 }
 
 #[test]

@@ -290,12 +290,13 @@ pub(crate) fn prepare_run(dir: &std::path::Path, config: &TrainConfig) -> Result
     RunDir(dir.to_path_buf()).prepare(config, true)
 }
 
-/// `biped train`. `--resume` with no learning parameter continues the
-/// run with the parameters it was started with (its `config.toml`).
+/// `biped train`. `--resume` without `--config` continues the run with
+/// the parameters it was started with (its `config.toml`), any flags
+/// given over them, so that a flag that differs is named alone.
 pub fn train(args: &TrainArgs) -> Result<()> {
     let mut args = args.clone();
     let own_config = args.out.join("config.toml");
-    if args.resume && args.params == ParamArgs::default() && own_config.is_file() {
+    if args.resume && args.params.config.is_none() && own_config.is_file() {
         args.params.config = Some(own_config);
     }
     print!("{}", run_training(&args)?);
