@@ -144,9 +144,10 @@ pub trait Simulated: Backend + Clone {
     fn weight_n(&self) -> f64;
 
     /// From now on, resets included, the robot `perturb` describes in all
-    /// that can change between episodes: the ground's tilt, the force
-    /// sensors' gains, offset, noise and latency, the servos' play. Its
-    /// masses and friction stay those it was loaded with.
+    /// that can change between episodes: the ground's tilt, the weight and
+    /// a load on the back (as forces), the force sensors' gains, offset,
+    /// noise and latency, the servos' play. Its masses and friction stay
+    /// those it was loaded with.
     fn set_live_perturbation(&mut self, perturb: &crate::Perturbation);
 }
 

@@ -142,6 +142,14 @@ pub struct Perturbation {
     /// The ground tilted about the lateral axis (degrees, uphill positive),
     /// as `Robot::set_ground_tilt_deg` does.
     pub tilt_deg: f64,
+    /// Every robot body's weight times this, by a force at its centre of
+    /// mass (its inertia the model's): a heavier or lighter robot that can
+    /// change between episodes.
+    pub weight_scale: f64,
+    /// The weight of this mass on the torso's back (kg), by a force at the
+    /// payload's place (no inertia): a payload that can change between
+    /// episodes.
+    pub back_load_kg: f64,
     /// Seed of the random parts.
     pub seed: u64,
 }
@@ -158,6 +166,8 @@ impl Default for Perturbation {
             servo_backlash_deg: 0.0,
             sensor_latency_ms: 0.0,
             tilt_deg: 0.0,
+            weight_scale: 1.0,
+            back_load_kg: 0.0,
             seed: 0,
         }
     }
@@ -165,7 +175,7 @@ impl Default for Perturbation {
 
 /// The fields of [`Perturbation`] that take a number, with the range each
 /// takes: `(name, lowest, highest)`.
-pub const PERTURBATIONS: [(&str, f64, f64); 9] = [
+pub const PERTURBATIONS: [(&str, f64, f64); 11] = [
     ("mass_scale", 0.5, 2.0),
     ("link_mass_jitter", 0.0, 0.5),
     ("friction_scale", 0.1, 3.0),
@@ -175,6 +185,8 @@ pub const PERTURBATIONS: [(&str, f64, f64); 9] = [
     ("servo_backlash_deg", 0.0, 5.0),
     ("sensor_latency_ms", 0.0, 100.0),
     ("tilt_deg", -5.0, 5.0),
+    ("weight_scale", 0.5, 2.0),
+    ("back_load_kg", 0.0, 2.0),
 ];
 
 impl Perturbation {
@@ -230,6 +242,8 @@ impl Perturbation {
             "servo_backlash_deg" => &mut self.servo_backlash_deg,
             "sensor_latency_ms" => &mut self.sensor_latency_ms,
             "tilt_deg" => &mut self.tilt_deg,
+            "weight_scale" => &mut self.weight_scale,
+            "back_load_kg" => &mut self.back_load_kg,
             _ => return None,
         })
     }

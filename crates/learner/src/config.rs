@@ -310,6 +310,13 @@ pub struct Randomize {
     /// steps).
     #[serde(skip_serializing_if = "is_zero")]
     pub sensor_latency_ms: f64,
+    /// The robot's weight times a draw in 1 +- this (as forces; the
+    /// inertia the model's).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub weight_jitter: f64,
+    /// A load on the torso's back, uniform in [0, this] kg (as a force).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub back_load_kg: f64,
 }
 
 /// For `skip_serializing_if`: a range that draws nothing, left out of
@@ -352,6 +359,15 @@ impl Randomize {
         up_to(self.fsr_noise_n, &mut world.fsr_noise_n);
         up_to(self.servo_backlash_deg, &mut world.servo_backlash_deg);
         up_to(self.sensor_latency_ms, &mut world.sensor_latency_ms);
+        if self.weight_jitter > 0.0 {
+            world.weight_scale *= 1.0 + rng.random_range(-self.weight_jitter..=self.weight_jitter);
+        }
+        let mut up_to = |most: f64, value: &mut f64| {
+            if most > 0.0 {
+                *value += rng.random_range(0.0..=most);
+            }
+        };
+        up_to(self.back_load_kg, &mut world.back_load_kg);
         if self.fsr_gain_jitter > 0.0 || self.fsr_noise_n > 0.0 {
             world.seed = rng.random();
         }
@@ -364,11 +380,13 @@ impl Randomize {
             let mut world = *base;
             world.tilt_deg += sign * self.tilt_deg;
             world.fsr_offset_n += sign * self.fsr_offset_n;
+            world.weight_scale *= 1.0 + sign * self.weight_jitter;
             if sign > 0.0 {
                 world.fsr_gain_jitter = world.fsr_gain_jitter.max(self.fsr_gain_jitter);
                 world.fsr_noise_n = world.fsr_noise_n.max(self.fsr_noise_n);
                 world.servo_backlash_deg = world.servo_backlash_deg.max(self.servo_backlash_deg);
                 world.sensor_latency_ms = world.sensor_latency_ms.max(self.sensor_latency_ms);
+                world.back_load_kg += self.back_load_kg;
             }
             world
         })

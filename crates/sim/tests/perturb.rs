@@ -189,3 +189,51 @@ fn a_perturbation_out_of_its_range_is_refused_by_name() {
         "{error}"
     );
 }
+
+#[test]
+fn a_weight_scale_and_a_back_load_load_the_feet_as_the_masses_would() {
+    let settled = |config: RobotConfig| {
+        let mut robot = Robot::load(&files(), &Terrain::Plain, config).unwrap();
+        robot.wait(1.5).unwrap();
+        assert!(!robot.fallen());
+        let zmp = robot.zmp(bioloid::Foot::Right).unwrap();
+        (robot.forces().iter().sum::<f64>(), zmp.forward)
+    };
+    let (nominal, nominal_zmp) = settled(RobotConfig::default());
+    let (heavier, _) = settled(RobotConfig {
+        perturb: Perturbation {
+            weight_scale: 1.1,
+            ..Perturbation::default()
+        },
+        ..RobotConfig::default()
+    });
+    assert!(
+        (heavier / nominal - 1.1).abs() < 0.01,
+        "{heavier} N against {nominal} N"
+    );
+    let (loaded, loaded_zmp) = settled(RobotConfig {
+        perturb: Perturbation {
+            back_load_kg: 0.2,
+            ..Perturbation::default()
+        },
+        ..RobotConfig::default()
+    });
+    let (carrying, carrying_zmp) = settled(RobotConfig {
+        payload_kg: 0.2,
+        ..RobotConfig::default()
+    });
+    assert!(
+        (loaded - carrying).abs() < 0.01 * carrying,
+        "{loaded} N against {carrying} N"
+    );
+    assert!((loaded - nominal - 0.2 * 9.81).abs() < 0.05, "{loaded} N");
+    // The load on the back moves the ZMP back, as the payload does.
+    assert!(
+        nominal_zmp - loaded_zmp > 1e-3,
+        "{nominal_zmp} m to {loaded_zmp} m"
+    );
+    assert!(
+        (loaded_zmp - carrying_zmp).abs() < 5e-4,
+        "{loaded_zmp} m against {carrying_zmp} m"
+    );
+}

@@ -229,6 +229,8 @@ impl TrainConfig {
             ("randomize.fsr_noise_n", r.fsr_noise_n),
             ("randomize.servo_backlash_deg", r.servo_backlash_deg),
             ("randomize.sensor_latency_ms", r.sensor_latency_ms),
+            ("randomize.weight_jitter", r.weight_jitter),
+            ("randomize.back_load_kg", r.back_load_kg),
         ] {
             check(value >= 0.0, field, value, "a range of 0 or more")?;
         }
@@ -240,6 +242,8 @@ impl TrainConfig {
                     "fsr_offset_n" => r.fsr_offset_n,
                     "fsr_noise_n" => r.fsr_noise_n,
                     "servo_backlash_deg" => r.servo_backlash_deg,
+                    "weight_scale" => r.weight_jitter,
+                    "back_load_kg" => r.back_load_kg,
                     _ => r.sensor_latency_ms,
                 };
                 return Err(ConfigError {

@@ -26,6 +26,8 @@ pub(super) struct Layout {
     pub(super) mass: f64,
     /// The bodies of the robot's subtree, the payload among them.
     pub(super) robot_bodies: Vec<usize>,
+    /// The payload's body on the torso's back, if the model has one.
+    pub(super) payload: Option<usize>,
 }
 
 impl Layout {
@@ -48,6 +50,7 @@ impl Layout {
             seesaw_qpos: None,
             mass: 0.0,
             robot_bodies: Vec::new(),
+            payload: model.id(ObjKind::Body, "payload").ok(),
         };
         for (i, name) in JOINTS.iter().enumerate() {
             let joint = model.id(ObjKind::Joint, name)?;

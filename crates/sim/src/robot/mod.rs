@@ -69,6 +69,10 @@ pub struct Robot {
     trace: Option<Trace>,
     /// The ground's tilt about the lateral axis ([`Robot::set_ground_tilt_deg`]).
     ground_tilt_rad: f64,
+    /// The robot's weight over the model's, and a weight on its back (kg),
+    /// as applied forces ([`bioloid::Perturbation::weight_scale`]).
+    weight_scale: f64,
+    back_load_kg: f64,
     effects: perturb::Effects,
 }
 
@@ -119,6 +123,8 @@ impl Robot {
             layout,
             history: vec![[0.0; 8]; config.median_window + effects.latency_steps],
             ground_tilt_rad: config.perturb.tilt_deg.to_radians(),
+            weight_scale: config.perturb.weight_scale,
+            back_load_kg: config.perturb.back_load_kg,
             config,
             goal: HOME,
             command: HOME,
@@ -165,7 +171,7 @@ impl Robot {
     /// None today; kept fallible for scenes that need settling.
     pub fn reset_to(&mut self, posture: &Posture, stance: Option<Foot>) -> Result<(), RobotError> {
         self.data.reset();
-        self.apply_ground_tilt();
+        self.apply_world_forces();
         let posture = self.clamped(posture);
         self.place_at_start(&posture, stance);
         self.goal = posture;
@@ -186,15 +192,18 @@ impl Robot {
     /// are. It lasts through resets; 0 is the scene as it is.
     pub fn set_ground_tilt_deg(&mut self, degrees: f64) {
         self.ground_tilt_rad = degrees.to_radians();
-        self.apply_ground_tilt();
+        self.apply_world_forces();
     }
 
     /// From now on, resets included, the robot `perturb` describes in all
-    /// that can change without a new model: the ground's tilt, the force
-    /// sensors' gains, offset, noise and latency, the servos' play. Its
+    /// that can change without a new model: the ground's tilt, the weight
+    /// and a load on the back (as forces), the force sensors' gains,
+    /// offset, noise and latency, the servos' play. Its
     /// masses and friction stay those it was loaded with. A change of the
     /// sensors refills their history from this instant's forces.
     pub fn set_live_perturbation(&mut self, perturb: &bioloid::Perturbation) {
+        self.weight_scale = perturb.weight_scale;
+        self.back_load_kg = perturb.back_load_kg;
         self.set_ground_tilt_deg(perturb.tilt_deg);
         if self.effects.set_live(perturb, self.sample_period_s()) {
             let len = self.config.median_window + self.effects.latency_steps;
@@ -203,18 +212,35 @@ impl Robot {
         }
     }
 
-    /// Writes the tilt's forces: each body's mass times the turned gravity
-    /// less the scene's.
-    fn apply_ground_tilt(&mut self) {
+    /// Writes the applied forces of the tilt, the weight scale and the
+    /// load on the back: each body's mass times the turned gravity less
+    /// the scene's; the robot's bodies' turned weight times the scale less
+    /// one; the load's turned weight at the payload.
+    fn apply_world_forces(&mut self) {
         let g = self.model().gravity();
         let (sin, cos) = self.ground_tilt_rad.sin_cos();
         // The scene's gravity turned about +y: an uphill tilt pulls back (-x).
         let turned = [g[0] * cos + g[2] * sin, g[1], g[2] * cos - g[0] * sin];
         let extra = [0, 1, 2].map(|k| turned[k] - g[k]);
         let masses = self.model().body_mass().to_vec();
+        let layout = Arc::clone(&self.layout);
+        let (scale, load) = (self.weight_scale, self.back_load_kg);
         let forces = self.data.xfrc_applied_mut();
         for (body, mass) in masses.iter().enumerate() {
             forces[6 * body..6 * body + 3].copy_from_slice(&extra.map(|a| mass * a));
+        }
+        // Only when set, so that the model as it is stays bit for bit.
+        if scale != 1.0 {
+            for &body in &layout.robot_bodies {
+                for k in 0..3 {
+                    forces[6 * body + k] += (scale - 1.0) * masses[body] * turned[k];
+                }
+            }
+        }
+        if let (Some(body), true) = (layout.payload, load > 0.0) {
+            for k in 0..3 {
+                forces[6 * body + k] += load * turned[k];
+            }
         }
     }
 
