@@ -201,6 +201,10 @@ pub struct BenchArgs {
     /// Machine-readable output (JSON on stdout).
     #[arg(long)]
     json: bool,
+    /// Time a robot unlike its model: what a randomized training's episode
+    /// steps costs.
+    #[command(flatten)]
+    perturb: crate::cli::PerturbArgs,
 }
 
 /// `biped bench`: the training loop's physics (servo model and sensor reads
@@ -222,11 +226,11 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     }
     let scene = dir.join("plain.xml");
     let files = model_files();
-    let mut ours = Robot::load(
-        &files,
-        &Terrain::File(scene.clone()),
-        RobotConfig::default(),
-    )?;
+    let config = RobotConfig {
+        perturb: args.perturb.apply(Default::default())?,
+        ..RobotConfig::default()
+    };
+    let mut ours = Robot::load(&files, &Terrain::File(scene.clone()), config.clone())?;
     let mut bare = ours.clone();
     let time = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
         let start = Instant::now();
@@ -263,6 +267,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         "ours_over_bare": bare_s / ours_s,
         "timestep_s": ours.timestep(),
         "physics_steps_per_control_interval": per_control,
+        "perturb": (!config.perturb.is_nominal()).then_some(config.perturb),
         "walk": match &args.q {
             None => bench_default_walk(&ours)?,
             Some(path) => bench_table_walk(path)?,
