@@ -442,6 +442,55 @@ mod tests {
         Ok(grid)
     }
 
+    fn cell(perturbation: &str, falls: usize, distance_m: f64) -> Cell {
+        Cell {
+            perturbation: perturbation.into(),
+            value: 1.0,
+            episodes: 3,
+            falls,
+            distance_m,
+            stay_fraction: 0.3,
+        }
+    }
+
+    #[test]
+    fn a_cell_holds_only_without_a_fall_and_walking_half_the_nominal_distance() {
+        let nominal = cell("nominal", 0, 0.6);
+        assert!(holds(&cell("tilt_deg", 0, 0.3), &nominal));
+        assert!(!holds(&cell("tilt_deg", 0, 0.29), &nominal), "stood");
+        assert!(!holds(&cell("tilt_deg", 1, 0.6), &nominal), "fell");
+        let args = RobustnessArgs {
+            q: "t.json".into(),
+            out: "out".into(),
+            grid: None,
+            episodes: 3,
+            steps: None,
+            epsilon: 0.0,
+            seed: 0,
+            threads: None,
+            json: false,
+        };
+        let map = [
+            nominal,
+            cell("fsr_offset_n", 0, 0.0),
+            cell("friction_scale", 2, 0.1),
+            cell("friction_scale", 0, 0.5),
+        ];
+        let report = Report::of(&args, &map);
+        assert_eq!(
+            (
+                report.cells,
+                report.cells_without_fall,
+                report.cells_holding
+            ),
+            (3, 2, 1)
+        );
+        assert_eq!(
+            (report.worst.perturbation.as_str(), report.worst.falls),
+            ("friction_scale", 2)
+        );
+    }
+
     #[test]
     fn the_built_in_grid_is_valid_and_a_file_reads_in_order() {
         Grid::built_in().validate(&RobotConfig::default()).unwrap();
