@@ -1152,3 +1152,64 @@ fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
         "a refused comparison trained"
     );
 }
+
+#[test]
+fn robustness_maps_a_walking_table_and_refuses_a_bad_grid() {
+    let dir = scratch("robustness");
+    let q = train_one_seed(&dir.join("run"), 3, 10, &["--scenario", "walk"]);
+    let grid = dir.join("grid.toml");
+    std::fs::write(
+        &grid,
+        "[[row]]\nperturbation = \"tilt_deg\"\nvalues = [1.0]\n[[row]]\nperturbation = \"fsr_noise_n\"\nvalues = [0.5]\n",
+    )
+    .unwrap();
+    let out = dir.join("map");
+    let (q, grid_path, out_path) = (
+        q.to_str().unwrap(),
+        grid.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    let map = json(&[
+        "lab",
+        "robustness",
+        "--q",
+        q,
+        "--out",
+        out_path,
+        "--grid",
+        grid_path,
+        "--episodes",
+        "2",
+        "--json",
+    ]);
+    let cells = map["map"].as_array().unwrap();
+    let named: Vec<(&str, u64)> = cells
+        .iter()
+        .map(|c| {
+            (
+                c["perturbation"].as_str().unwrap(),
+                c["episodes"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    // The noise is drawn: its cell walks every episode; the others once.
+    assert_eq!(named, [("nominal", 1), ("tilt_deg", 1), ("fsr_noise_n", 2)]);
+    assert_eq!(map["cells"], 2);
+    let written: Value = serde_json::from_str(&read(&out.join("robustness.json"))).unwrap();
+    assert_eq!(written, map);
+    assert!(std::fs::metadata(out.join("robustness.png")).map_or(0, |m| m.len()) > 1000);
+    std::fs::write(&grid, "[[row]]\nperturbation = \"mass\"\nvalues = [1.0]\n").unwrap();
+    fails_naming(
+        biped(&[
+            "lab",
+            "robustness",
+            "--q",
+            q,
+            "--out",
+            out_path,
+            "--grid",
+            grid_path,
+        ]),
+        &[grid_path, "`mass`", "mass_scale"],
+    );
+}
