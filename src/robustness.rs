@@ -22,10 +22,13 @@ use std::path::{Path, PathBuf};
 /// Options of `biped lab robustness`.
 #[derive(clap::Args)]
 pub struct RobustnessArgs {
-    /// A Q-table file written by `biped train` (qtables/seed-NNNN.json).
-    #[arg(long)]
-    q: PathBuf,
-    /// Directory of `robustness.json` and `robustness.png` (created).
+    /// Q-table files written by `biped train` (qtables/seed-NNNN.json),
+    /// comma-separated or repeated.
+    #[arg(long, value_delimiter = ',', required = true)]
+    q: Vec<PathBuf>,
+    /// Directory of `robustness.json` and `robustness.png` (created); for
+    /// several tables, one `table-K` directory each and `summary.md` and
+    /// `summary.json` beside them.
     #[arg(long)]
     out: PathBuf,
     /// A TOML grid (`[[row]]` tables of `perturbation` and `values`; see
@@ -186,13 +189,61 @@ pub fn robustness(args: &RobustnessArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes 0: expected at least one episode per cell");
     }
+    if args.steps == Some(0) {
+        bail!("--steps 0: expected at least one action");
+    }
     check_epsilon(args.epsilon)?;
-    let file = QFile::load_any(&args.q)?;
+    if args.q.is_empty() {
+        bail!("--q: expected at least one table");
+    }
+    // Every table read and checked before any is walked.
+    let files: Vec<QFile> = args
+        .q
+        .iter()
+        .map(|q| QFile::load_any(q).map_err(anyhow::Error::from))
+        .collect::<Result<_>>()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()?;
+    let mut reports = Vec::new();
+    for (k, (q, file)) in args.q.iter().zip(&files).enumerate() {
+        let out = match args.q.len() {
+            1 => args.out.clone(),
+            _ => args.out.join(format!("table-{}", k + 1)),
+        };
+        let cells = pool.install(|| map_cells(args, file, &grid))?;
+        std::fs::create_dir_all(&out).with_context(|| out.display().to_string())?;
+        let report = Report::of(args, q, &cells);
+        let path = out.join("robustness.json");
+        let text = serde_json::to_string_pretty(&report)?;
+        write_atomic(&path, text.as_bytes()).with_context(|| path.display().to_string())?;
+        heat_map(&out.join("robustness.png"), &report)?;
+        reports.push(report);
+    }
+    let json = match reports.as_slice() {
+        [one] => serde_json::to_value(one)?,
+        all => {
+            let summary = Summary::of(all);
+            let path = args.out.join("summary.json");
+            let text = serde_json::to_string_pretty(&summary)?;
+            write_atomic(&path, text.as_bytes()).with_context(|| path.display().to_string())?;
+            let path = args.out.join("summary.md");
+            write_atomic(&path, summary.markdown().as_bytes())
+                .with_context(|| path.display().to_string())?;
+            serde_json::to_value(&summary)?
+        }
+    };
+    print(args.json, &json, || match reports.as_slice() {
+        [one] => one.text(),
+        all => Summary::of(all).markdown(),
+    });
+    Ok(())
+}
+
+/// Walks `file`'s table on every cell of `grid` (the nominal robot first).
+fn map_cells(args: &RobustnessArgs, file: &QFile, grid: &Grid) -> Result<Vec<Cell>> {
     let mut config = file.config.clone();
     if let Some(steps) = args.steps {
-        if steps == 0 {
-            bail!("--steps 0: expected at least one action");
-        }
         config.max_steps = steps;
     }
     config.validate()?;
@@ -225,53 +276,113 @@ pub fn robustness(args: &RobustnessArgs) -> Result<()> {
     {
         bar.set_style(style);
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
-        .build()?;
-    let cells: Vec<Cell> = pool.install(|| {
-        jobs.par_iter()
-            .map(|(name, value)| {
-                let mut records: Vec<EpisodeRecord> = Vec::new();
-                for k in 0..episodes_of(name) {
-                    let mut cell = config.clone();
-                    let seed = args.seed + k as u64;
-                    if name != "nominal" {
-                        cell.robot = perturbed(&config.robot, name, *value, seed)?;
-                    }
-                    let task = scenario_for(&cell)?;
-                    records.extend(run_policy(
-                        &task,
-                        &table,
-                        policy,
-                        &cell,
-                        seed,
-                        k..k + 1,
-                        false,
-                    )?);
-                    bar.inc(1);
+    let cells = jobs
+        .par_iter()
+        .map(|(name, value)| {
+            let mut records: Vec<EpisodeRecord> = Vec::new();
+            for k in 0..episodes_of(name) {
+                let mut cell = config.clone();
+                let seed = args.seed + k as u64;
+                if name != "nominal" {
+                    cell.robot = perturbed(&config.robot, name, *value, seed)?;
                 }
-                let metrics = Metrics::of(&records, config.max_steps);
-                Ok(Cell {
-                    perturbation: name.clone(),
-                    value: *value,
-                    episodes: records.len(),
-                    falls: metrics.falls,
-                    distance_m: WalkMetrics::of(&records).map_or(0.0, |w| w.distance_m),
-                    stay_fraction: metrics.stay_fraction,
-                })
+                let task = scenario_for(&cell)?;
+                records.extend(run_policy(
+                    &task,
+                    &table,
+                    policy,
+                    &cell,
+                    seed,
+                    k..k + 1,
+                    false,
+                )?);
+                bar.inc(1);
+            }
+            let metrics = Metrics::of(&records, config.max_steps);
+            Ok(Cell {
+                perturbation: name.clone(),
+                value: *value,
+                episodes: records.len(),
+                falls: metrics.falls,
+                distance_m: WalkMetrics::of(&records).map_or(0.0, |w| w.distance_m),
+                stay_fraction: metrics.stay_fraction,
             })
-            .collect::<Result<Vec<Cell>>>()
-    })?;
+        })
+        .collect::<Result<Vec<Cell>>>();
     bar.finish_and_clear();
-    std::fs::create_dir_all(&args.out).with_context(|| args.out.display().to_string())?;
-    let report = Report::of(args, &cells);
-    let json = serde_json::to_value(&report)?;
-    let path = args.out.join("robustness.json");
-    write_atomic(&path, serde_json::to_string_pretty(&json)?.as_bytes())
-        .with_context(|| path.display().to_string())?;
-    heat_map(&args.out.join("robustness.png"), &report)?;
-    print(args.json, &json, || report.text());
-    Ok(())
+    cells
+}
+
+/// Several tables' maps in one table: each its cells without a fall,
+/// holding, and its worst cell, and the totals.
+#[derive(Serialize)]
+struct Summary {
+    tables: Vec<SummaryRow>,
+    cells: usize,
+    cells_without_fall: usize,
+    cells_holding: usize,
+}
+
+/// One table's line of a [`Summary`].
+#[derive(Serialize)]
+struct SummaryRow {
+    q: PathBuf,
+    cells: usize,
+    cells_without_fall: usize,
+    cells_holding: usize,
+    worst: Cell,
+}
+
+impl Summary {
+    fn of(reports: &[Report]) -> Summary {
+        let tables: Vec<SummaryRow> = reports
+            .iter()
+            .map(|r| SummaryRow {
+                q: r.q.clone(),
+                cells: r.cells,
+                cells_without_fall: r.cells_without_fall,
+                cells_holding: r.cells_holding,
+                worst: r.worst.clone(),
+            })
+            .collect();
+        Summary {
+            cells: tables.iter().map(|t| t.cells).sum(),
+            cells_without_fall: tables.iter().map(|t| t.cells_without_fall).sum(),
+            cells_holding: tables.iter().map(|t| t.cells_holding).sum(),
+            tables,
+        }
+    }
+
+    fn markdown(&self) -> String {
+        let share = |n: usize| 100.0 * n as f64 / self.cells.max(1) as f64;
+        let mut text = String::from(
+            "| table | cells without a fall | holding (no fall, half the nominal distance) | worst cell |\n|---|---|---|---|\n",
+        );
+        for (k, t) in self.tables.iter().enumerate() {
+            text += &format!(
+                "| {} `{}` | {} of {} | {} | {} = {}: {} of {} fell, {:.2} m |\n",
+                k + 1,
+                t.q.display(),
+                t.cells_without_fall,
+                t.cells,
+                t.cells_holding,
+                t.worst.perturbation,
+                t.worst.value,
+                t.worst.falls,
+                t.worst.episodes,
+                t.worst.distance_m
+            );
+        }
+        text += &format!(
+            "| all | {} of {} ({:.0}%) | {} ({:.0}%) | |\n",
+            self.cells_without_fall,
+            self.cells,
+            share(self.cells_without_fall),
+            self.cells_holding,
+            share(self.cells_holding)
+        );
+        text
+    }
 }
 
 /// The share of the nominal distance a cell without a fall must walk to
@@ -301,7 +412,7 @@ struct Report {
 }
 
 impl Report {
-    fn of(args: &RobustnessArgs, cells: &[Cell]) -> Report {
+    fn of(args: &RobustnessArgs, q: &Path, cells: &[Cell]) -> Report {
         let perturbed = &cells[1..];
         let worst = perturbed
             .iter()
@@ -313,7 +424,7 @@ impl Report {
             .unwrap_or(&cells[0])
             .clone();
         Report {
-            q: args.q.clone(),
+            q: q.to_path_buf(),
             episodes_per_cell: args.episodes,
             epsilon: args.epsilon,
             first_seed: args.seed,
@@ -460,7 +571,7 @@ mod tests {
         assert!(!holds(&cell("tilt_deg", 0, 0.29), &nominal), "stood");
         assert!(!holds(&cell("tilt_deg", 1, 0.6), &nominal), "fell");
         let args = RobustnessArgs {
-            q: "t.json".into(),
+            q: vec!["t.json".into()],
             out: "out".into(),
             grid: None,
             episodes: 3,
@@ -476,7 +587,7 @@ mod tests {
             cell("friction_scale", 2, 0.1),
             cell("friction_scale", 0, 0.5),
         ];
-        let report = Report::of(&args, &map);
+        let report = Report::of(&args, Path::new("t.json"), &map);
         assert_eq!(
             (
                 report.cells,

@@ -1198,6 +1198,30 @@ fn robustness_maps_a_walking_table_and_refuses_a_bad_grid() {
     let written: Value = serde_json::from_str(&read(&out.join("robustness.json"))).unwrap();
     assert_eq!(written, map);
     assert!(std::fs::metadata(out.join("robustness.png")).map_or(0, |m| m.len()) > 1000);
+    // Two tables: a map each and one summary of both.
+    let both = format!("{q},{q}");
+    let two = dir.join("two");
+    let summary = json(&[
+        "lab",
+        "robustness",
+        "--q",
+        &both,
+        "--out",
+        two.to_str().unwrap(),
+        "--grid",
+        grid_path,
+        "--json",
+    ]);
+    assert_eq!(summary["cells"], 4, "{summary}");
+    assert_eq!(summary["tables"][1]["worst"], map["worst"]);
+    for file in [
+        "table-1/robustness.png",
+        "table-2/robustness.json",
+        "summary.json",
+    ] {
+        assert!(two.join(file).is_file(), "{file}");
+    }
+    assert!(read(&two.join("summary.md")).contains("| all |"));
     std::fs::write(&grid, "[[row]]\nperturbation = \"mass\"\nvalues = [1.0]\n").unwrap();
     fails_naming(
         biped(&[
