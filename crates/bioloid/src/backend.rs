@@ -145,10 +145,13 @@ pub trait Simulated: Backend + Clone {
 
     /// From now on, resets included, the robot `perturb` describes in all
     /// that can change between episodes: the ground's tilt, the weight and
-    /// a load on the back (as forces), the force sensors' gains, offset,
-    /// noise and latency, the servos' play. Its masses and friction stay
+    /// a load on the back (as forces), the friction, the force sensors'
+    /// gains, offset, noise and latency, the servos' play. Its masses stay
     /// those it was loaded with.
-    fn set_live_perturbation(&mut self, perturb: &crate::Perturbation);
+    ///
+    /// # Errors
+    /// The simulation cannot take it.
+    fn set_live_perturbation(&mut self, perturb: &crate::Perturbation) -> Result<(), Self::Error>;
 }
 
 /// The Bioloid's mass without a payload (kg), as `models/bioloid.xml` has

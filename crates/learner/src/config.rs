@@ -317,6 +317,9 @@ pub struct Randomize {
     /// A load on the torso's back, uniform in [0, this] kg (as a force).
     #[serde(skip_serializing_if = "is_zero")]
     pub back_load_kg: f64,
+    /// The friction times a draw in 1 +- this.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub friction_jitter: f64,
 }
 
 /// For `skip_serializing_if`: a range that draws nothing, left out of
@@ -368,6 +371,10 @@ impl Randomize {
             }
         };
         up_to(self.back_load_kg, &mut world.back_load_kg);
+        if self.friction_jitter > 0.0 {
+            let j = self.friction_jitter;
+            world.friction_scale *= 1.0 + rng.random_range(-j..=j);
+        }
         if self.fsr_gain_jitter > 0.0 || self.fsr_noise_n > 0.0 {
             world.seed = rng.random();
         }
@@ -381,6 +388,7 @@ impl Randomize {
             world.tilt_deg += sign * self.tilt_deg;
             world.fsr_offset_n += sign * self.fsr_offset_n;
             world.weight_scale *= 1.0 + sign * self.weight_jitter;
+            world.friction_scale *= 1.0 + sign * self.friction_jitter;
             if sign > 0.0 {
                 world.fsr_gain_jitter = world.fsr_gain_jitter.max(self.fsr_gain_jitter);
                 world.fsr_noise_n = world.fsr_noise_n.max(self.fsr_noise_n);

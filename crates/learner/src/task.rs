@@ -57,20 +57,19 @@ impl<S: Simulated> Task<S> {
         // Only learning draws a world; checks and baselines see the scene.
         let world =
             episode_world(config, seed, episode).filter(|_| matches!(policy, Policy::Learn { .. }));
-        let perturb = |robot: &mut S| {
-            if let Some(world) = &world {
-                robot.set_live_perturbation(world);
-            }
+        let perturb = |robot: &mut S| match &world {
+            Some(world) => robot.set_live_perturbation(world),
+            None => Ok(()),
         };
         let mut env: Box<dyn Environment<Error = S::Error> + '_> = match self {
             Task::Balance(balance) => {
                 let mut env = balance.episode(start);
-                perturb(&mut env.robot);
+                perturb(&mut env.robot)?;
                 Box::new(env)
             }
             Task::Walk(walk) => {
                 let mut env = walk.episode(open_loop);
-                perturb(&mut env.robot);
+                perturb(&mut env.robot)?;
                 Box::new(env)
             }
         };

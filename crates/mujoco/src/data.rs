@@ -22,6 +22,9 @@ pub enum SimError {
     /// `mj_makeData` could not allocate.
     #[error("MuJoCo could not allocate its simulation data")]
     OutOfMemory,
+    /// A model given to data made for another structure.
+    #[error("a model of another structure than the data's (its sizes differ)")]
+    OtherStructure,
     /// A keyframe index outside the model's keyframes.
     #[error("keyframe {index} does not exist (the model has {count})")]
     NoSuchKeyframe {
@@ -118,6 +121,22 @@ impl<M: ModelHandle + Clone> Clone for Data<M> {
             ptr,
             model: self.model.clone(),
         }
+    }
+}
+
+impl Data<Arc<Model>> {
+    /// Simulates from now on, the state kept, with `model`: a copy of this
+    /// data's model ([`Model::clone`]) with other parameters.
+    ///
+    /// # Errors
+    /// [`SimError::OtherStructure`] for a model whose sizes differ, which
+    /// this data's memory does not fit.
+    pub fn swap_model(&mut self, model: Arc<Model>) -> Result<(), SimError> {
+        if model.data_sizes() != self.model.data_sizes() {
+            return Err(SimError::OtherStructure);
+        }
+        self.model = model;
+        Ok(())
     }
 }
 

@@ -103,8 +103,23 @@ unsafe impl Send for Model {}
 
 impl Drop for Model {
     fn drop(&mut self) {
-        // SAFETY: `ptr` came from `mj_loadXML` and is freed exactly once here.
+        // SAFETY: `ptr` came from `mj_loadXML` or `mj_copyModel` and is
+        // freed exactly once here.
         unsafe { sys::mj_deleteModel(self.ptr.as_ptr()) }
+    }
+}
+
+impl Clone for Model {
+    /// A deep copy (`mj_copyModel`): the same structure, parameters of its
+    /// own to change.
+    fn clone(&self) -> Model {
+        // SAFETY: `ptr` is a valid model; with a NULL destination
+        // `mj_copyModel` allocates the copy, or returns NULL when out of memory.
+        let raw = unsafe { sys::mj_copyModel(std::ptr::null_mut(), self.ptr.as_ptr()) };
+        let ptr = NonNull::new(raw).unwrap_or_else(|| {
+            std::alloc::handle_alloc_error(std::alloc::Layout::new::<sys::mjModel>())
+        });
+        Model { ptr }
     }
 }
 
@@ -472,6 +487,26 @@ impl Model {
         self.raw().ngeom as usize
     }
 
+    /// The sizes an `mjData` is allocated by: two models with the same can
+    /// share one's data.
+    pub(crate) fn data_sizes(&self) -> [i32; 12] {
+        let m = self.raw();
+        [
+            m.nq,
+            m.nv,
+            m.nu,
+            m.na,
+            m.nbody,
+            m.njnt,
+            m.ngeom,
+            m.nsite,
+            m.nsensordata,
+            m.nmocap,
+            m.nstack,
+            m.nuserdata,
+        ]
+    }
+
     fn slice<T>(&self, ptr: *const T, len: usize) -> &[T] {
         if len == 0 || ptr.is_null() {
             return &[];
@@ -487,6 +522,34 @@ mod tests {
     use super::*;
 
     const WORLD: &str = "<mujoco><worldbody><geom size=\"1\"/></worldbody></mujoco>";
+
+    #[test]
+    fn data_takes_a_copy_of_its_model_and_refuses_another_structure() {
+        let load = |xml: &str| {
+            std::sync::Arc::new(
+                Model::from_xml_str(xml, Path::new("/nonexistent"), "w.xml", &[]).unwrap(),
+            )
+        };
+        let model = load(WORLD);
+        let mut data = crate::Data::new(std::sync::Arc::clone(&model)).unwrap();
+        let mut copy = Model::clone(&model);
+        copy.scale_sliding_friction(0.5);
+        assert_eq!(
+            copy.geom_sliding_friction(),
+            vec![0.5 * model.geom_sliding_friction()[0]]
+        );
+        data.swap_model(std::sync::Arc::new(copy)).unwrap();
+        assert_eq!(
+            data.model().geom_sliding_friction()[0],
+            0.5 * model.geom_sliding_friction()[0]
+        );
+        let two =
+            load("<mujoco><worldbody><geom size=\"1\"/><geom size=\"2\"/></worldbody></mujoco>");
+        assert!(matches!(
+            data.swap_model(two),
+            Err(crate::SimError::OtherStructure)
+        ));
+    }
 
     #[test]
     fn a_file_name_too_long_for_the_virtual_file_system_is_refused() {

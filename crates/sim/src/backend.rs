@@ -100,7 +100,7 @@ impl Simulated for Robot {
         self.believed_weight()
     }
 
-    fn set_live_perturbation(&mut self, perturb: &bioloid::Perturbation) {
-        Robot::set_live_perturbation(self, perturb);
+    fn set_live_perturbation(&mut self, perturb: &bioloid::Perturbation) -> Result<(), RobotError> {
+        Robot::set_live_perturbation(self, perturb)
     }
 }

@@ -237,3 +237,27 @@ fn a_weight_scale_and_a_back_load_load_the_feet_as_the_masses_would() {
         "{loaded_zmp} m against {carrying_zmp} m"
     );
 }
+
+#[test]
+fn a_live_friction_change_is_the_robot_loaded_with_that_friction() {
+    let after_a_second = |mut robot: Robot| {
+        robot.wait(1.0).unwrap();
+        robot.torso_position()
+    };
+    let slippery = Perturbation {
+        friction_scale: 0.1,
+        ..Perturbation::default()
+    };
+    let loaded = after_a_second(robot_with(Terrain::Slope(10.0), slippery));
+    let mut changed = robot_with(Terrain::Slope(10.0), Perturbation::default());
+    let start = changed.torso_position();
+    changed.set_live_perturbation(&slippery).unwrap();
+    assert_eq!(after_a_second(changed.clone()), loaded);
+    assert!((loaded - start).norm() > 0.05, "it slides");
+    // And back: the model as loaded holds it.
+    changed
+        .set_live_perturbation(&Perturbation::default())
+        .unwrap();
+    let held = after_a_second(changed);
+    assert!((held - start).norm() < 0.005, "{held} from {start}");
+}

@@ -231,6 +231,7 @@ impl TrainConfig {
             ("randomize.sensor_latency_ms", r.sensor_latency_ms),
             ("randomize.weight_jitter", r.weight_jitter),
             ("randomize.back_load_kg", r.back_load_kg),
+            ("randomize.friction_jitter", r.friction_jitter),
         ] {
             check(value >= 0.0, field, value, "a range of 0 or more")?;
         }
@@ -244,6 +245,7 @@ impl TrainConfig {
                     "servo_backlash_deg" => r.servo_backlash_deg,
                     "weight_scale" => r.weight_jitter,
                     "back_load_kg" => r.back_load_kg,
+                    "friction_scale" => r.friction_jitter,
                     _ => r.sensor_latency_ms,
                 };
                 return Err(ConfigError {

@@ -74,6 +74,10 @@ pub struct Robot {
     weight_scale: f64,
     back_load_kg: f64,
     effects: perturb::Effects,
+    /// The model as loaded, and the friction scale the data's model has
+    /// (a copy of it when a live perturbation changed the friction).
+    loaded_model: Arc<Model>,
+    friction_scale: f64,
 }
 
 impl Robot {
@@ -117,8 +121,10 @@ impl Robot {
         let sample_s = sample_period_s(&config.channel, model.timestep());
         let effects =
             perturb::Effects::new(&config.perturb, &model, &layout.robot_bodies, sample_s);
-        let data = Data::new(model)?;
+        let data = Data::new(Arc::clone(&model))?;
         let mut robot = Robot {
+            loaded_model: model,
+            friction_scale: config.perturb.friction_scale,
             data,
             layout,
             history: vec![[0.0; 8]; config.median_window + effects.latency_steps],
@@ -196,12 +202,30 @@ impl Robot {
     }
 
     /// From now on, resets included, the robot `perturb` describes in all
-    /// that can change without a new model: the ground's tilt, the weight
-    /// and a load on the back (as forces), the force sensors' gains,
-    /// offset, noise and latency, the servos' play. Its
-    /// masses and friction stay those it was loaded with. A change of the
-    /// sensors refills their history from this instant's forces.
-    pub fn set_live_perturbation(&mut self, perturb: &bioloid::Perturbation) {
+    /// that can change without loading the scene again: the ground's tilt,
+    /// the weight and a load on the back (as forces), the friction (a copy
+    /// of the model), the force sensors' gains, offset, noise and latency,
+    /// the servos' play. Its masses stay those it was loaded with. A change
+    /// of the sensors refills their history from this instant's forces.
+    ///
+    /// # Errors
+    /// None in practice: a copy of the model always fits its data.
+    pub fn set_live_perturbation(
+        &mut self,
+        perturb: &bioloid::Perturbation,
+    ) -> Result<(), RobotError> {
+        if perturb.friction_scale != self.friction_scale {
+            let loaded = self.config.perturb.friction_scale;
+            let model = if perturb.friction_scale == loaded {
+                Arc::clone(&self.loaded_model)
+            } else {
+                let mut copy = Model::clone(&self.loaded_model);
+                copy.scale_sliding_friction(perturb.friction_scale / loaded);
+                Arc::new(copy)
+            };
+            self.data.swap_model(model)?;
+            self.friction_scale = perturb.friction_scale;
+        }
         self.weight_scale = perturb.weight_scale;
         self.back_load_kg = perturb.back_load_kg;
         self.set_ground_tilt_deg(perturb.tilt_deg);
@@ -210,6 +234,7 @@ impl Robot {
             self.history = vec![[0.0; 8]; len];
             self.fill_history();
         }
+        Ok(())
     }
 
     /// Writes the applied forces of the tilt, the weight scale and the
