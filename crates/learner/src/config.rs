@@ -320,6 +320,15 @@ pub struct Randomize {
     /// The friction times a draw in 1 +- this.
     #[serde(skip_serializing_if = "is_zero")]
     pub friction_jitter: f64,
+    /// Draws in the first this many learning episodes only, the rest
+    /// learning on the scene as it is; 0 draws in every episode.
+    #[serde(skip_serializing_if = "is_no_limit")]
+    pub episodes: usize,
+}
+
+/// For `skip_serializing_if`: [`Randomize::episodes`] unlimited.
+fn is_no_limit(episodes: &usize) -> bool {
+    *episodes == 0
 }
 
 /// For `skip_serializing_if`: a range that draws nothing, left out of
@@ -331,7 +340,15 @@ fn is_zero(value: &f64) -> bool {
 impl Randomize {
     /// No draw at all: every episode in the scene as it is.
     pub fn is_off(&self) -> bool {
-        *self == Randomize::default()
+        Randomize {
+            episodes: 0,
+            ..*self
+        } == Randomize::default()
+    }
+
+    /// Whether learning episode `episode` (from 0) draws a world.
+    pub fn draws_in(&self, episode: usize) -> bool {
+        !self.is_off() && (self.episodes == 0 || episode < self.episodes)
     }
 
     /// The robot of one episode: `base` with this table's draws from `rng`

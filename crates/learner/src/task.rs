@@ -252,7 +252,7 @@ fn run_placed<E: Environment + ?Sized>(
 /// `[robot.perturb]`), or `None` when the configuration draws nothing.
 fn episode_world(config: &TrainConfig, seed: u64, episode: usize) -> Option<bioloid::Perturbation> {
     let randomize = &config.randomize;
-    (!randomize.is_off()).then(|| {
+    randomize.draws_in(episode).then(|| {
         randomize.draw(
             &config.robot.perturb,
             &mut episode_rng(seed, episode, Stream::World),

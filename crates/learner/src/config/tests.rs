@@ -216,3 +216,24 @@ fn a_tilt_alone_draws_one_number_so_earlier_tilted_tables_stay() {
     assert!((0.0..=0.5).contains(&drawn.fsr_noise_n) && drawn.fsr_noise_n > 0.0);
     assert!((0.0..=30.0).contains(&drawn.sensor_latency_ms));
 }
+
+#[test]
+fn randomize_draws_only_in_its_first_episodes_when_limited() {
+    let limited = Randomize {
+        tilt_deg: 1.5,
+        episodes: 800,
+        ..Randomize::default()
+    };
+    assert!(limited.draws_in(0) && limited.draws_in(799));
+    assert!(!limited.draws_in(800));
+    let always = Randomize {
+        episodes: 0,
+        ..limited
+    };
+    assert!(always.draws_in(5000));
+    let nothing = Randomize {
+        episodes: 800,
+        ..Randomize::default()
+    };
+    assert!(nothing.is_off() && !nothing.draws_in(0));
+}
