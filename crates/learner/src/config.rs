@@ -287,6 +287,8 @@ pub struct TrainConfig {
 /// world it walks in from the seed and the episode alone, so a seed's
 /// tables are the same at any thread count and across `--resume`. Greedy
 /// checks, evaluations and the random baseline see the scene as it is.
+/// Each draw adds to the robot's own `[robot.perturb]` value, or for a
+/// scale multiplies it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Randomize {
@@ -361,36 +363,34 @@ impl Randomize {
     ) -> bioloid::Perturbation {
         use rand::RngExt;
         let mut world = *base;
-        let mut symmetric = |most: f64, value: &mut f64| {
-            if most > 0.0 {
-                *value += rng.random_range(-most..=most);
-            }
-        };
-        symmetric(self.tilt_deg, &mut world.tilt_deg);
-        if self.fsr_gain_jitter > 0.0 {
-            world.fsr_gain_jitter = self.fsr_gain_jitter;
+        // Uniform in [low x most, most]; none for a key that draws nothing.
+        let mut draw =
+            |most: f64, low: f64| (most > 0.0).then(|| rng.random_range(low * most..=most));
+        let (either_way, upward) = (-1.0, 0.0);
+        if let Some(d) = draw(self.tilt_deg, either_way) {
+            world.tilt_deg += d;
         }
-        symmetric(self.fsr_offset_n, &mut world.fsr_offset_n);
-        let mut up_to = |most: f64, value: &mut f64| {
-            if most > 0.0 {
-                *value = rng.random_range(0.0..=most);
-            }
-        };
-        up_to(self.fsr_noise_n, &mut world.fsr_noise_n);
-        up_to(self.servo_backlash_deg, &mut world.servo_backlash_deg);
-        up_to(self.sensor_latency_ms, &mut world.sensor_latency_ms);
-        if self.weight_jitter > 0.0 {
-            world.weight_scale *= 1.0 + rng.random_range(-self.weight_jitter..=self.weight_jitter);
+        world.fsr_gain_jitter = world.fsr_gain_jitter.max(self.fsr_gain_jitter);
+        if let Some(d) = draw(self.fsr_offset_n, either_way) {
+            world.fsr_offset_n += d;
         }
-        let mut up_to = |most: f64, value: &mut f64| {
-            if most > 0.0 {
-                *value += rng.random_range(0.0..=most);
-            }
-        };
-        up_to(self.back_load_kg, &mut world.back_load_kg);
-        if self.friction_jitter > 0.0 {
-            let j = self.friction_jitter;
-            world.friction_scale *= 1.0 + rng.random_range(-j..=j);
+        if let Some(d) = draw(self.fsr_noise_n, upward) {
+            world.fsr_noise_n += d;
+        }
+        if let Some(d) = draw(self.servo_backlash_deg, upward) {
+            world.servo_backlash_deg += d;
+        }
+        if let Some(d) = draw(self.sensor_latency_ms, upward) {
+            world.sensor_latency_ms += d;
+        }
+        if let Some(d) = draw(self.weight_jitter, either_way) {
+            world.weight_scale *= 1.0 + d;
+        }
+        if let Some(d) = draw(self.back_load_kg, upward) {
+            world.back_load_kg += d;
+        }
+        if let Some(d) = draw(self.friction_jitter, either_way) {
+            world.friction_scale *= 1.0 + d;
         }
         if self.fsr_gain_jitter > 0.0 || self.fsr_noise_n > 0.0 {
             world.seed = rng.random();
@@ -400,19 +400,18 @@ impl Randomize {
 
     /// The two extremes of [`Randomize::draw`] from `base`.
     pub fn extremes(&self, base: &bioloid::Perturbation) -> [bioloid::Perturbation; 2] {
-        [-1.0, 1.0].map(|sign| {
+        [-1.0, 1.0].map(|sign: f64| {
             let mut world = *base;
+            let up = sign.max(0.0);
             world.tilt_deg += sign * self.tilt_deg;
+            world.fsr_gain_jitter = world.fsr_gain_jitter.max(self.fsr_gain_jitter);
             world.fsr_offset_n += sign * self.fsr_offset_n;
+            world.fsr_noise_n += up * self.fsr_noise_n;
+            world.servo_backlash_deg += up * self.servo_backlash_deg;
+            world.sensor_latency_ms += up * self.sensor_latency_ms;
             world.weight_scale *= 1.0 + sign * self.weight_jitter;
+            world.back_load_kg += up * self.back_load_kg;
             world.friction_scale *= 1.0 + sign * self.friction_jitter;
-            if sign > 0.0 {
-                world.fsr_gain_jitter = world.fsr_gain_jitter.max(self.fsr_gain_jitter);
-                world.fsr_noise_n = world.fsr_noise_n.max(self.fsr_noise_n);
-                world.servo_backlash_deg = world.servo_backlash_deg.max(self.servo_backlash_deg);
-                world.sensor_latency_ms = world.sensor_latency_ms.max(self.sensor_latency_ms);
-                world.back_load_kg += self.back_load_kg;
-            }
             world
         })
     }

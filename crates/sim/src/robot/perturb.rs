@@ -1,6 +1,7 @@
 //! A robot that is not the model ([`Perturbation`]): the model's masses and
 //! friction changed at load, and the force sensors' gains, offset, noise
-//! and age and the servos' play applied as the robot steps.
+//! and age and the servos' play applied as the robot steps (the weight,
+//! the load on the back, the tilt and a live friction are `mod.rs`'s).
 
 use super::*;
 use bioloid::Perturbation;
@@ -20,6 +21,15 @@ fn rng(perturb: &Perturbation, draw: Draw) -> ChaCha8Rng {
     rng
 }
 
+/// One part's own factor, uniform in 1 +- `jitter` (exactly 1 at 0).
+fn own_factor(rng: &mut ChaCha8Rng, jitter: f64) -> f64 {
+    if jitter > 0.0 {
+        1.0 + rng.random_range(-jitter..=jitter)
+    } else {
+        1.0
+    }
+}
+
 /// Each body's mass factor (the world's first): for the robot's `bodies`
 /// the common scale times the body's own draw, for the scene's 1.
 pub(super) fn mass_factors(perturb: &Perturbation, nbody: usize, bodies: &[usize]) -> Vec<f64> {
@@ -27,12 +37,7 @@ pub(super) fn mass_factors(perturb: &Perturbation, nbody: usize, bodies: &[usize
     let jitter = perturb.link_mass_jitter;
     let mut factors = vec![1.0; nbody];
     for &body in bodies {
-        let own = if jitter > 0.0 {
-            1.0 + draws.random_range(-jitter..=jitter)
-        } else {
-            1.0
-        };
-        factors[body] = perturb.mass_scale * own;
+        factors[body] = perturb.mass_scale * own_factor(&mut draws, jitter);
     }
     factors
 }
@@ -67,8 +72,7 @@ pub(super) struct Effects {
 
 impl Effects {
     /// The effects of `perturb` on a robot in `model`, whose robot bodies
-    /// are `bodies`.
-    /// `sample_s` is the time between two force samples.
+    /// are `bodies`, its force samples `sample_s` apart.
     pub(super) fn new(
         perturb: &Perturbation,
         model: &Model,
@@ -100,14 +104,7 @@ impl Effects {
     /// force samples `sample_s` apart; true when the sensors' part changed.
     pub(super) fn set_live(&mut self, perturb: &Perturbation, sample_s: f64) -> bool {
         let mut gains = rng(perturb, Draw::SensorGains);
-        let jitter = perturb.fsr_gain_jitter;
-        let gain = [(); 8].map(|()| {
-            if jitter > 0.0 {
-                1.0 + gains.random_range(-jitter..=jitter)
-            } else {
-                1.0
-            }
-        });
+        let gain = [(); 8].map(|()| own_factor(&mut gains, perturb.fsr_gain_jitter));
         let latency_steps = (perturb.sensor_latency_ms / 1000.0 / sample_s).round() as usize;
         self.backlash_rad = perturb.servo_backlash_deg.to_radians();
         let changed = gain != self.gain
