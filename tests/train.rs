@@ -1163,25 +1163,16 @@ fn robustness_maps_a_walking_table_and_refuses_a_bad_grid() {
         "[[row]]\nperturbation = \"tilt_deg\"\nvalues = [1.0]\n[[row]]\nperturbation = \"fsr_noise_n\"\nvalues = [0.5]\n",
     )
     .unwrap();
-    let out = dir.join("map");
-    let (q, grid_path, out_path) = (
-        q.to_str().unwrap(),
-        grid.to_str().unwrap(),
-        out.to_str().unwrap(),
-    );
-    let map = json(&[
-        "lab",
-        "robustness",
-        "--q",
-        q,
-        "--out",
-        out_path,
-        "--grid",
-        grid_path,
-        "--episodes",
-        "2",
-        "--json",
-    ]);
+    let (out, two) = (dir.join("map"), dir.join("two"));
+    let (q, grid_path) = (q.to_str().unwrap(), grid.to_str().unwrap());
+    let robustness = |tables: &str, out: &Path, more: &[&str]| {
+        let mut args = vec!["lab", "robustness", "--q", tables, "--grid", grid_path];
+        args.extend(["--out", out.to_str().unwrap()]);
+        args.extend(more);
+        args.iter().map(|s| s.to_string()).collect::<Vec<String>>()
+    };
+    let run = |args: Vec<String>| json(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let map = run(robustness(q, &out, &["--episodes", "2", "--json"]));
     let cells = map["map"].as_array().unwrap();
     let named: Vec<(&str, u64)> = cells
         .iter()
@@ -1199,19 +1190,7 @@ fn robustness_maps_a_walking_table_and_refuses_a_bad_grid() {
     assert_eq!(written, map);
     assert!(std::fs::metadata(out.join("robustness.png")).map_or(0, |m| m.len()) > 1000);
     // Two tables: a map each and one summary of both.
-    let both = format!("{q},{q}");
-    let two = dir.join("two");
-    let summary = json(&[
-        "lab",
-        "robustness",
-        "--q",
-        &both,
-        "--out",
-        two.to_str().unwrap(),
-        "--grid",
-        grid_path,
-        "--json",
-    ]);
+    let summary = run(robustness(&format!("{q},{q}"), &two, &["--json"]));
     assert_eq!(summary["cells"], 4, "{summary}");
     assert_eq!(summary["tables"][1]["worst"], map["worst"]);
     for file in [
@@ -1223,17 +1202,9 @@ fn robustness_maps_a_walking_table_and_refuses_a_bad_grid() {
     }
     assert!(read(&two.join("summary.md")).contains("| all |"));
     std::fs::write(&grid, "[[row]]\nperturbation = \"mass\"\nvalues = [1.0]\n").unwrap();
+    let refused = robustness(q, &out, &[]);
     fails_naming(
-        biped(&[
-            "lab",
-            "robustness",
-            "--q",
-            q,
-            "--out",
-            out_path,
-            "--grid",
-            grid_path,
-        ]),
+        biped(&refused.iter().map(String::as_str).collect::<Vec<_>>()),
         &[grid_path, "`mass`", "mass_scale"],
     );
 }
