@@ -145,9 +145,8 @@ pub trait Simulated: Backend + Clone {
 
     /// From now on, resets included, the robot `perturb` describes in all
     /// that can change between episodes: the ground's tilt, the weight and
-    /// a load on the back (as forces), the friction, the force sensors'
-    /// gains, offset, noise and latency, the servos' play. Its masses stay
-    /// those it was loaded with.
+    /// a load on the back (as forces), the masses, the friction, the force
+    /// sensors' gains, offset, noise and latency, the servos' play.
     ///
     /// # Errors
     /// The simulation cannot take it.

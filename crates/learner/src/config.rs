@@ -322,6 +322,13 @@ pub struct Randomize {
     /// The friction times a draw in 1 +- this.
     #[serde(skip_serializing_if = "is_zero")]
     pub friction_jitter: f64,
+    /// Every robot body's mass and inertia times a draw in 1 +- this.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub mass_jitter: f64,
+    /// Each robot body's mass and inertia also times its own draw in 1 +-
+    /// this, drawn anew every episode.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub link_mass_jitter: f64,
     /// Draws in the first this many learning episodes only, the rest
     /// learning on the scene as it is; 0 draws in every episode.
     #[serde(skip_serializing_if = "is_no_limit")]
@@ -392,7 +399,11 @@ impl Randomize {
         if let Some(d) = draw(self.friction_jitter, either_way) {
             world.friction_scale *= 1.0 + d;
         }
-        if self.fsr_gain_jitter > 0.0 || self.fsr_noise_n > 0.0 {
+        if let Some(d) = draw(self.mass_jitter, either_way) {
+            world.mass_scale *= 1.0 + d;
+        }
+        world.link_mass_jitter = world.link_mass_jitter.max(self.link_mass_jitter);
+        if self.fsr_gain_jitter > 0.0 || self.fsr_noise_n > 0.0 || self.link_mass_jitter > 0.0 {
             world.seed = rng.random();
         }
         world
@@ -412,6 +423,8 @@ impl Randomize {
             world.weight_scale *= 1.0 + sign * self.weight_jitter;
             world.back_load_kg += up * self.back_load_kg;
             world.friction_scale *= 1.0 + sign * self.friction_jitter;
+            world.mass_scale *= 1.0 + sign * self.mass_jitter;
+            world.link_mass_jitter = world.link_mass_jitter.max(self.link_mass_jitter);
             world
         })
     }

@@ -261,3 +261,32 @@ fn a_live_friction_change_is_the_robot_loaded_with_that_friction() {
     let held = after_a_second(changed);
     assert!((held - start).norm() < 0.005, "{held} from {start}");
 }
+
+#[test]
+fn a_live_mass_change_is_the_robot_loaded_with_those_masses() {
+    let heavier = Perturbation {
+        mass_scale: 1.1,
+        link_mass_jitter: 0.1,
+        seed: 3,
+        ..Perturbation::default()
+    };
+    let settled = |mut robot: Robot| {
+        robot.wait(1.0).unwrap();
+        (robot.mass(), robot.believed_weight(), robot.forces())
+    };
+    let nominal = robot(Perturbation::default());
+    let loaded = settled(robot(heavier));
+    let mut changed = nominal.clone();
+    changed.set_live_perturbation(&heavier).unwrap();
+    changed.reset().unwrap();
+    assert_eq!(settled(changed.clone()), loaded);
+    assert!(loaded.0 > 1.05 * nominal.mass(), "{} kg", loaded.0);
+    assert!(
+        (loaded.1 - nominal.weight()).abs() < 1e-9,
+        "the controller keeps the model's weight"
+    );
+    changed
+        .set_live_perturbation(&Perturbation::default())
+        .unwrap();
+    assert_eq!(changed.mass(), nominal.mass());
+}

@@ -232,6 +232,8 @@ impl TrainConfig {
             ("randomize.weight_jitter", r.weight_jitter),
             ("randomize.back_load_kg", r.back_load_kg),
             ("randomize.friction_jitter", r.friction_jitter),
+            ("randomize.mass_jitter", r.mass_jitter),
+            ("randomize.link_mass_jitter", r.link_mass_jitter),
         ] {
             check(value >= 0.0, field, value, "a range of 0 or more")?;
         }
@@ -246,6 +248,8 @@ impl TrainConfig {
                     "weight_scale" => r.weight_jitter,
                     "back_load_kg" => r.back_load_kg,
                     "friction_scale" => r.friction_jitter,
+                    "mass_scale" => r.mass_jitter,
+                    "link_mass_jitter" => r.link_mass_jitter,
                     _ => r.sensor_latency_ms,
                 };
                 return Err(ConfigError {

@@ -23,7 +23,6 @@ pub(super) struct Layout {
     pub(super) finish_site: Option<usize>,
     pub(super) seesaw_joint: Option<usize>,
     pub(super) seesaw_qpos: Option<usize>,
-    pub(super) mass: f64,
     /// The bodies of the robot's subtree, the payload among them.
     pub(super) robot_bodies: Vec<usize>,
     /// The payload's body on the torso's back, if the model has one.
@@ -48,7 +47,6 @@ impl Layout {
             finish_site: model.id(ObjKind::Site, "finish").ok(),
             seesaw_joint: model.id(ObjKind::Joint, "seesaw").ok(),
             seesaw_qpos: None,
-            mass: 0.0,
             robot_bodies: Vec::new(),
             payload: model.id(ObjKind::Body, "payload").ok(),
         };
@@ -100,11 +98,6 @@ impl Layout {
             .map(|&b| in_robot(b as usize))
             .collect();
         layout.robot_bodies = (0..model.nbody()).filter(|&b| in_robot(b)).collect();
-        layout.mass = layout
-            .robot_bodies
-            .iter()
-            .map(|&b| model.body_mass()[b])
-            .sum();
         Ok(layout)
     }
 }

@@ -74,10 +74,13 @@ pub struct Robot {
     weight_scale: f64,
     back_load_kg: f64,
     effects: perturb::Effects,
-    /// The model as loaded, and the friction scale the data's model has
-    /// (a copy of it when a live perturbation changed the friction).
+    /// The model as loaded, and the perturbation whose masses and friction
+    /// the data's model has (a copy of it when a live perturbation changed
+    /// them).
     loaded_model: Arc<Model>,
-    friction_scale: f64,
+    model_perturb: bioloid::Perturbation,
+    /// The weight a controller takes the robot to have (N): the model's.
+    believed_weight_n: f64,
 }
 
 impl Robot {
@@ -119,12 +122,16 @@ impl Robot {
         config.validate()?;
         let layout = Arc::new(Layout::resolve(&model)?);
         let sample_s = sample_period_s(&config.channel, model.timestep());
-        let effects =
-            perturb::Effects::new(&config.perturb, &model, &layout.robot_bodies, sample_s);
+        let effects = perturb::Effects::new(&config.perturb, sample_s);
+        let g = model.gravity();
+        let believed_weight_n =
+            perturb::believed_mass(&config.perturb, &model, &layout.robot_bodies)
+                * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
         let data = Data::new(Arc::clone(&model))?;
         let mut robot = Robot {
             loaded_model: model,
-            friction_scale: config.perturb.friction_scale,
+            model_perturb: config.perturb,
+            believed_weight_n,
             data,
             layout,
             history: vec![[0.0; 8]; config.median_window + effects.latency_steps],
@@ -203,10 +210,11 @@ impl Robot {
 
     /// From now on, resets included, the robot `perturb` describes in all
     /// that can change without loading the scene again: the ground's tilt,
-    /// the weight and a load on the back (as forces), the friction (a copy
-    /// of the model), the force sensors' gains, offset, noise and latency,
-    /// the servos' play. Its masses stay those it was loaded with. A change
-    /// of the sensors refills their history from this instant's forces.
+    /// the weight and a load on the back (as forces), the masses and the
+    /// friction (a copy of the model), the force sensors' gains, offset,
+    /// noise and latency, the servos' play. The controller keeps the
+    /// loaded model's weight. A change of the sensors refills their history
+    /// from this instant's forces.
     ///
     /// # Errors
     /// None in practice: a copy of the model always fits its data.
@@ -214,17 +222,17 @@ impl Robot {
         &mut self,
         perturb: &bioloid::Perturbation,
     ) -> Result<(), RobotError> {
-        if perturb.friction_scale != self.friction_scale {
-            let loaded = self.config.perturb.friction_scale;
-            let model = if perturb.friction_scale == loaded {
+        if perturb::model_part(perturb) != perturb::model_part(&self.model_perturb) {
+            let loaded = &self.config.perturb;
+            let model = if perturb::model_part(perturb) == perturb::model_part(loaded) {
                 Arc::clone(&self.loaded_model)
             } else {
                 let mut copy = Model::clone(&self.loaded_model);
-                copy.scale_sliding_friction(perturb.friction_scale / loaded);
+                perturb::change_model(&mut copy, loaded, perturb, &self.layout.robot_bodies);
                 Arc::new(copy)
             };
             self.data.swap_model(model)?;
-            self.friction_scale = perturb.friction_scale;
+            self.model_perturb = *perturb;
         }
         self.weight_scale = perturb.weight_scale;
         self.back_load_kg = perturb.back_load_kg;
@@ -411,7 +419,8 @@ impl Robot {
 
     /// Total mass of the robot, payload included (kg).
     pub fn mass(&self) -> f64 {
-        self.layout.mass
+        let masses = self.model().body_mass();
+        self.layout.robot_bodies.iter().map(|&b| masses[b]).sum()
     }
 
     /// The robot's weight (N).
@@ -423,7 +432,7 @@ impl Robot {
     /// The weight a controller takes the robot to have (N): the model's,
     /// whatever a perturbation did to the masses (the payload counted).
     pub fn believed_weight(&self) -> f64 {
-        self.weight() / self.effects.mass_ratio
+        self.believed_weight_n
     }
 
     /// Range `[lo, hi]` of each joint (rad), in servo-ID order.

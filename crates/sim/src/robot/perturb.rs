@@ -1,5 +1,5 @@
 //! A robot that is not the model ([`Perturbation`]): the model's masses and
-//! friction changed at load, and the force sensors' gains, offset, noise
+//! friction changed at load or on a copy of the model, and the force sensors' gains, offset, noise
 //! and age and the servos' play applied as the robot steps (the weight,
 //! the load on the back, the tilt and a live friction are `mod.rs`'s).
 
@@ -54,6 +54,52 @@ pub(super) fn apply_to_model(model: &mut Model, perturb: &Perturbation, bodies: 
     }
 }
 
+/// What of `perturb` lives in the model: the masses (with the seed of
+/// their draws when they are drawn) and the friction.
+pub(super) fn model_part(perturb: &Perturbation) -> (f64, f64, u64, f64) {
+    let seed = if perturb.link_mass_jitter > 0.0 {
+        perturb.seed
+    } else {
+        0
+    };
+    (
+        perturb.mass_scale,
+        perturb.link_mass_jitter,
+        seed,
+        perturb.friction_scale,
+    )
+}
+
+/// Changes `model`, loaded with `loaded`'s masses and friction, to
+/// `wanted`'s (of the robot's `bodies`).
+pub(super) fn change_model(
+    model: &mut Model,
+    loaded: &Perturbation,
+    wanted: &Perturbation,
+    bodies: &[usize],
+) {
+    let nbody = model.nbody();
+    let (from, to) = (
+        mass_factors(loaded, nbody, bodies),
+        mass_factors(wanted, nbody, bodies),
+    );
+    let factors: Vec<f64> = to.iter().zip(&from).map(|(t, f)| t / f).collect();
+    if factors.iter().any(|&f| f != 1.0) {
+        model.scale_body_masses(&factors);
+    }
+    if wanted.friction_scale != loaded.friction_scale {
+        model.scale_sliding_friction(wanted.friction_scale / loaded.friction_scale);
+    }
+}
+
+/// The robot's mass as its controller takes it (kg): the model's, before
+/// `perturb` scaled the masses of `model` (which has them scaled).
+pub(super) fn believed_mass(perturb: &Perturbation, model: &Model, bodies: &[usize]) -> f64 {
+    let factors = mass_factors(perturb, model.nbody(), bodies);
+    let masses = model.body_mass();
+    bodies.iter().map(|&b| masses[b] / factors[b]).sum()
+}
+
 /// What a robot does differently as it steps.
 #[derive(Clone, Debug)]
 pub(super) struct Effects {
@@ -66,23 +112,12 @@ pub(super) struct Effects {
     pub(super) latency_steps: usize,
     /// Each servo's play (rad).
     pub(super) backlash_rad: f64,
-    /// True mass over the mass the controller believes.
-    pub(super) mass_ratio: f64,
 }
 
 impl Effects {
-    /// The effects of `perturb` on a robot in `model`, whose robot bodies
-    /// are `bodies`, its force samples `sample_s` apart.
-    pub(super) fn new(
-        perturb: &Perturbation,
-        model: &Model,
-        bodies: &[usize],
-        sample_s: f64,
-    ) -> Effects {
-        let factors = mass_factors(perturb, model.nbody(), bodies);
-        let masses = model.body_mass();
-        let true_mass: f64 = bodies.iter().map(|&b| masses[b]).sum();
-        let believed: f64 = bodies.iter().map(|&b| masses[b] / factors[b]).sum();
+    /// The effects of `perturb` on a robot whose force samples are
+    /// `sample_s` apart.
+    pub(super) fn new(perturb: &Perturbation, sample_s: f64) -> Effects {
         let mut effects = Effects {
             gain: [1.0; 8],
             offset_n: 0.0,
@@ -90,17 +125,12 @@ impl Effects {
             noise: rng(perturb, Draw::SensorNoise),
             latency_steps: 0,
             backlash_rad: 0.0,
-            mass_ratio: if believed > 0.0 {
-                true_mass / believed
-            } else {
-                1.0
-            },
         };
         effects.set_live(perturb, sample_s);
         effects
     }
 
-    /// Takes `perturb`'s sensor and servo effects (the mass ratio stays),
+    /// Takes `perturb`'s sensor and servo effects,
     /// force samples `sample_s` apart; true when the sensors' part changed.
     pub(super) fn set_live(&mut self, perturb: &Perturbation, sample_s: f64) -> bool {
         let mut gains = rng(perturb, Draw::SensorGains);
