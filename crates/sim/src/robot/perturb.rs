@@ -1,8 +1,8 @@
 //! A robot that is not the model ([`Perturbation`]): the model's masses and
-//! friction changed at load or on a copy of the model, and the force sensors' gains, offset, noise
-//! and age and the servos' play applied as the robot steps (the weight,
-//! the load on the back, the tilt and a live friction are `mod.rs`'s).
-
+//! friction, changed at load or on a copy of the model, and the force
+//! sensors' gains, offset, noise and age and the servos' play, applied as
+//! the robot steps (the weight, the load on the back and the tilt are
+//! `mod.rs`'s applied forces).
 use super::*;
 use bioloid::Perturbation;
 use rand::{RngExt, SeedableRng};
