@@ -3,6 +3,7 @@
 //! sensors' gains, offset, noise and age and the servos' play, applied as
 //! the robot steps (the weight, the load on the back and the tilt are
 //! `mod.rs`'s applied forces).
+
 use super::*;
 use bioloid::Perturbation;
 use rand::{RngExt, SeedableRng};
