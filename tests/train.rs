@@ -1207,4 +1207,14 @@ fn robustness_maps_a_walking_table_and_refuses_a_bad_grid() {
         biped(&refused.iter().map(String::as_str).collect::<Vec<_>>()),
         &[grid_path, "`mass`", "mass_scale"],
     );
+    // The same perturbations on `biped eval`, and what it refuses.
+    let eval = |perturb: &str| biped(&["eval", "--q", q, "--steps", "5", "--perturb", perturb]);
+    assert!(eval("tilt_deg=1,fsr_noise_n=0.2")
+        .output()
+        .unwrap()
+        .status
+        .success());
+    fails_naming(eval("frict=0.6"), &["--perturb frict=0.6", "`frict`"]);
+    fails_naming(eval("friction_scale"), "expected NAME=VALUE");
+    fails_naming(eval("friction_scale=0"), "friction_scale = 0");
 }
