@@ -59,14 +59,10 @@ impl Backend for Robot {
     }
 
     fn motion_steps_per_control(&self) -> usize {
-        if self.config().channel.motion_step_s > 0.0 {
-            let per_motion = self.physics_steps_per_motion();
-            (self.steps_per_control() as f64 / per_motion as f64)
-                .round()
-                .max(1.0) as usize
-        } else {
-            self.steps_per_control()
-        }
+        let per_motion = self.physics_steps_per_motion() as f64;
+        (self.steps_per_control() as f64 / per_motion)
+            .round()
+            .max(1.0) as usize
     }
 
     fn time_s(&self) -> f64 {

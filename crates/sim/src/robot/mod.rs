@@ -67,18 +67,14 @@ pub struct Robot {
     history_next: usize,
     start_height: f64,
     trace: Option<Trace>,
-    /// The ground's tilt about the lateral axis ([`Robot::set_ground_tilt_deg`]).
-    ground_tilt_rad: f64,
-    /// The robot's weight over the model's, and a weight on its back (kg),
-    /// as applied forces ([`bioloid::Perturbation::weight_scale`]).
-    weight_scale: f64,
-    back_load_kg: f64,
+    /// The perturbation the robot is now ([`Robot::set_live_perturbation`],
+    /// [`Robot::set_ground_tilt_deg`]): its tilt, weight and back load are
+    /// the applied forces, its masses and friction the data's model's.
+    live: bioloid::Perturbation,
     effects: perturb::Effects,
-    /// The model as loaded, and the perturbation whose masses and friction
-    /// the data's model has (a copy of it when a live perturbation changed
-    /// them).
+    /// The model as loaded (the data's, unless a live perturbation changed
+    /// its masses or friction on a copy).
     loaded_model: Arc<Model>,
-    model_perturb: bioloid::Perturbation,
     /// The weight a controller takes the robot to have (N): the model's.
     believed_weight_n: f64,
 }
@@ -123,21 +119,17 @@ impl Robot {
         let layout = Arc::new(Layout::resolve(&model)?);
         let sample_s = sample_period_s(&config.channel, model.timestep());
         let effects = perturb::Effects::new(&config.perturb, sample_s);
-        let g = model.gravity();
         let believed_weight_n =
             perturb::believed_mass(&config.perturb, &model, &layout.robot_bodies)
-                * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                * gravity_m_s2(&model);
         let data = Data::new(Arc::clone(&model))?;
         let mut robot = Robot {
             loaded_model: model,
-            model_perturb: config.perturb,
+            live: config.perturb,
             believed_weight_n,
             data,
             layout,
             history: vec![[0.0; 8]; config.median_window + effects.latency_steps],
-            ground_tilt_rad: config.perturb.tilt_deg.to_radians(),
-            weight_scale: config.perturb.weight_scale,
-            back_load_kg: config.perturb.back_load_kg,
             config,
             goal: HOME,
             command: HOME,
@@ -204,7 +196,7 @@ impl Robot {
     /// mass, so the feet, the sensors and the scene's start stay where they
     /// are. It lasts through resets; 0 is the scene as it is.
     pub fn set_ground_tilt_deg(&mut self, degrees: f64) {
-        self.ground_tilt_rad = degrees.to_radians();
+        self.live.tilt_deg = degrees;
         self.apply_world_forces();
     }
 
@@ -222,7 +214,7 @@ impl Robot {
         &mut self,
         perturb: &bioloid::Perturbation,
     ) -> Result<(), RobotError> {
-        if perturb::model_part(perturb) != perturb::model_part(&self.model_perturb) {
+        if perturb::model_part(perturb) != perturb::model_part(&self.live) {
             let loaded = &self.config.perturb;
             let model = if perturb::model_part(perturb) == perturb::model_part(loaded) {
                 Arc::clone(&self.loaded_model)
@@ -232,11 +224,9 @@ impl Robot {
                 Arc::new(copy)
             };
             self.data.swap_model(model)?;
-            self.model_perturb = *perturb;
         }
-        self.weight_scale = perturb.weight_scale;
-        self.back_load_kg = perturb.back_load_kg;
-        self.set_ground_tilt_deg(perturb.tilt_deg);
+        self.live = *perturb;
+        self.apply_world_forces();
         if self.effects.set_live(perturb, self.sample_period_s()) {
             let len = self.config.median_window + self.effects.latency_steps;
             self.history = vec![[0.0; 8]; len];
@@ -251,13 +241,13 @@ impl Robot {
     /// one; the load's turned weight at the payload.
     fn apply_world_forces(&mut self) {
         let g = self.model().gravity();
-        let (sin, cos) = self.ground_tilt_rad.sin_cos();
+        let (sin, cos) = self.live.tilt_deg.to_radians().sin_cos();
         // The scene's gravity turned about +y: an uphill tilt pulls back (-x).
         let turned = [g[0] * cos + g[2] * sin, g[1], g[2] * cos - g[0] * sin];
         let extra = [0, 1, 2].map(|k| turned[k] - g[k]);
         let masses = self.model().body_mass().to_vec();
         let layout = Arc::clone(&self.layout);
-        let (scale, load) = (self.weight_scale, self.back_load_kg);
+        let (scale, load) = (self.live.weight_scale, self.live.back_load_kg);
         let forces = self.data.xfrc_applied_mut();
         for (body, mass) in masses.iter().enumerate() {
             forces[6 * body..6 * body + 3].copy_from_slice(&extra.map(|a| mass * a));
@@ -425,8 +415,7 @@ impl Robot {
 
     /// The robot's weight (N).
     pub fn weight(&self) -> f64 {
-        let g = self.model().gravity();
-        self.mass() * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt()
+        self.mass() * gravity_m_s2(self.model())
     }
 
     /// The weight a controller takes the robot to have (N): the model's,
@@ -567,6 +556,12 @@ impl Robot {
         }
         self.wait(settle_s)
     }
+}
+
+/// The magnitude of `model`'s gravity (m/s^2).
+fn gravity_m_s2(model: &Model) -> f64 {
+    let g = model.gravity();
+    (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt()
 }
 
 /// Time between two force samples over `channel` (s).

@@ -24,15 +24,12 @@ impl Robot {
     /// with a sensor latency, of the samples that long ago.
     pub fn forces(&self) -> [f64; 8] {
         let mut out = [0.0; 8];
-        let window_len = self.config.median_window;
-        let mut window = vec![0.0; window_len];
-        // The ring's oldest sample is the next to be overwritten.
+        let mut window = vec![0.0; self.config.median_window];
         let len = self.history.len();
-        let oldest = (0..window_len).map(|i| &self.history[(self.history_next + i) % len]);
-        let samples: Vec<&[f64; 8]> = oldest.collect();
         for (k, value) in out.iter_mut().enumerate() {
-            for (w, sample) in window.iter_mut().zip(&samples) {
-                *w = sample[k];
+            // The ring's oldest samples: the next to be overwritten first.
+            for (i, w) in window.iter_mut().enumerate() {
+                *w = self.history[(self.history_next + i) % len][k];
             }
             // `median_window`, validated at least 1, samples.
             *value = stats::median(&window).unwrap_or(0.0);
