@@ -9,11 +9,13 @@ use crate::plots::{png, register_font};
 use crate::train::scenario_for;
 use anyhow::{bail, Context, Result};
 use bioloid::RobotConfig;
+use learner::config::TrainConfig;
 use learner::episode::{EpisodeRecord, Policy};
 use learner::qfile::{write_atomic, QFile};
 use learner::record::Metrics;
 use learner::train::run_policy;
 use learner::walk::WalkMetrics;
+use learner::QTable;
 use plotters::prelude::*;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -196,59 +198,70 @@ pub fn robustness(args: &RobustnessArgs) -> Result<()> {
     if args.q.is_empty() {
         bail!("--q: expected at least one table");
     }
-    // Every table read and checked before any is walked.
-    let files: Vec<QFile> = args
+    // Every table read and its grid checked before any is walked.
+    let tables: Vec<(TrainConfig, QTable)> = args
         .q
         .iter()
-        .map(|q| QFile::load_any(q).map_err(anyhow::Error::from))
+        .map(|q| {
+            let file = QFile::load_any(q)?;
+            let mut config = file.config.clone();
+            if let Some(steps) = args.steps {
+                config.max_steps = steps;
+            }
+            config.validate()?;
+            grid.validate(&config.robot)?;
+            Ok((config, file.table()))
+        })
         .collect::<Result<_>>()?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))
         .build()?;
     let mut reports = Vec::new();
-    for (k, (q, file)) in args.q.iter().zip(&files).enumerate() {
+    for (k, (q, (config, table))) in args.q.iter().zip(&tables).enumerate() {
         let out = match args.q.len() {
             1 => args.out.clone(),
             _ => args.out.join(format!("table-{}", k + 1)),
         };
-        let cells = pool.install(|| map_cells(args, file, &grid))?;
+        let cells = pool.install(|| map_cells(args, config, table, &grid))?;
         std::fs::create_dir_all(&out).with_context(|| out.display().to_string())?;
         let report = Report::of(args, q, &cells);
-        let path = out.join("robustness.json");
-        let text = serde_json::to_string_pretty(&report)?;
-        write_atomic(&path, text.as_bytes()).with_context(|| path.display().to_string())?;
+        write(
+            &out.join("robustness.json"),
+            &serde_json::to_string_pretty(&report)?,
+        )?;
         heat_map(&out.join("robustness.png"), &report)?;
         reports.push(report);
     }
-    let json = match reports.as_slice() {
-        [one] => serde_json::to_value(one)?,
+    let (json, text) = match reports.as_slice() {
+        [one] => (serde_json::to_value(one)?, one.text()),
         all => {
             let summary = Summary::of(all);
-            let path = args.out.join("summary.json");
-            let text = serde_json::to_string_pretty(&summary)?;
-            write_atomic(&path, text.as_bytes()).with_context(|| path.display().to_string())?;
-            let path = args.out.join("summary.md");
-            write_atomic(&path, summary.markdown().as_bytes())
-                .with_context(|| path.display().to_string())?;
-            serde_json::to_value(&summary)?
+            let markdown = summary.markdown();
+            write(
+                &args.out.join("summary.json"),
+                &serde_json::to_string_pretty(&summary)?,
+            )?;
+            write(&args.out.join("summary.md"), &markdown)?;
+            (serde_json::to_value(&summary)?, markdown)
         }
     };
-    print(args.json, &json, || match reports.as_slice() {
-        [one] => one.text(),
-        all => Summary::of(all).markdown(),
-    });
+    print(args.json, &json, || text);
     Ok(())
 }
 
-/// Walks `file`'s table on every cell of `grid` (the nominal robot first).
-fn map_cells(args: &RobustnessArgs, file: &QFile, grid: &Grid) -> Result<Vec<Cell>> {
-    let mut config = file.config.clone();
-    if let Some(steps) = args.steps {
-        config.max_steps = steps;
-    }
-    config.validate()?;
-    grid.validate(&config.robot)?;
-    let table = file.table();
+/// Writes `text` to `path` atomically, naming the path on failure.
+fn write(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, text.as_bytes()).with_context(|| path.display().to_string())
+}
+
+/// Walks `table` (of a run with `config`) on every cell of `grid`, the
+/// nominal robot first.
+fn map_cells(
+    args: &RobustnessArgs,
+    config: &TrainConfig,
+    table: &QTable,
+    grid: &Grid,
+) -> Result<Vec<Cell>> {
     let policy = if args.epsilon > 0.0 {
         Policy::Explore {
             epsilon: args.epsilon,
@@ -289,7 +302,7 @@ fn map_cells(args: &RobustnessArgs, file: &QFile, grid: &Grid) -> Result<Vec<Cel
                 let task = scenario_for(&cell)?;
                 records.extend(run_policy(
                     &task,
-                    &table,
+                    table,
                     policy,
                     &cell,
                     seed,
