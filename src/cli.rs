@@ -60,7 +60,7 @@ pub struct PerturbArgs {
     /// comma-separated or repeated, NAME a `[robot.perturb]` field
     /// (mass_scale, link_mass_jitter, friction_scale, fsr_gain_jitter,
     /// fsr_offset_n, fsr_noise_n, servo_backlash_deg, sensor_latency_ms,
-    /// tilt_deg; docs/LAB.md).
+    /// tilt_deg, weight_scale, back_load_kg; docs/LAB.md).
     #[arg(long, value_delimiter = ',', value_name = "NAME=VALUE")]
     pub perturb: Vec<String>,
     /// Seed of the perturbation's random parts.
