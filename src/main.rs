@@ -7,6 +7,7 @@ mod cli;
 mod commands;
 mod compare;
 mod hardware_cli;
+mod parity;
 mod plots;
 mod probe;
 mod render;
@@ -53,7 +54,7 @@ enum Command {
     Train(Box<train::TrainArgs>),
     /// Run a saved Q-table greedily against a random policy on the same starts.
     Eval(train::EvalArgs),
-    /// The research instruments: the single-action probe, the centring table, the learner comparison.
+    /// The research instruments: the single-action probe, the centring table, the learner comparison, robustness and parity.
     #[command(subcommand)]
     Lab(Lab),
     /// Run every simulation experiment of the paper and write a report against its numbers.
@@ -80,6 +81,8 @@ enum Lab {
     Compare(Box<compare::CompareArgs>),
     /// A table on robots unlike its model (masses, friction, sensors, servo play, latency, tilt): falls, distance and stay per cell, and a heat map.
     Robustness(Box<robustness::RobustnessArgs>),
+    /// A walking table in simulation and through the hardware path on emulated robots, at several speeds: no fall and the same gait estimate of the distance, or not.
+    Parity(Box<parity::ParityArgs>),
 }
 
 fn main() {
@@ -95,6 +98,7 @@ fn main() {
         Command::Lab(Lab::CentringTable(args)) => centring::centring(&args),
         Command::Lab(Lab::Compare(args)) => compare::compare(&args),
         Command::Lab(Lab::Robustness(args)) => robustness::robustness(&args),
+        Command::Lab(Lab::Parity(args)) => parity::parity(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
         Command::Study(args) => study::study(&args),
         Command::Robot(args) => hardware_cli::robot(&args),

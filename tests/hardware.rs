@@ -721,6 +721,70 @@ fn a_walking_table_walks_through_the_emulator_as_in_simulation() {
     );
 }
 
+#[test]
+fn lab_parity_keeps_a_walk_and_loses_it_on_sensors_that_read_a_lifted_foot_loaded() {
+    let dir = scratch("hil-parity");
+    let table = east_west_table(&dir);
+    let out = dir.join("parity");
+    let parity = |extra: &[&str]| {
+        let flags = [
+            "lab",
+            "parity",
+            "--q",
+            table.to_str().unwrap(),
+            "--speeds",
+            "4",
+            "--runs",
+            "1",
+            "--bus-timeout-ms",
+            BUS_TIMEOUT_MS,
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        json(&[&flags[..], extra].concat())
+    };
+    let report = parity(&[]);
+    let sim = &report["tables"][0]["simulation"];
+    let run = &report["tables"][0]["runs"][0]["walked"];
+    let of = |v: &Value, key: &str| v[key].as_f64().unwrap();
+    assert!(
+        sim["fell"] == false && of(sim, "gait_distance_m") > 0.5,
+        "{report}"
+    );
+    assert_eq!(report["runs_at_parity"], 1, "{report}");
+    // The emulated robot's own ground truth agrees, not only the gait's count.
+    assert!(
+        (of(run, "distance_m") - of(sim, "distance_m")).abs() < 0.1 * of(sim, "distance_m"),
+        "{report}"
+    );
+    for file in ["parity.json", "parity.md", "parity.png"] {
+        assert!(out.join(file).exists(), "{file}");
+    }
+    // 0.5 N more on each foot sensor is 2 N on a lifted foot, over the
+    // tenth of the weight that counts as loaded: no lift ever ends.
+    let offset = parity(&["--perturb", "fsr_offset_n=0.5"]);
+    let run = &offset["tables"][0]["runs"][0]["walked"];
+    assert_eq!(offset["runs_at_parity"], 0, "{offset}");
+    assert!(
+        of(run, "gait_distance_m") < 0.5 * of(sim, "gait_distance_m"),
+        "{offset}"
+    );
+    fails_naming(
+        biped(&[
+            "lab",
+            "parity",
+            "--q",
+            table.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--speeds",
+            "0",
+        ]),
+        "--speeds 0",
+    );
+}
+
 /// `biped train --scenario walk` on the emulator, greedy from the walking
 /// table, stopped by `stop` once the first episode is checkpointed: the run
 /// must end with the torque off, a message naming `what`, and its

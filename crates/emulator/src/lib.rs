@@ -159,6 +159,9 @@ impl std::fmt::Debug for EmulatorHandle {
     }
 }
 
+/// The fastest the emulator runs: simulated seconds per wall-clock second.
+pub const MAX_SPEED: f64 = 100.0;
+
 /// Starts the emulator around `robot` (built with the default
 /// [`bioloid::RobotConfig`], whose servo speed is the AX-12A's maximum: the
 /// emulated servos then set the pace).
@@ -166,9 +169,9 @@ impl std::fmt::Debug for EmulatorHandle {
 /// # Errors
 /// A bad setting, or no pseudo-terminal to be had.
 pub fn serve(robot: Robot, config: EmulatorConfig) -> Result<EmulatorHandle, EmulatorError> {
-    if !(config.speed > 0.0 && config.speed <= 100.0) {
+    if !(config.speed > 0.0 && config.speed <= MAX_SPEED) {
         return Err(EmulatorError::Config(format!(
-            "speed = {}: expected a factor in (0, 100]",
+            "speed = {}: expected a factor in (0, {MAX_SPEED}]",
             config.speed
         )));
     }
