@@ -166,14 +166,20 @@ pub struct SeedSummary {
     /// Walking: distance of the last greedy check (m).
     #[serde(deserialize_with = "present")]
     pub greedy_last_distance_m: Option<f64>,
+    /// Walking: whether the last greedy check, the final table's own walk
+    /// with learning off, walked (`null` without checks). Learning within
+    /// an episode can carry a walk that the table alone does not.
+    #[serde(default)]
+    pub greedy_last_walked: Option<bool>,
 }
 
 impl SeedSummary {
     /// The episode from which the seed walked stably: stable and walking in
-    /// its last window (`None`: never).
+    /// its last window, and its final table walking greedily where it was
+    /// checked (`None`: never).
     pub fn stable_walking_from(&self) -> Option<usize> {
         self.episodes_to_stable
-            .filter(|_| self.walks_last_100 == Some(true))
+            .filter(|_| self.walks_last_100 == Some(true) && self.greedy_last_walked != Some(false))
     }
 }
 
@@ -425,6 +431,7 @@ pub(crate) mod fixtures {
             greedy_stable_from: Some(250),
             greedy_last_steps: Some(100),
             greedy_last_distance_m: Some(1.8),
+            greedy_last_walked: Some(true),
         }
     }
 

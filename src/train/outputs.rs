@@ -47,6 +47,7 @@ pub(super) fn run_summary(
                 greedy_stable_from: None,
                 greedy_last_steps: None,
                 greedy_last_distance_m: None,
+                greedy_last_walked: None,
             };
             if walking {
                 // The window as one walk, judged as a greedy check is: a
@@ -67,6 +68,7 @@ pub(super) fn run_summary(
                 seed.greedy_stable_from = greedy_stable_from(&run.greedy, steps, step_m);
                 seed.greedy_last_steps = last_check.map(|r| r.steps);
                 seed.greedy_last_distance_m = last_check.and_then(|r| r.walk).map(|w| w.distance_m);
+                seed.greedy_last_walked = run.greedy.last().map(|c| walked(c, steps, step_m));
             }
             seed
         })

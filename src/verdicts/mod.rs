@@ -209,7 +209,16 @@ pub fn stable_walking(run: &RunSummary, paper_episodes: f64, scale: f64) -> Verd
     let only_stable = run
         .per_seed
         .iter()
-        .filter(|s| s.episodes_to_stable.is_some() && s.stable_walking_from().is_none())
+        .filter(|s| {
+            s.episodes_to_stable.is_some()
+                && s.stable_walking_from().is_none()
+                && s.greedy_last_walked != Some(false)
+        })
+        .count();
+    let table_falls = run
+        .per_seed
+        .iter()
+        .filter(|s| s.episodes_to_stable.is_some() && s.greedy_last_walked == Some(false))
         .count();
     let (mean, sd) = mean_sd(&stable);
     let exploring = if stable.is_empty() {
@@ -225,6 +234,13 @@ pub fn stable_walking(run: &RunSummary, paper_episodes: f64, scale: f64) -> Verd
     };
     let standing = if only_stable > 0 {
         format!("; {only_stable} more stable but standing or walking in place")
+    } else {
+        String::new()
+    };
+    let fixed = if table_falls > 0 {
+        format!(
+            "; {table_falls} more stable while learning, but the final table alone does not walk"
+        )
     } else {
         String::new()
     };
@@ -246,9 +262,9 @@ pub fn stable_walking(run: &RunSummary, paper_episodes: f64, scale: f64) -> Verd
         }),
         ..Verdict::new(
             seeds > 0 && stable.len() == seeds && mean <= limit,
-            format!("{exploring}{standing}{greedy}{papers}"),
+            format!("{exploring}{standing}{fixed}{greedy}{papers}"),
             format!(
-                "reproduced when every seed walks stably (at most 2 falls in every later 100 episodes, exploration included, and its last 100 walk on, not in place) on average by episode {limit:.0}"
+                "reproduced when every seed walks stably (at most 2 falls in every later 100 episodes, exploration included, its last 100 walk on, not in place, and its final table walks greedily) on average by episode {limit:.0}"
             ),
         )
     }

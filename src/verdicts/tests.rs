@@ -46,6 +46,16 @@ fn stable_walking_needs_every_seed_stable_and_walking_in_time() {
     let verdict = stable_walking(&standing, 2200.0, 1.0);
     assert!(!verdict.holds());
     assert!(verdict.ours.contains("standing"), "{}", verdict.ours);
+    // Stable while learning, but the final table falls with learning off.
+    let mut carried = good_run(2);
+    carried.per_seed[1].greedy_last_walked = Some(false);
+    let verdict = stable_walking(&carried, 2200.0, 1.0);
+    assert!(!verdict.holds());
+    assert!(verdict.ours.contains("final table"), "{}", verdict.ours);
+    // A run without greedy checks is judged by its episodes alone.
+    let mut unchecked = good_run(2);
+    unchecked.per_seed[1].greedy_last_walked = None;
+    assert!(stable_walking(&unchecked, 2200.0, 1.0).holds());
     let untrained_run = run(vec![untrained(0)], 100, 100);
     assert!(!stable_walking(&untrained_run, 2200.0, 1.0).holds());
 }

@@ -77,6 +77,12 @@ pub struct Gait {
     /// off the plain's, and only with 0.01 were they learned (issue 4; on
     /// the plain 0.01 walks at 0.48 m/min against 0.80).
     pub shift_m: f64,
+    /// Whether the walk starts with the left foot a step behind the right
+    /// and the weight toward the right, as every later cycle enters phase
+    /// 2, instead of both feet together (the paper's phase 1): the first
+    /// lift is then like every later one, not a situation of its own that
+    /// shares the later lifts' labels. Off by default.
+    pub staggered_start: bool,
 }
 
 impl Default for Gait {
@@ -108,6 +114,7 @@ impl Default for Gait {
             transfer_speed_rad_s: 2.0,
             transfer_settle_s: 0.25,
             shift_m: 0.0,
+            staggered_start: false,
         }
     }
 }
@@ -266,6 +273,22 @@ impl Gait {
         p
     }
 
+    /// Where every walk starts: [`Gait::stance`], or with
+    /// [`Gait::staggered_start`] the posture a weight transfer onto the
+    /// right foot ends in, the left foot a step behind.
+    pub fn start_stance(&self) -> Posture {
+        match self.staggered_start {
+            true => self.double_support(Foot::Right, 0.0, -self.step_m),
+            false => self.stance(),
+        }
+    }
+
+    /// Whether the first lift starts with the free foot beside the stance
+    /// foot rather than a step behind it.
+    pub fn first_lift_from_together(&self) -> bool {
+        !self.staggered_start
+    }
+
     fn lean_toward(&self, foot: Foot) -> f64 {
         // Roll toward the left is positive: leaning over the right foot
         // tilts the legs' tops to the right.
@@ -329,7 +352,7 @@ impl Gait {
         let step = self.step_m;
         let behind = if first { 0.0 } else { -step };
         match phase {
-            Phase::Start => vec![self.stance()],
+            Phase::Start => vec![self.start_stance()],
             Phase::RightLift => vec![
                 self.double_support(Foot::Right, 0.0, behind),
                 self.single_support(Foot::Right, behind),

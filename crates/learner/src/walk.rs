@@ -169,7 +169,7 @@ impl<S: Simulated> Walk<S> {
         phase_end: PhaseEnd,
     ) -> Result<Walk<S>, S::Error> {
         let mut start = robot.clone();
-        start.reset_to(&gait.stance(), None)?;
+        start.reset_to(&gait.start_stance(), None)?;
         start.wait(1.0)?;
         let (at_rest, rest_time_s) = (start.ground_truth(), start.time_s());
         let unplaced = Walk::without_start(gait, grain, phase_end, robot.weight_n());
@@ -330,7 +330,7 @@ impl<S> Walk<S> {
             offset: [0.0; 7],
             last_zmp: None,
             record: WalkRecord::default(),
-            first_cycle: true,
+            first_cycle: self.gait.first_lift_from_together(),
             open_loop,
         }
     }
@@ -346,7 +346,7 @@ impl<S> Walk<S> {
     /// # Errors
     /// As [`Backend::step_control`].
     pub fn move_to_start<B: Backend>(&self, robot: &mut B) -> Result<(), B::Error> {
-        glide_to(robot, &self.gait.stance())?;
+        glide_to(robot, &self.gait.start_stance())?;
         rest(robot, 1.0)?;
         let mut episode = self.episode_on(robot, false);
         episode.phase = Phase::Start;

@@ -861,3 +861,54 @@ fn a_decision_once_still_waits_two_windows_at_least_and_the_control_interval_at_
         "{full_s} {soon_s} {rests_s}"
     );
 }
+
+#[test]
+fn a_staggered_start_stands_the_left_foot_a_step_behind_and_its_first_lift_is_like_the_later_ones()
+{
+    use bioloid::{Backend, Simulated};
+    use learner::centring::centring_table;
+    use learner::config::{Learner, RewardKind, Scenario, TrainConfig};
+    let mut config =
+        TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Default);
+    config.gait.staggered_start = true;
+    let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
+    let mut robot = Robot::load(&files, &Terrain::Plain, config.robot.clone()).expect("loads");
+    robot.reset_to(&config.gait.start_stance(), None).unwrap();
+    robot.wait(1.0).unwrap();
+    let ahead = robot.sole_frame(Foot::Right).0.x - robot.sole_frame(Foot::Left).0.x;
+    assert!(
+        (ahead - config.gait.step_m).abs() < 0.003,
+        "the right sole {ahead} m ahead of the left"
+    );
+    for foot in Foot::BOTH {
+        assert!(
+            robot.foot_load_n(foot) > 0.1 * robot.weight_n(),
+            "both feet carry weight"
+        );
+    }
+    // The first lift leaves the free foot where later lifts do: the
+    // centring table's first ZMP in phase 2 reads as after a later lift.
+    let task = learner::task::Task::new(&config, &robot).expect("the gait reaches phase 2");
+    let learner::task::Task::Walk(walk) = &task else {
+        unreachable!("a walking task")
+    };
+    let table = centring_table(&task);
+    let mut episode = walk.episode(false);
+    let mut now = episode.observe();
+    let first = now.zmp.expect("standing on the right foot");
+    let mut later = None;
+    for _ in 0..60 {
+        let reached = episode.act(table.greedy(now.state)).unwrap();
+        let next = episode.advance(&reached).unwrap();
+        assert!(next.zmp.is_some(), "the centring table walks on");
+        if next.stage != now.stage && episode.phase() == Phase::RightLift && later.is_none() {
+            later = next.zmp;
+        }
+        now = next;
+    }
+    let later = later.expect("a second lift of the right foot's phase 2");
+    assert!(
+        first.distance(&later) < 0.004,
+        "first lift at {first:?}, a later one at {later:?}"
+    );
+}
