@@ -588,7 +588,7 @@ impl TrainConfig {
             let walk: toml::Table = WALK_DESIGN.parse().expect("the embedded design parses");
             overlay(&mut table, walk);
         }
-        table.extend(learner.parameters(scenario, reward));
+        overlay(&mut table, learner.parameters(scenario, reward));
         let mut config: TrainConfig = table
             .try_into()
             .expect("an embedded preset makes a configuration (tested)");

@@ -3,8 +3,9 @@
 //! over the scenario's design defaults by [`TrainConfig::defaults_for`].
 //!
 //! A file has a table per scenario (`[balance]`, `[walk]`), and within it
-//! a table per reward (`[walk.discrete]`) for what differs by reward.
-//! Only the keys of [`LEARNER_KEYS`] and `episodes` may appear.
+//! a table per reward (`[walk.discrete]`) for what differs by reward, and
+//! a `[walk.randomize]` table for the draws a learner trains under. Only
+//! the keys of [`LEARNER_KEYS`] and `episodes` may appear.
 
 use crate::config::{ConfigError, RewardKind, Scenario, TrainConfig};
 use serde::{Deserialize, Serialize};
@@ -13,7 +14,7 @@ use std::str::FromStr;
 
 /// The parameters that make a learner: a configuration whose values of
 /// these differ from its named preset's is a `custom` learner.
-pub const LEARNER_KEYS: [&str; 21] = [
+pub const LEARNER_KEYS: [&str; 22] = [
     "alpha",
     "step_size",
     "alpha_power",
@@ -35,7 +36,13 @@ pub const LEARNER_KEYS: [&str; 21] = [
     "handoff_decisions",
     "chain_fall_risk",
     "initial_q",
+    "randomize",
 ];
+
+/// The one table of a preset's scenario section that is a learning
+/// parameter rather than a reward's table: what the learner draws anew
+/// in each episode (`[randomize]`).
+const RANDOMIZE: &str = "randomize";
 
 /// Which learner a run uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -86,7 +93,7 @@ impl Learner {
             return out;
         };
         for (key, value) in section {
-            if !value.is_table() {
+            if !value.is_table() || key == RANDOMIZE {
                 out.insert(key.clone(), value.clone());
             }
         }
@@ -167,6 +174,7 @@ mod tests {
                 );
                 for (key, value) in section.as_table().unwrap() {
                     let keys = match value.as_table() {
+                        Some(_) if key == RANDOMIZE => vec![key.clone()],
                         Some(by_reward) => {
                             assert!(["discrete", "continuous"].contains(&key.as_str()));
                             by_reward.keys().cloned().collect()
