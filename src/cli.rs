@@ -121,3 +121,10 @@ pub fn print(json: bool, value: &serde_json::Value, text: impl FnOnce() -> Strin
         }
     }
 }
+
+/// Writes `text` to `path` atomically (a temporary file, then a rename),
+/// naming the path on failure.
+pub fn write_text(path: &std::path::Path, text: &str) -> Result<()> {
+    use anyhow::Context;
+    learner::qfile::write_atomic(path, text.as_bytes()).with_context(|| path.display().to_string())
+}

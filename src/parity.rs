@@ -4,7 +4,7 @@
 //! parity when it does not fall where the simulation does not and its gait
 //! estimate of the distance is within a tolerance of the simulation's.
 
-use crate::cli::{model_files, print};
+use crate::cli::{model_files, print, write_text};
 use crate::plots::{png, register_font};
 use crate::train::scenario_for;
 use anyhow::{bail, Context, Result};
@@ -14,7 +14,7 @@ use emulator::{EmulatorConfig, EmulatorHandle};
 use hardware::{HardwareConfig, HardwareRobot};
 use learner::config::{Scenario, TrainConfig};
 use learner::episode::{EpisodeRecord, Policy};
-use learner::qfile::{write_atomic, QFile};
+use learner::qfile::QFile;
 use learner::task::Task;
 use learner::train::run_policy;
 use learner::QTable;
@@ -225,14 +225,14 @@ pub fn parity(args: &ParityArgs) -> Result<()> {
         report.runs_at_parity = report.tables.iter().map(|t| t.runs_at_parity).sum();
         report.runs = report.tables.iter().map(|t| t.runs.len()).sum();
         // Each table's walks are kept as soon as they are done.
-        write(
+        write_text(
             &args.out.join("parity.json"),
             &serde_json::to_string_pretty(&report)?,
         )?;
     }
     bar.finish_and_clear();
     let markdown = report.markdown();
-    write(&args.out.join("parity.md"), &markdown)?;
+    write_text(&args.out.join("parity.md"), &markdown)?;
     figure(&args.out.join("parity.png"), &report)?;
     print(args.json, &serde_json::to_value(&report)?, || markdown);
     Ok(())
@@ -322,11 +322,6 @@ fn through_emulator(
     let distance = emulator.status().torso_position_m[0] - start_x;
     emulator.stop()?;
     Ok(walked(&record, config, Some(distance)))
-}
-
-/// Writes `text` to `path` atomically, naming the path on failure.
-fn write(path: &Path, text: &str) -> Result<()> {
-    write_atomic(path, text.as_bytes()).with_context(|| path.display().to_string())
 }
 
 impl Report {

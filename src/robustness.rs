@@ -4,14 +4,14 @@
 //! and stay per cell go to `robustness.json` and a heat map,
 //! `robustness.png`.
 
-use crate::cli::{check_epsilon, print};
+use crate::cli::{check_epsilon, print, write_text};
 use crate::plots::{png, register_font};
 use crate::train::scenario_for;
 use anyhow::{bail, Context, Result};
 use bioloid::RobotConfig;
 use learner::config::TrainConfig;
 use learner::episode::{EpisodeRecord, Policy};
-use learner::qfile::{write_atomic, QFile};
+use learner::qfile::QFile;
 use learner::record::Metrics;
 use learner::train::run_policy;
 use learner::walk::WalkMetrics;
@@ -225,7 +225,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<()> {
         let cells = pool.install(|| map_cells(args, config, table, &grid))?;
         std::fs::create_dir_all(&out).with_context(|| out.display().to_string())?;
         let report = Report::of(args, q, &cells);
-        write(
+        write_text(
             &out.join("robustness.json"),
             &serde_json::to_string_pretty(&report)?,
         )?;
@@ -237,21 +237,16 @@ pub fn robustness(args: &RobustnessArgs) -> Result<()> {
         all => {
             let summary = Summary::of(all);
             let markdown = summary.markdown();
-            write(
+            write_text(
                 &args.out.join("summary.json"),
                 &serde_json::to_string_pretty(&summary)?,
             )?;
-            write(&args.out.join("summary.md"), &markdown)?;
+            write_text(&args.out.join("summary.md"), &markdown)?;
             (serde_json::to_value(&summary)?, markdown)
         }
     };
     print(args.json, &json, || text);
     Ok(())
-}
-
-/// Writes `text` to `path` atomically, naming the path on failure.
-fn write(path: &Path, text: &str) -> Result<()> {
-    write_atomic(path, text.as_bytes()).with_context(|| path.display().to_string())
 }
 
 /// Walks `table` (of a run with `config`) on every cell of `grid`, the

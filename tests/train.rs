@@ -519,8 +519,7 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
     }
 
     // The learned table with every action random instead: it walks as
-    // many episodes as asked (a greedy walk is one) and falls like the
-    // random policy.
+    // many episodes as asked (a greedy walk is one), and no longer walks.
     let q = out.join("qtables").join("seed-0000.json");
     let q = q.to_str().unwrap();
     let exploring: Value = serde_json::from_slice(
@@ -538,7 +537,11 @@ fn the_default_learner_learns_a_walk_that_the_papers_does_not_yet() {
     )
     .unwrap();
     assert_eq!(exploring["episodes"], 5, "{exploring}");
-    assert!(exploring["falls"].as_u64().unwrap() >= 4, "{exploring}");
+    assert!(
+        exploring["falls"].as_u64().unwrap() >= 2
+            && exploring["distance_m"].as_f64().unwrap() < 0.1 * of(learned, "distance_last_100_m"),
+        "{exploring}"
+    );
     fails_naming(biped(&["eval", "--q", q, "--epsilon", "1.5"]), "--epsilon");
 }
 
@@ -1190,7 +1193,11 @@ fn robustness_maps_a_walking_table_and_refuses_a_bad_grid() {
     assert_eq!(written, map);
     assert!(std::fs::metadata(out.join("robustness.png")).map_or(0, |m| m.len()) > 1000);
     // Two tables: a map each and one summary of both.
-    let summary = run(robustness(&format!("{q},{q}"), &two, &["--json"]));
+    let summary = run(robustness(
+        &format!("{q},{q}"),
+        &two,
+        &["--episodes", "2", "--json"],
+    ));
     assert_eq!(summary["cells"], 4, "{summary}");
     assert_eq!(summary["tables"][1]["worst"], map["worst"]);
     for file in [

@@ -561,8 +561,10 @@ fn design(change: impl FnOnce(&mut learner::config::TrainConfig)) -> learner::ta
 
 /// The fine design of the first walks at the paper's grain: the default
 /// design with a fuller lean, short rests (0.15 s after every motion),
-/// motions at 2.5 rad/s and a decision every 0.15 s.
+/// motions at 2.5 rad/s and a decision every 0.15 s, from the feet
+/// together as it was measured.
 fn fine(config: &mut learner::config::TrainConfig) {
+    config.gait.staggered_start = false;
     config.robot.control_interval_s = 0.15;
     config.gait.speed_rad_s = 2.5;
     config.gait.transfer_speed_rad_s = 2.5;
@@ -663,7 +665,11 @@ fn on_the_default_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_le
 #[test]
 fn with_the_first_step_a_stage_of_its_own_only_the_first_cycles_lift_is_in_it() {
     use learner::centring::centring_table;
-    let task = design(|config| config.first_step_stage = true);
+    // Only a walk that starts with the feet together has a first step.
+    let task = design(|config| {
+        config.first_step_stage = true;
+        config.gait.staggered_start = false;
+    });
     let learner::task::Task::Walk(walk) = &task else {
         unreachable!("a walking task")
     };
