@@ -254,7 +254,7 @@ fn walked(record: &EpisodeRecord, config: &TrainConfig, distance_m: Option<f64>)
     Walked {
         steps: record.steps,
         fell: record.fell,
-        gait_distance_m: walk.cycles as f64 * 2.0 * config.gait.step_m,
+        gait_distance_m: walk.gait_distance_m(config.gait.step_m),
         distance_m: distance_m.unwrap_or(walk.distance_m),
     }
 }

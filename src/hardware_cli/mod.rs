@@ -192,10 +192,11 @@ impl LinkArgs {
     /// The link's settings, `control_interval_s` apart (in the robot's
     /// time: the wall clock's, scaled by `--emulator-speed`).
     fn hardware_config(&self, control_interval_s: f64) -> Result<HardwareConfig> {
-        if !(self.emulator_speed > 0.0 && self.emulator_speed <= 100.0) {
+        if !(self.emulator_speed > 0.0 && self.emulator_speed <= emulator::MAX_SPEED) {
             bail!(
-                "--emulator-speed {}: expected a factor in (0, 100]",
-                self.emulator_speed
+                "--emulator-speed {}: expected a factor in (0, {}]",
+                self.emulator_speed,
+                emulator::MAX_SPEED
             );
         }
         Ok(HardwareConfig {

@@ -283,12 +283,6 @@ impl Gait {
         }
     }
 
-    /// Whether the first lift starts with the free foot beside the stance
-    /// foot rather than a step behind it.
-    pub fn first_lift_from_together(&self) -> bool {
-        !self.staggered_start
-    }
-
     fn lean_toward(&self, foot: Foot) -> f64 {
         // Roll toward the left is positive: leaning over the right foot
         // tilts the legs' tops to the right.

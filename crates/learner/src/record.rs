@@ -94,6 +94,12 @@ impl WalkRecord {
             && self.distance_m * MOST_ACTIONS_PER_METRE >= steps as f64
             && self.distance_m >= self.cycles as f64 * step_m / 2.0
     }
+
+    /// The distance the gait tells, two steps of `step_m` a completed
+    /// cycle: all a robot without a position sensor knows (m).
+    pub fn gait_distance_m(&self, step_m: f64) -> f64 {
+        self.cycles as f64 * 2.0 * step_m
+    }
 }
 
 /// The paper's measures over a window of episodes.

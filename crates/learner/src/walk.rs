@@ -330,7 +330,8 @@ impl<S> Walk<S> {
             offset: [0.0; 7],
             last_zmp: None,
             record: WalkRecord::default(),
-            first_cycle: self.gait.first_lift_from_together(),
+            // A staggered start's first lift is like every later one.
+            first_cycle: !self.gait.staggered_start,
             open_loop,
         }
     }

@@ -50,7 +50,7 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
         let mut record = self.record;
         record.distance_m = match (self.start_x, self.robot.ground_truth()) {
             (Some(start), Some(now)) => now.torso_x_m - start,
-            _ => record.cycles as f64 * 2.0 * self.scenario.gait.step_m,
+            _ => record.gait_distance_m(self.scenario.gait.step_m),
         };
         record.seconds = self.robot.time_s() - self.start_time;
         record.finished = self.finished();
