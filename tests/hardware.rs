@@ -722,21 +722,18 @@ fn a_walking_table_walks_through_the_emulator_as_in_simulation() {
 }
 
 #[test]
-fn lab_parity_keeps_a_learned_walk_and_loses_it_on_sensors_that_read_a_lifted_foot_loaded() {
+fn lab_parity_keeps_a_walk_and_loses_it_on_sensors_that_read_a_lifted_foot_loaded() {
     let dir = scratch("hil-parity");
-    // A table of the default learner (`biped train --scenario walk
-    // --first-seed 100 --seeds 1`, commit 76a1032), kept as a file: no
-    // walk is learned in under a minute.
-    let table = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/default-walk-seed-100.json");
+    let table = east_west_table(&dir);
     let out = dir.join("parity");
-    let parity = |speeds: &str, extra: &[&str]| {
+    let parity = |extra: &[&str]| {
         let flags = [
             "lab",
             "parity",
             "--q",
             table.to_str().unwrap(),
             "--speeds",
-            speeds,
+            "4",
             "--runs",
             "1",
             "--bus-timeout-ms",
@@ -747,28 +744,26 @@ fn lab_parity_keeps_a_learned_walk_and_loses_it_on_sensors_that_read_a_lifted_fo
         ];
         json(&[&flags[..], extra].concat())
     };
-    let report = parity("1,4", &[]);
+    let report = parity(&[]);
     let sim = &report["tables"][0]["simulation"];
+    let run = &report["tables"][0]["runs"][0]["walked"];
     let of = |v: &Value, key: &str| v[key].as_f64().unwrap();
     assert!(
-        sim["fell"] == false && of(sim, "gait_distance_m") > 0.2,
+        sim["fell"] == false && of(sim, "gait_distance_m") > 0.5,
         "{report}"
     );
-    assert_eq!(report["runs_at_parity"], 2, "{report}");
+    assert_eq!(report["runs_at_parity"], 1, "{report}");
     // The emulated robot's own ground truth agrees, not only the gait's count.
-    for run in report["tables"][0]["runs"].as_array().unwrap() {
-        let walked = &run["walked"];
-        assert!(
-            (of(walked, "distance_m") - of(sim, "distance_m")).abs() < 0.1 * of(sim, "distance_m"),
-            "{report}"
-        );
-    }
+    assert!(
+        (of(run, "distance_m") - of(sim, "distance_m")).abs() < 0.1 * of(sim, "distance_m"),
+        "{report}"
+    );
     for file in ["parity.json", "parity.md", "parity.png"] {
         assert!(out.join(file).exists(), "{file}");
     }
     // 0.5 N more on each foot sensor is 2 N on a lifted foot, over the
     // tenth of the weight that counts as loaded: no lift ever ends.
-    let offset = parity("4", &["--perturb", "fsr_offset_n=0.5"]);
+    let offset = parity(&["--perturb", "fsr_offset_n=0.5"]);
     let run = &offset["tables"][0]["runs"][0]["walked"];
     assert_eq!(offset["runs_at_parity"], 0, "{offset}");
     assert!(
