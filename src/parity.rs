@@ -11,7 +11,7 @@ use anyhow::{bail, Context, Result};
 use bioloid::{RobotConfig, Terrain};
 use dynamixel::{ax12, RobotCalibration};
 use emulator::{EmulatorConfig, EmulatorHandle};
-use hardware::{ControlTiming, HardwareConfig, HardwareRobot};
+use hardware::{HardwareConfig, HardwareRobot};
 use learner::config::{Scenario, TrainConfig};
 use learner::episode::{EpisodeRecord, Policy};
 use learner::qfile::QFile;
@@ -82,10 +82,6 @@ pub struct Run {
     /// No fall where the simulation has none, and the gait estimate
     /// within the tolerance of the simulation's.
     pub parity: bool,
-    /// How well the hardware path's control loop kept its period.
-    pub timing: ControlTiming,
-    /// Wall-clock time the emulator skipped, unable to keep up (s).
-    pub emulator_lag_s: f64,
 }
 
 /// One table's walks.
@@ -208,17 +204,14 @@ pub fn parity(args: &ParityArgs) -> Result<()> {
         let mut runs = Vec::new();
         for &speed in &args.speeds {
             for run in 1..=args.runs {
-                let (walked, timing, emulator_lag_s) =
-                    through_emulator(args, config, table, speed, perturb)
-                        .with_context(|| format!("{} at speed {speed}, run {run}", q.display()))?;
+                let walked = through_emulator(args, config, table, speed, perturb)
+                    .with_context(|| format!("{} at speed {speed}, run {run}", q.display()))?;
                 let parity = keeps_parity(&simulation, &walked, args.tolerance);
                 runs.push(Run {
                     speed,
                     run,
                     walked,
                     parity,
-                    timing,
-                    emulator_lag_s,
                 });
                 bar.inc(1);
             }
@@ -278,15 +271,14 @@ fn emulated_robot(config: &TrainConfig, perturb: bioloid::Perturbation) -> Robot
 }
 
 /// The table walked greedily through the hardware path on a fresh
-/// emulated robot at `speed`, its servos moving at the simulation's speed;
-/// with the control loop's timing and the emulator's lag (s).
+/// emulated robot at `speed`, its servos moving at the simulation's speed.
 fn through_emulator(
     args: &ParityArgs,
     config: &TrainConfig,
     table: &QTable,
     speed: f64,
     perturb: bioloid::Perturbation,
-) -> Result<(Walked, ControlTiming, f64)> {
+) -> Result<Walked> {
     let terrain: Terrain = config.terrain.parse().map_err(anyhow::Error::msg)?;
     let robot = sim::Robot::load(&model_files(), &terrain, emulated_robot(config, perturb))?;
     let rpm = config.robot.moving_speed_rad_s * 60.0 / std::f64::consts::TAU;
@@ -326,16 +318,10 @@ fn through_emulator(
         (0, 0),
         false,
     )?;
-    let timing = hardware.timing();
     drop(hardware);
-    let status = emulator.status();
+    let distance = emulator.status().torso_position_m[0] - start_x;
     emulator.stop()?;
-    let distance = status.torso_position_m[0] - start_x;
-    Ok((
-        walked(&record, config, Some(distance)),
-        timing,
-        status.lag_s,
-    ))
+    Ok(walked(&record, config, Some(distance)))
 }
 
 impl Report {

@@ -86,8 +86,8 @@ pub trait Backend {
     fn motion_step_s(&self) -> f64;
 
     /// Lets one motion step pass with the present goal, then refreshes the
-    /// forces and the fall state (on hardware reading only a few servos
-    /// back, in turn).
+    /// forces and the fall state (on hardware without reading the joint
+    /// angles back).
     ///
     /// # Errors
     /// As [`Backend::step_control`].

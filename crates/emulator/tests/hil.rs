@@ -165,44 +165,6 @@ fn posture_written_is_read_back() -> Result<(), HardwareError> {
 }
 
 #[test]
-fn motion_steps_read_the_servos_in_turn_each_once_a_control_interval() -> Result<(), HardwareError>
-{
-    let emu = emulator();
-    let mut hw = connect(&emu, config());
-    let mut target = posture::HOME;
-    target[0] = 0.4; // right shoulder pitch
-    target[17] = -0.3; // the last servo on the bus
-    hw.set_goal(&target);
-    let steps = hw.motion_steps_per_control();
-    assert_eq!(steps, 13, "0.3 s of 24 ms motion steps");
-    // Let the joints get there, then one control interval of motion steps.
-    for _ in 0..3 * steps {
-        hw.step_motion()?;
-    }
-    let packets = emu.status().servo_packets;
-    for _ in 0..steps {
-        hw.step_motion()?;
-    }
-    // A goal write and two reads a step, not 18 reads every 13th step.
-    assert_eq!(emu.status().servo_packets - packets, 3 * steps);
-    let timing = hw.timing();
-    assert_eq!(timing.intervals, 4 * steps as u64);
-    // Every joint was read back within the interval.
-    let (read, simulated) = (hw.joint_angles(), emu.status().joint_angles);
-    for (joint, (r, s)) in read.iter().zip(simulated).enumerate() {
-        assert!(
-            (r - s).abs() < 0.02,
-            "joint {joint}: read {r}, simulated {s}"
-        );
-    }
-    assert!(
-        (read[0] - 0.4).abs() < 0.15 && (read[17] + 0.3).abs() < 0.05,
-        "{read:?}"
-    );
-    Ok(())
-}
-
-#[test]
 fn servo_error_bit_turns_torque_off() {
     let emu = emulator();
     let mut hw = connect(&emu, config());

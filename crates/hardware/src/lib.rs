@@ -28,7 +28,7 @@ pub use config::{
 pub use dynamixel;
 pub use error::HardwareError;
 pub use monitor::StopHandle;
-pub use real::{open_port, ControlTiming, HardwareRobot};
+pub use real::{open_port, HardwareRobot};
 pub use sensor::{LinkStats, SensorReader};
 /// The serial-port crate the links are opened with ([`open_port`]).
 pub use serialport;

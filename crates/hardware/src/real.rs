@@ -45,13 +45,8 @@ pub struct HardwareRobot {
     motion_interval: Duration,
     time_scale: f64,
     connected: Instant,
-    /// The servo a motion step reads back next: they take turns, so each
-    /// is read once a control interval and no step's bus work outlasts it.
-    next_servo_read: usize,
-    /// When the last interval ended, on the wall clock: the next one ends
-    /// an interval later, however long the bus took in between.
-    interval_end: Option<Instant>,
-    timing: ControlTiming,
+    /// Motion steps since the servos were last read back.
+    unread_motion_steps: usize,
     safety: SafetyConfig,
     goal: Posture,
     goal_error: Option<String>,
@@ -68,29 +63,6 @@ impl std::fmt::Debug for HardwareRobot {
             .field("goal", &self.goal)
             .finish_non_exhaustive()
     }
-}
-
-/// How well the control loop kept its period on the wall clock
-/// ([`HardwareRobot::timing`]). Each interval ends a period after the
-/// previous one ended, so the bus's reads and writes in between come out of
-/// the period instead of adding to it, and a late interval is made up by
-/// the next ones, which wait less.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
-pub struct ControlTiming {
-    /// Intervals waited out (control intervals and motion steps).
-    pub intervals: u64,
-    /// Intervals whose bus work outlasted the period, so it ended late.
-    pub late: u64,
-    /// Intervals that started the schedule afresh: the first, and any after
-    /// a pause (between walks).
-    pub restarts: u64,
-    /// The longest bus work between two intervals (s, wall clock): the
-    /// previous interval's reads, the controller's turn, this one's goal write.
-    pub worst_bus_s: f64,
-    /// The oldest the newest sensor frame was when an interval took the
-    /// forces (s, wall clock): more than a frame's period means the link or
-    /// its reader fell behind.
-    pub worst_frame_age_s: f64,
 }
 
 /// Opens a serial port for the robot, 8N1, reads timing out after `timeout`.
@@ -227,9 +199,7 @@ impl HardwareRobot {
             motion_interval: Duration::from_secs_f64(config.motion_step_s / config.time_scale),
             time_scale: config.time_scale,
             connected: Instant::now(),
-            next_servo_read: 0,
-            interval_end: None,
-            timing: ControlTiming::default(),
+            unread_motion_steps: 0,
             safety: config.safety,
             goal,
             goal_error: None,
@@ -343,11 +313,6 @@ impl HardwareRobot {
     /// The sensor link's counters.
     pub fn link_stats(&self) -> LinkStats {
         lock(&self.shared.monitor).reader.stats()
-    }
-
-    /// How well the control loop has kept its period since it connected.
-    pub fn timing(&self) -> ControlTiming {
-        self.timing
     }
 
     /// The last sensor frame (raw counts), with when it arrived.

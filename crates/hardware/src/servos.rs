@@ -154,28 +154,13 @@ pub fn read_angles<P: Port>(
     port: &str,
 ) -> Result<Posture, HardwareError> {
     let mut angles = [0.0; JOINT_COUNT];
-    for (joint, angle) in angles.iter_mut().enumerate() {
-        *angle = read_angle(bus, calibration, port, joint)?;
+    for (angle, joint) in angles.iter_mut().zip(&calibration.joints) {
+        let ticks = bus
+            .read_u16(joint.id, ax12::PRESENT_POSITION)
+            .map_err(|e| servo_error(port, calibration, e))?;
+        *angle = joint.ticks_to_angle(ticks);
     }
     Ok(angles)
-}
-
-/// Reads one servo's present position, as its joint's angle (radians);
-/// `joint` indexes the calibration's joints.
-///
-/// # Errors
-/// The servo does not answer or reports an error bit, named.
-pub fn read_angle<P: Port>(
-    bus: &mut Bus<P>,
-    calibration: &RobotCalibration,
-    port: &str,
-    joint: usize,
-) -> Result<f64, HardwareError> {
-    let calibrated = &calibration.joints[joint];
-    let ticks = bus
-        .read_u16(calibrated.id, ax12::PRESENT_POSITION)
-        .map_err(|e| servo_error(port, calibration, e))?;
-    Ok(calibrated.ticks_to_angle(ticks))
 }
 
 /// `posture` clamped to the calibration's joint limits; `Err` names the

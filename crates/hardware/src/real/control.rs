@@ -6,31 +6,24 @@ use std::time::{Duration, Instant};
 
 use bioloid::posture::Posture;
 use bioloid::Backend;
-use dynamixel::JOINT_COUNT;
 
 use super::HardwareRobot;
 use crate::monitor::{lock, Stop};
 use crate::{servos, HardwareError};
 
-/// Periods without an interval after which the control loop counts a
-/// pause and starts its schedule afresh instead of making up the time.
-const PAUSE_PERIODS: u32 = 10;
-
 impl HardwareRobot {
     /// Sends the goal, waits `wall` on the wall clock watching for a stop,
-    /// takes the filtered forces and reads `servo_reads` servos' present
-    /// positions, taking turns from where the last read stopped (which
-    /// also checks their error bits).
+    /// takes the filtered forces and, with `read_angles`, reads every
+    /// servo's present position (which also checks its error bits).
     pub(crate) fn wait_with_goal(
         &mut self,
         wall: Duration,
-        servo_reads: usize,
+        read_angles: bool,
     ) -> Result<(), HardwareError> {
         self.latched()?;
         if let Some(message) = self.goal_error.take() {
             return Err(HardwareError::Config(message));
         }
-        let started = Instant::now();
         let sent = {
             let mut bus = lock(&self.shared.bus);
             servos::write_goal(
@@ -44,7 +37,7 @@ impl HardwareRobot {
             self.shared.trip(Stop::Servo(e.to_string()));
             return Err(e);
         }
-        let deadline = self.interval_deadline(started, wall);
+        let deadline = Instant::now() + wall;
         let mut fell = false;
         loop {
             fell = fell || self.interval_stop()?;
@@ -58,56 +51,22 @@ impl HardwareRobot {
             let m = lock(&self.shared.monitor);
             self.forces = m.reader.forces();
             self.fallen = m.fallen;
-            if let Some((arrived, _)) = m.reader.last_frame() {
-                let age = arrived.elapsed().as_secs_f64();
-                self.timing.worst_frame_age_s = self.timing.worst_frame_age_s.max(age);
-            }
         }
-        if fell {
+        if fell || !read_angles {
             return self.interval_stop().map(drop);
         }
-        for _ in 0..servo_reads {
-            let joint = self.next_servo_read;
-            let angle = {
-                let mut bus = lock(&self.shared.bus);
-                servos::read_angle(&mut bus, &self.calibration, &self.shared.servo_port, joint)
-            };
-            match angle {
-                Ok(angle) => self.angles[joint] = angle,
-                Err(e) => {
-                    self.shared.trip(Stop::Servo(e.to_string()));
-                    return Err(e);
-                }
+        let angles = {
+            let mut bus = lock(&self.shared.bus);
+            servos::read_angles(&mut bus, &self.calibration, &self.shared.servo_port)
+        };
+        match angles {
+            Ok(angles) => self.angles = angles,
+            Err(e) => {
+                self.shared.trip(Stop::Servo(e.to_string()));
+                return Err(e);
             }
-            self.next_servo_read = (joint + 1) % JOINT_COUNT;
         }
         self.interval_stop().map(drop)
-    }
-
-    /// When an interval of `wall` whose bus work began at `started` ends:
-    /// a period after the previous interval ended, so that an interval the
-    /// bus or the machine delayed is made up by the next ones; unless the
-    /// previous one ended [`PAUSE_PERIODS`] periods ago (a pause between
-    /// walks), which restarts the schedule from `started`.
-    fn interval_deadline(&mut self, started: Instant, wall: Duration) -> Instant {
-        let now = Instant::now();
-        self.timing.intervals += 1;
-        let deadline = match self.interval_end {
-            Some(end) if started.saturating_duration_since(end) <= wall * PAUSE_PERIODS => {
-                let bus = now.saturating_duration_since(end);
-                self.timing.worst_bus_s = self.timing.worst_bus_s.max(bus.as_secs_f64());
-                if bus > wall {
-                    self.timing.late += 1;
-                }
-                end + wall
-            }
-            _ => {
-                self.timing.restarts += 1;
-                started + wall
-            }
-        };
-        self.interval_end = Some(deadline);
-        deadline
     }
 
     pub(crate) fn latched(&self) -> Result<(), HardwareError> {
@@ -156,7 +115,8 @@ impl Backend for HardwareRobot {
     }
 
     fn step_control(&mut self) -> Result<(), HardwareError> {
-        self.wait_with_goal(self.interval, JOINT_COUNT)
+        self.unread_motion_steps = 0;
+        self.wait_with_goal(self.interval, true)
     }
 
     fn forces(&self) -> [f64; 8] {
@@ -181,10 +141,9 @@ impl Backend for HardwareRobot {
         self.motion_step_s
     }
 
-    /// As [`Backend::step_control`] over a motion step, reading a few
-    /// servos back (and so their error bits) in turn, so that each servo is
-    /// read once a control interval of motion steps and no step waits for
-    /// all 18 answers.
+    /// As [`Backend::step_control`] over a motion step, reading the joint
+    /// angles back (and so the servos' error bits) once a control interval
+    /// of motion steps has passed, not at every step.
     /// Once a fall has stopped the robot, a motion step does nothing: the
     /// fall is the motion's outcome, which its caller reads from
     /// [`Backend::fallen`] at the end of the control interval.
@@ -192,8 +151,12 @@ impl Backend for HardwareRobot {
         if self.fallen() && matches!(self.shared.stopped(), Some(Stop::Fallen(_))) {
             return Ok(());
         }
-        let reads = JOINT_COUNT.div_ceil(self.motion_steps_per_control());
-        self.wait_with_goal(self.motion_interval, reads)
+        self.unread_motion_steps += 1;
+        let read = self.unread_motion_steps >= self.motion_steps_per_control();
+        if read {
+            self.unread_motion_steps = 0;
+        }
+        self.wait_with_goal(self.motion_interval, read)
     }
 
     fn time_s(&self) -> f64 {
