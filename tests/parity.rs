@@ -14,7 +14,9 @@ fn lab_parity_keeps_a_learned_walk_and_loses_it_on_sensors_that_read_a_lifted_fo
     // A table of the default learner (`biped train --scenario walk
     // --first-seed 104 --seeds 1`, commit 76a1032), kept as a file: no walk
     // is learned in under a minute. In simulation its third cycle ends at
-    // action 36 of the 40 and its fourth at 48.
+    // action 36 and its fourth at 48: 44 actions leave a run through the
+    // hardware path 8 decisions to spare before it falls a cycle short, as
+    // 1 or 2 runs of 30 at 40 actions do on a loaded machine.
     let table = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/default-walk-seed-104.json");
     let out = dir.join("parity");
     let parity = |speeds: &str, extra: &[&str]| {
@@ -27,6 +29,8 @@ fn lab_parity_keeps_a_learned_walk_and_loses_it_on_sensors_that_read_a_lifted_fo
             speeds,
             "--runs",
             "1",
+            "--steps",
+            "44",
             "--json",
             "--out",
             out.to_str().unwrap(),
