@@ -16,7 +16,6 @@ use learner::config::{Scenario, TrainConfig};
 use learner::episode::{EpisodeRecord, Policy};
 use learner::qfile::QFile;
 use learner::task::Task;
-use learner::train::run_policy;
 use learner::QTable;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -68,6 +67,10 @@ pub struct Walked {
     pub gait_distance_m: f64,
     /// How far the torso went, which only a simulation knows (m).
     pub distance_m: f64,
+    /// The ZMP the controller read before the first action and after
+    /// each: where a run through the hardware path parts from the
+    /// simulation's.
+    pub zmp: Vec<bioloid::Zmp>,
 }
 
 /// One walk through the hardware path.
@@ -189,15 +192,15 @@ pub fn parity(args: &ParityArgs) -> Result<()> {
     };
     for (q, (config, table)) in args.q.iter().zip(&tables) {
         let simulation = walked(
-            &run_policy(
-                &scenario_for(config)?,
-                table,
+            &scenario_for(config)?.run(
+                &mut table.clone(),
                 Policy::Greedy,
                 config,
                 0,
-                0..1,
+                0,
+                true,
                 false,
-            )?[0],
+            )?,
             config,
             None,
         );
@@ -256,6 +259,7 @@ fn walked(record: &EpisodeRecord, config: &TrainConfig, distance_m: Option<f64>)
         fell: record.fell,
         gait_distance_m: walk.gait_distance_m(config.gait.step_m),
         distance_m: distance_m.unwrap_or(walk.distance_m),
+        zmp: record.zmp.clone(),
     }
 }
 
@@ -316,7 +320,7 @@ fn through_emulator(
         Policy::Greedy,
         config,
         (0, 0),
-        false,
+        true,
     )?;
     drop(hardware);
     let distance = emulator.status().torso_position_m[0] - start_x;
@@ -483,6 +487,7 @@ mod tests {
             fell,
             gait_distance_m,
             distance_m: gait_distance_m,
+            zmp: Vec::new(),
         }
     }
 
