@@ -45,7 +45,6 @@ fn lab_parity_keeps_a_learned_walk_and_loses_it_on_sensors_that_read_a_lifted_fo
         "{report}"
     );
     assert_eq!(report["runs_at_parity"], 2, "{report}");
-    // The emulated robot's own ground truth agrees, not only the gait's count.
     let trace_length = |walk: &Value| walk["zmp"].as_array().map(Vec::len);
     assert_eq!(
         trace_length(sim),
@@ -55,6 +54,7 @@ fn lab_parity_keeps_a_learned_walk_and_loses_it_on_sensors_that_read_a_lifted_fo
     for run in report["tables"][0]["runs"].as_array().unwrap() {
         let walked = &run["walked"];
         assert_eq!(trace_length(walked), trace_length(sim), "{run}");
+        // The emulated robot's own ground truth agrees, not only the gait's count.
         assert!(
             (of(walked, "distance_m") - of(sim, "distance_m")).abs() < 0.1 * of(sim, "distance_m"),
             "{report}"
