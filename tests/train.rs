@@ -218,7 +218,7 @@ fn randomized_training_is_the_same_at_any_thread_count_and_not_the_plain_one() {
     let config = dir.join("tilt.toml");
     std::fs::write(
         &config,
-        "[randomize]\ntilt_deg = 3.0\nfsr_gain_jitter = 0.1\nfsr_offset_n = 0.2\nfsr_noise_n = 0.3\nservo_backlash_deg = 1.0\nsensor_latency_ms = 16.0\nweight_jitter = 0.1\nback_load_kg = 0.2\nfriction_jitter = 0.2\nmass_jitter = 0.1\nlink_mass_jitter = 0.1\n",
+        "[randomize]\ntilt_deg = 3.0\nfsr_gain_jitter = 0.1\nfsr_offset_n = 0.2\nfsr_noise_n = 0.3\nservo_backlash_deg = 1.0\nsensor_latency_ms = 16.0\nweight_jitter = 0.1\nback_load_kg = 0.2\nfriction_jitter = 0.2\nmass_jitter = 0.1\nlink_mass_jitter = 0.1\nhardware_channel = 0.5\n",
     )
     .unwrap();
     let config = config.to_str().unwrap();
@@ -246,6 +246,10 @@ fn randomized_training_is_the_same_at_any_thread_count_and_not_the_plain_one() {
         (
             "[randomize]\ntilt_deg = 9.0\n",
             &["randomize.tilt_deg = 9", "0 to 5 degrees"][..],
+        ),
+        (
+            "[randomize]\nhardware_channel = 1.5\n",
+            &["randomize.hardware_channel = 1.5", "from 0 to 1"][..],
         ),
         (
             "[randomize]\nfsr_offset_n = 9.0\n",

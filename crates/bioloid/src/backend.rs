@@ -151,6 +151,13 @@ pub trait Simulated: Backend + Clone {
     /// # Errors
     /// The simulation cannot take it.
     fn set_live_perturbation(&mut self, perturb: &crate::Perturbation) -> Result<(), Self::Error>;
+
+    /// From now on, resets included, the controller reaches the robot over
+    /// `channel`: the goal period of a motion and the force frames' rate.
+    ///
+    /// # Errors
+    /// The simulation cannot take it.
+    fn set_live_channel(&mut self, channel: &crate::Channel) -> Result<(), Self::Error>;
 }
 
 /// The Bioloid's mass without a payload (kg), as `models/bioloid.xml` has

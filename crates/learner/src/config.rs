@@ -329,6 +329,12 @@ pub struct Randomize {
     /// this, drawn anew every episode.
     #[serde(skip_serializing_if = "is_zero")]
     pub link_mass_jitter: f64,
+    /// The share of learning episodes run through the hardware path's
+    /// channel ([`bioloid::Channel::HARDWARE`]: goals every 24 ms, force
+    /// frames at 100 Hz), drawn each episode; the others run through
+    /// `[robot.channel]`.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub hardware_channel: f64,
     /// Draws in the first this many learning episodes only, the rest
     /// learning on the scene as it is; 0 draws in every episode.
     #[serde(skip_serializing_if = "is_no_limit")]
@@ -407,6 +413,23 @@ impl Randomize {
             world.seed = rng.random();
         }
         world
+    }
+
+    /// The channel of one episode: the hardware path's with the chance
+    /// [`Randomize::hardware_channel`], else `base`; drawn from `rng` (after
+    /// [`Randomize::draw`]) only when that chance is above 0, so that
+    /// earlier configurations draw what they did.
+    pub fn draw_channel(
+        &self,
+        base: &bioloid::Channel,
+        rng: &mut impl rand::Rng,
+    ) -> bioloid::Channel {
+        use rand::RngExt;
+        if self.hardware_channel > 0.0 && rng.random::<f64>() < self.hardware_channel {
+            bioloid::Channel::HARDWARE
+        } else {
+            *base
+        }
     }
 
     /// The two extremes of [`Randomize::draw`] from `base`.

@@ -58,7 +58,10 @@ impl<S: Simulated> Task<S> {
         let world =
             episode_world(config, seed, episode).filter(|_| matches!(policy, Policy::Learn { .. }));
         let perturb = |robot: &mut S| match &world {
-            Some(world) => robot.set_live_perturbation(world),
+            Some((perturb, channel)) => {
+                robot.set_live_perturbation(perturb)?;
+                robot.set_live_channel(channel)
+            }
             None => Ok(()),
         };
         let mut env: Box<dyn Environment<Error = S::Error> + '_> = match self {
@@ -248,14 +251,21 @@ fn run_placed<E: Environment + ?Sized>(
     Ok(record)
 }
 
-/// The robot a learning episode draws (`[randomize]` on the robot's own
-/// `[robot.perturb]`), or `None` when the configuration draws nothing.
-fn episode_world(config: &TrainConfig, seed: u64, episode: usize) -> Option<bioloid::Perturbation> {
+/// The robot and channel a learning episode draws (`[randomize]` on the
+/// robot's own `[robot.perturb]` and `[robot.channel]`), or `None` when the
+/// configuration draws nothing.
+fn episode_world(
+    config: &TrainConfig,
+    seed: u64,
+    episode: usize,
+) -> Option<(bioloid::Perturbation, bioloid::Channel)> {
     let randomize = &config.randomize;
     randomize.draws_in(episode).then(|| {
-        randomize.draw(
-            &config.robot.perturb,
-            &mut episode_rng(seed, episode, Stream::World),
+        let mut rng = episode_rng(seed, episode, Stream::World);
+        let robot = randomize.draw(&config.robot.perturb, &mut rng);
+        (
+            robot,
+            randomize.draw_channel(&config.robot.channel, &mut rng),
         )
     })
 }

@@ -99,4 +99,8 @@ impl Simulated for Robot {
     fn set_live_perturbation(&mut self, perturb: &bioloid::Perturbation) -> Result<(), RobotError> {
         Robot::set_live_perturbation(self, perturb)
     }
+
+    fn set_live_channel(&mut self, channel: &bioloid::Channel) -> Result<(), RobotError> {
+        Robot::set_live_channel(self, channel)
+    }
 }

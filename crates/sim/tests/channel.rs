@@ -83,3 +83,28 @@ fn a_step_of_load_reaches_the_reading_after_the_filter_and_the_latency() {
         "latency 20 ms added {added} s"
     );
 }
+
+#[test]
+fn a_channel_set_live_is_the_one_loaded() {
+    let mut switched = robot(Channel::default(), 20.0);
+    switched.set_live_channel(&Channel::HARDWARE).unwrap();
+    let mut loaded = robot(Channel::HARDWARE, 20.0);
+    assert_eq!(switched.motion_step_s(), loaded.motion_step_s());
+    assert_eq!(switched.sample_period_s(), loaded.sample_period_s());
+    // The weight carried onto the right foot, so that the load moves.
+    let lean = bioloid::posture::weight_over(Foot::Right);
+    for robot in [&mut switched, &mut loaded] {
+        robot.set_goal(&lean);
+    }
+    for _ in 0..30 {
+        switched.step_motion().unwrap();
+        loaded.step_motion().unwrap();
+        assert_eq!(switched.forces(), loaded.forces(), "at {} s", loaded.time());
+    }
+    let bad = Channel {
+        motion_step_s: 0.5,
+        ..Channel::HARDWARE
+    };
+    let error = switched.set_live_channel(&bad).unwrap_err().to_string();
+    assert!(error.contains("channel.motion_step_s"), "{error}");
+}

@@ -237,3 +237,40 @@ fn randomize_draws_only_in_its_first_episodes_when_limited() {
     };
     assert!(nothing.is_off() && !nothing.draws_in(0));
 }
+
+#[test]
+fn the_hardware_channel_is_drawn_at_its_share_and_only_when_asked() {
+    use rand::{RngExt, SeedableRng};
+    let rng = |seed| rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let direct = bioloid::Channel::default();
+    let never = Randomize {
+        tilt_deg: 1.5,
+        ..Randomize::default()
+    };
+    let mut drawn = rng(3);
+    assert_eq!(never.draw_channel(&direct, &mut drawn), direct);
+    assert_eq!(
+        drawn.random::<u64>(),
+        rng(3).random::<u64>(),
+        "a share of 0 draws nothing"
+    );
+    let always = Randomize {
+        hardware_channel: 1.0,
+        ..never
+    };
+    assert_eq!(
+        always.draw_channel(&direct, &mut rng(3)),
+        bioloid::Channel::HARDWARE
+    );
+    let half = Randomize {
+        hardware_channel: 0.5,
+        ..never
+    };
+    let through_bus = (0..400)
+        .filter(|&seed| half.draw_channel(&direct, &mut rng(seed)).is_direct())
+        .count();
+    assert!(
+        (160..=240).contains(&through_bus),
+        "{through_bus} of 400 direct"
+    );
+}

@@ -237,6 +237,12 @@ impl TrainConfig {
         ] {
             check(value >= 0.0, field, value, "a range of 0 or more")?;
         }
+        check(
+            (0.0..=1.0).contains(&r.hardware_channel),
+            "randomize.hardware_channel",
+            r.hardware_channel,
+            "a share of the episodes, from 0 to 1",
+        )?;
         for world in r.extremes(&self.robot.perturb) {
             if let Err(e) = world.validate() {
                 let drawn = match e.field {

@@ -235,6 +235,23 @@ impl Robot {
         Ok(())
     }
 
+    /// From now on, resets included, the controller reaches the robot over
+    /// `channel` (goal period, force frame rate), the force filter's
+    /// history refilled with the present forces.
+    ///
+    /// # Errors
+    /// A channel setting out of its range.
+    pub fn set_live_channel(&mut self, channel: &bioloid::Channel) -> Result<(), RobotError> {
+        channel.validate()?;
+        if *channel != self.config.channel {
+            self.config.channel = *channel;
+            self.effects.set_live(&self.live, self.sample_period_s());
+            self.history = vec![[0.0; 8]; self.config.median_window + self.effects.latency_steps];
+            self.fill_history();
+        }
+        Ok(())
+    }
+
     /// Writes the applied forces of the tilt, the weight scale and the
     /// load on the back: each body's mass times the turned gravity less
     /// the scene's; the robot's bodies' turned weight times the scale less
