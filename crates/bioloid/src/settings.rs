@@ -65,9 +65,10 @@ pub struct RobotConfig {
 
 /// The controller's channel to the simulated robot: by default direct
 /// (goals every physics step, a force sample every physics step); or as
-/// the hardware path has it, goals at the servo bus's period and force
-/// frames at the foot sensor board's rate, each filtered by the same
-/// median (`median_window`).
+/// the hardware path has it, goals at the servo bus's period (each
+/// servo's speed spreading its move over the period) and force frames at
+/// the foot sensor board's rate, each filtered by the same median
+/// (`median_window`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Channel {

@@ -49,6 +49,8 @@ pub struct HardwareRobot {
     unread_motion_steps: usize,
     safety: SafetyConfig,
     goal: Posture,
+    /// The goal last written to the servos.
+    sent: Posture,
     goal_error: Option<String>,
     angles: Posture,
     forces: [f64; 8],
@@ -202,6 +204,7 @@ impl HardwareRobot {
             unread_motion_steps: 0,
             safety: config.safety,
             goal,
+            sent: goal,
             goal_error: None,
             angles: goal,
             forces: [0.0; 8],

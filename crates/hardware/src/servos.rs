@@ -181,7 +181,7 @@ pub fn clamp_to_limits(
 
 /// Sends a whole posture as one SYNC_WRITE of goal position and moving
 /// speed (4 bytes per servo at [`ax12::GOAL_POSITION`]), each angle clamped
-/// to its joint's limits.
+/// to its joint's limits, every servo at the calibration's moving speed.
 ///
 /// # Errors
 /// A NaN angle (nothing is sent), or the port failed.
@@ -191,16 +191,58 @@ pub fn write_goal<P: Port>(
     posture: &Posture,
     port: &str,
 ) -> Result<(), HardwareError> {
+    let speeds = [calibration.moving_speed; JOINT_COUNT];
+    write_goal_at(bus, calibration, posture, &speeds, port)
+}
+
+/// As [`write_goal`], each servo at its own moving speed (AX-12A units,
+/// in [`JOINT_NAMES`] order).
+///
+/// # Errors
+/// A NaN angle (nothing is sent), or the port failed.
+pub fn write_goal_at<P: Port>(
+    bus: &mut Bus<P>,
+    calibration: &RobotCalibration,
+    posture: &Posture,
+    speeds: &[u16; JOINT_COUNT],
+    port: &str,
+) -> Result<(), HardwareError> {
     let goals = calibration
         .goal_ticks(posture)
         .map_err(|e| HardwareError::Config(format!("goal posture: {e}")))?;
-    let speed = calibration.moving_speed.to_le_bytes();
-    let entries = goals.map(|(id, ticks)| {
-        let t = ticks.to_le_bytes();
-        (id, [t[0], t[1], speed[0], speed[1]])
-    });
+    let mut entries = [(0, [0; 4]); JOINT_COUNT];
+    for ((entry, (id, ticks)), speed) in entries.iter_mut().zip(goals).zip(speeds) {
+        let (t, v) = (ticks.to_le_bytes(), speed.to_le_bytes());
+        *entry = (id, [t[0], t[1], v[0], v[1]]);
+    }
     bus.sync_write(ax12::GOAL_POSITION, &entries)
         .map_err(|e| servo_error(port, calibration, e))
+}
+
+/// The moving speeds that bring each servo from `from` to `to` in
+/// `seconds` (AX-12A units, in [`JOINT_NAMES`] order), none above the
+/// calibration's: a scripted motion's goal steps then join into one
+/// motion, as the simulation's servos follow a goal moved every physics
+/// step, instead of a dash and a halt every step. A servo whose goal
+/// stays keeps the calibration's speed, so that one still on its way
+/// gets there.
+pub fn speeds_between(
+    calibration: &RobotCalibration,
+    from: &Posture,
+    to: &Posture,
+    seconds: f64,
+) -> [u16; JOINT_COUNT] {
+    let most = match calibration.moving_speed {
+        0 => ax12::MAX_VALUE,
+        units => units,
+    };
+    std::array::from_fn(|i| {
+        if to[i] == from[i] {
+            return calibration.moving_speed;
+        }
+        let rpm = (to[i] - from[i]).abs() / seconds * 60.0 / std::f64::consts::TAU;
+        ax12::rpm_to_moving_speed(rpm).min(most)
+    })
 }
 
 /// Turns torque on in every servo of the calibration (one SYNC_WRITE).
@@ -247,4 +289,30 @@ pub fn prepare<P: Port>(
         .map_err(|joint| HardwareError::Config(format!("joint {joint}: present angle is NaN")))?;
     write_goal(bus, calibration, &goal, port)?;
     Ok(goal)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_motion_steps_speeds_reach_its_goal_as_it_ends() {
+        let calibration = RobotCalibration {
+            moving_speed: 531,
+            ..RobotCalibration::default()
+        };
+        let from = [0.0; JOINT_COUNT];
+        let mut to = from;
+        to[0] = 0.06; // 2.5 rad/s over 24 ms: 23.87 rpm, 215 units
+        to[1] = -0.06;
+        to[2] = 1.0; // 398 rpm: above the calibration's 531 units
+        let speeds = speeds_between(&calibration, &from, &to, 0.024);
+        assert_eq!(&speeds[..3], &[215, 215, 531]);
+        assert!(speeds[3..].iter().all(|&s| s == 531), "{speeds:?}");
+        let fastest = RobotCalibration {
+            moving_speed: 0,
+            ..calibration
+        };
+        assert_eq!(speeds_between(&fastest, &from, &to, 0.024)[2], 1023);
+    }
 }

@@ -52,10 +52,10 @@ impl Backend for Robot {
     }
 
     fn step_motion(&mut self) -> Result<(), RobotError> {
-        for _ in 0..self.physics_steps_per_motion() {
-            self.step_physics()?;
+        match self.physics_steps_per_motion() {
+            1 => self.step_physics(),
+            _ => self.step_motion_spread(),
         }
-        Ok(())
     }
 
     fn motion_steps_per_control(&self) -> usize {

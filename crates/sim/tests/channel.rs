@@ -108,3 +108,28 @@ fn a_channel_set_live_is_the_one_loaded() {
     let error = switched.set_live_channel(&bad).unwrap_err().to_string();
     assert!(error.contains("channel.motion_step_s"), "{error}");
 }
+
+#[test]
+fn a_motion_step_spreads_the_servos_move_over_the_buss_period() {
+    let mut spread = robot(Channel::HARDWARE, 0.0);
+    let mut goal = *spread.goal();
+    // 0.06 rad in a 24 ms step: 2.5 rad/s, well under the servos' 6.2,
+    // at which a dash gets there in 10 ms.
+    goal[0] += 0.06;
+    spread.set_goal(&goal);
+    let mut dash = spread.clone();
+    spread.step_motion().unwrap();
+    for _ in 0..spread.physics_steps_per_motion() {
+        dash.step_physics().unwrap();
+    }
+    assert!(spread.servos_arrived() && dash.servos_arrived());
+    let left = |robot: &Robot| (goal[0] - robot.joint_angles()[0]).abs();
+    let (spread_left, dash_left) = (left(&spread), left(&dash));
+    // The spread servo is still moving as the step ends, its lead carrying
+    // the joint on (measured 0.029 rad left); the dash stopped at 10 ms
+    // (0.042 rad left).
+    assert!(
+        spread_left < dash_left - 0.005,
+        "{spread_left} rad left, after a dash {dash_left}"
+    );
+}

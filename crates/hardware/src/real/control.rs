@@ -12,24 +12,38 @@ use crate::monitor::{lock, Stop};
 use crate::{servos, HardwareError};
 
 impl HardwareRobot {
-    /// Sends the goal, waits `wall` on the wall clock watching for a stop,
-    /// takes the filtered forces and, with `read_angles`, reads every
-    /// servo's present position (which also checks its error bits).
+    /// Sends the goal (for a `motion` step at the speeds that reach it as
+    /// the step ends, else at the calibration's), waits `wall` on the wall
+    /// clock watching for a stop, takes the filtered forces and, with
+    /// `read_angles`, reads every servo's present position (which also
+    /// checks its error bits).
     pub(crate) fn wait_with_goal(
         &mut self,
         wall: Duration,
         read_angles: bool,
+        motion: bool,
     ) -> Result<(), HardwareError> {
         self.latched()?;
         if let Some(message) = self.goal_error.take() {
             return Err(HardwareError::Config(message));
         }
+        let speeds = if motion {
+            servos::speeds_between(
+                &self.calibration,
+                &self.sent,
+                &self.goal,
+                self.motion_step_s,
+            )
+        } else {
+            [self.calibration.moving_speed; dynamixel::JOINT_COUNT]
+        };
         let sent = {
             let mut bus = lock(&self.shared.bus);
-            servos::write_goal(
+            servos::write_goal_at(
                 &mut bus,
                 &self.calibration,
                 &self.goal,
+                &speeds,
                 &self.shared.servo_port,
             )
         };
@@ -37,6 +51,7 @@ impl HardwareRobot {
             self.shared.trip(Stop::Servo(e.to_string()));
             return Err(e);
         }
+        self.sent = self.goal;
         let deadline = Instant::now() + wall;
         let mut fell = false;
         loop {
@@ -116,7 +131,7 @@ impl Backend for HardwareRobot {
 
     fn step_control(&mut self) -> Result<(), HardwareError> {
         self.unread_motion_steps = 0;
-        self.wait_with_goal(self.interval, true)
+        self.wait_with_goal(self.interval, true, false)
     }
 
     fn forces(&self) -> [f64; 8] {
@@ -156,7 +171,7 @@ impl Backend for HardwareRobot {
         if read {
             self.unread_motion_steps = 0;
         }
-        self.wait_with_goal(self.motion_interval, read)
+        self.wait_with_goal(self.motion_interval, read, true)
     }
 
     fn time_s(&self) -> f64 {

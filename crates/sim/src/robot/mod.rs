@@ -63,6 +63,10 @@ pub struct Robot {
     played: Posture,
     /// How fast each commanded position moved in the last step (rad/s).
     command_rate: Posture,
+    /// Each servo's speed for the motion step under way (rad/s), as the
+    /// hardware path sets it ([`Robot::step_motion_spread`]); `None`: the
+    /// configured speed.
+    motion_speed_rad_s: Option<Posture>,
     history: Vec<[f64; 8]>,
     history_next: usize,
     start_height: f64,
@@ -135,6 +139,7 @@ impl Robot {
             command: HOME,
             played: HOME,
             command_rate: [0.0; 18],
+            motion_speed_rad_s: None,
             history_next: 0,
             start_height: 0.0,
             trace: None,
@@ -481,14 +486,16 @@ impl Robot {
             .config
             .moving_speed_rad_s
             .min(self.config.servo_max_speed_rad_s);
-        let max_move = speed * self.timestep();
         let dt = self.timestep();
-        for ((command, rate), goal) in self
+        let speeds = self.motion_speed_rad_s.unwrap_or([speed; 18]);
+        for (((command, rate), goal), speed) in self
             .command
             .iter_mut()
             .zip(&mut self.command_rate)
             .zip(&self.goal)
+            .zip(speeds)
         {
+            let max_move = speed * dt;
             let step = (goal - *command).clamp(-max_move, max_move);
             *command += step;
             *rate = step / dt;
@@ -528,6 +535,33 @@ impl Robot {
             }
         }
         Ok(())
+    }
+
+    /// The physics steps of one motion step of `[robot.channel]
+    /// motion_step_s`, each servo at the speed that brings it to the goal
+    /// as the step ends (the configured speed at most, and for a servo
+    /// already there), as the hardware path sets the servos' speeds.
+    ///
+    /// # Errors
+    /// As [`Robot::step_physics`].
+    pub fn step_motion_spread(&mut self) -> Result<(), RobotError> {
+        let steps = self.physics_steps_per_motion();
+        let most = self
+            .config
+            .moving_speed_rad_s
+            .min(self.config.servo_max_speed_rad_s);
+        let period = steps as f64 * self.timestep();
+        self.motion_speed_rad_s = Some(std::array::from_fn(|i| {
+            let distance = (self.goal[i] - self.command[i]).abs();
+            if distance > 0.0 {
+                (distance / period).min(most)
+            } else {
+                most
+            }
+        }));
+        let stepped = (0..steps).try_for_each(|_| self.step_physics());
+        self.motion_speed_rad_s = None;
+        stepped
     }
 
     /// Physics steps for one control interval.
