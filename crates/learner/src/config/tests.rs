@@ -266,11 +266,11 @@ fn the_hardware_channel_is_drawn_at_its_share_and_only_when_asked() {
         hardware_channel: 0.5,
         ..never
     };
-    let through_bus = (0..400)
+    let direct_draws = (0..400)
         .filter(|&seed| half.draw_channel(&direct, &mut rng(seed)).is_direct())
         .count();
     assert!(
-        (160..=240).contains(&through_bus),
-        "{through_bus} of 400 direct"
+        (160..=240).contains(&direct_draws),
+        "{direct_draws} of 400 direct"
     );
 }
