@@ -53,6 +53,7 @@ impl Backend for Robot {
 
     fn step_motion(&mut self) -> Result<(), RobotError> {
         match self.physics_steps_per_motion() {
+            // Directly, as before: a goal reached in one step stays exact.
             1 => self.step_physics(),
             _ => self.step_motion_spread(),
         }

@@ -233,9 +233,7 @@ impl Robot {
         self.live = *perturb;
         self.apply_world_forces();
         if self.effects.set_live(perturb, self.sample_period_s()) {
-            let len = self.config.median_window + self.effects.latency_steps;
-            self.history = vec![[0.0; 8]; len];
-            self.fill_history();
+            self.refill_history();
         }
         Ok(())
     }
@@ -251,8 +249,7 @@ impl Robot {
         if *channel != self.config.channel {
             self.config.channel = *channel;
             self.effects.set_live(&self.live, self.sample_period_s());
-            self.history = vec![[0.0; 8]; self.config.median_window + self.effects.latency_steps];
-            self.fill_history();
+            self.refill_history();
         }
         Ok(())
     }
@@ -342,6 +339,13 @@ impl Robot {
         q[root + 3..root + 7].copy_from_slice(&[quat.w, quat.i, quat.j, quat.k]);
         self.data.qvel_mut().iter_mut().for_each(|v| *v = 0.0);
         self.data.forward();
+    }
+
+    /// A force filter history as long as the median and the latency, filled
+    /// with the present forces.
+    fn refill_history(&mut self) {
+        self.history = vec![[0.0; 8]; self.config.median_window + self.effects.latency_steps];
+        self.fill_history();
     }
 
     fn fill_history(&mut self) {
@@ -482,12 +486,10 @@ impl Robot {
     /// # Errors
     /// The simulation became invalid (MuJoCo warned).
     pub fn step_physics(&mut self) -> Result<(), RobotError> {
-        let speed = self
-            .config
-            .moving_speed_rad_s
-            .min(self.config.servo_max_speed_rad_s);
         let dt = self.timestep();
-        let speeds = self.motion_speed_rad_s.unwrap_or([speed; 18]);
+        let speeds = self
+            .motion_speed_rad_s
+            .unwrap_or([self.servo_speed_rad_s(); 18]);
         for (((command, rate), goal), speed) in self
             .command
             .iter_mut()
@@ -537,6 +539,14 @@ impl Robot {
         Ok(())
     }
 
+    /// The speed the servos move at (rad/s): the configured moving speed,
+    /// within the servos' own limit.
+    fn servo_speed_rad_s(&self) -> f64 {
+        self.config
+            .moving_speed_rad_s
+            .min(self.config.servo_max_speed_rad_s)
+    }
+
     /// The physics steps of one motion step of `[robot.channel]
     /// motion_step_s`, each servo at the speed that brings it to the goal
     /// as the step ends (the configured speed at most, and for a servo
@@ -546,10 +556,7 @@ impl Robot {
     /// As [`Robot::step_physics`].
     pub fn step_motion_spread(&mut self) -> Result<(), RobotError> {
         let steps = self.physics_steps_per_motion();
-        let most = self
-            .config
-            .moving_speed_rad_s
-            .min(self.config.servo_max_speed_rad_s);
+        let most = self.servo_speed_rad_s();
         let period = steps as f64 * self.timestep();
         self.motion_speed_rad_s = Some(std::array::from_fn(|i| {
             let distance = (self.goal[i] - self.command[i]).abs();
