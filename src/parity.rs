@@ -71,6 +71,28 @@ pub struct Walked {
     /// each: where a run through the hardware path parts from the
     /// simulation's.
     pub zmp: Vec<bioloid::Zmp>,
+    /// The actions (from 1) that began a new learned phase: where a run's
+    /// phases come sooner or later than the simulation's.
+    pub phase_starts: Vec<usize>,
+}
+
+impl Walked {
+    /// How many actions later than `simulation` this walk began the last
+    /// learned phase both began (negative: sooner); `None` if either never
+    /// left its first phase.
+    pub fn actions_behind(&self, simulation: &Walked) -> Option<i64> {
+        let both = self.phase_starts.len().min(simulation.phase_starts.len());
+        let last = both.checked_sub(1)?;
+        Some(self.phase_starts[last] as i64 - simulation.phase_starts[last] as i64)
+    }
+}
+
+/// The actions (from 1) whose stage differs from the action's before.
+fn phase_starts(stages: &[usize]) -> Vec<usize> {
+    (1..stages.len())
+        .filter(|&k| stages[k] != stages[k - 1])
+        .map(|k| k + 1)
+        .collect()
 }
 
 /// One walk through the hardware path.
@@ -85,6 +107,8 @@ pub struct Run {
     /// No fall where the simulation has none, and the gait estimate
     /// within the tolerance of the simulation's.
     pub parity: bool,
+    /// [`Walked::actions_behind`] the simulation.
+    pub actions_behind: Option<i64>,
 }
 
 /// One table's walks.
@@ -209,12 +233,12 @@ pub fn parity(args: &ParityArgs) -> Result<()> {
             for run in 1..=args.runs {
                 let walked = through_emulator(args, config, table, speed, perturb)
                     .with_context(|| format!("{} at speed {speed}, run {run}", q.display()))?;
-                let parity = keeps_parity(&simulation, &walked, args.tolerance);
                 runs.push(Run {
                     speed,
                     run,
+                    parity: keeps_parity(&simulation, &walked, args.tolerance),
+                    actions_behind: walked.actions_behind(&simulation),
                     walked,
-                    parity,
                 });
                 bar.inc(1);
             }
@@ -260,6 +284,7 @@ fn walked(record: &EpisodeRecord, config: &TrainConfig, distance_m: Option<f64>)
         gait_distance_m: walk.gait_distance_m(config.gait.step_m),
         distance_m: distance_m.unwrap_or(walk.distance_m),
         zmp: record.zmp.clone(),
+        phase_starts: phase_starts(&record.stages),
     }
 }
 
@@ -340,8 +365,9 @@ impl Report {
         };
         let mut text = format!(
             "# Parity: {} actions in simulation and through the hardware path on an emulated robot\n\n\
-             A run keeps parity when it does not fall where the simulation does not and its gait estimate (two steps a cycle) is within {:.0}% of the simulation's.{unlike}\n\n\
-             | table | simulation: gait estimate (ground truth) | {} | runs at parity |\n|---|---|{}---|\n",
+             A run keeps parity when it does not fall where the simulation does not and its gait estimate (two steps a cycle) is within {:.0}% of the simulation's.{unlike} \
+             Actions behind: how many actions after the simulation's each run began the last learned phase both began, a speed's runs apart from the next's by a slash; where the simulation ends a cycle near the last action, a run an action behind or ahead ends it after or before.\n\n\
+             | table | simulation: gait estimate (ground truth) | {} | actions behind | runs at parity |\n|---|---|{}---|---|\n",
             self.steps,
             100.0 * self.tolerance,
             self.speeds
@@ -372,7 +398,23 @@ impl Report {
                     .collect();
                 row += &format!(" {} |", runs.join(", "));
             }
-            row += &format!(" {} of {} |\n", table.runs_at_parity, table.runs.len());
+            let behind: Vec<String> = self
+                .speeds
+                .iter()
+                .map(|&speed| {
+                    let runs = table.runs.iter().filter(|r| r.speed == speed);
+                    let each: Vec<String> = runs
+                        .map(|r| r.actions_behind.map_or("-".into(), |n| format!("{n:+}")))
+                        .collect();
+                    each.join(" ")
+                })
+                .collect();
+            row += &format!(
+                " {} | {} of {} |\n",
+                behind.join(" / "),
+                table.runs_at_parity,
+                table.runs.len()
+            );
             text += &row;
         }
         text + &format!(
@@ -488,7 +530,23 @@ mod tests {
             gait_distance_m,
             distance_m: gait_distance_m,
             zmp: Vec::new(),
+            phase_starts: Vec::new(),
         }
+    }
+
+    #[test]
+    fn a_walks_phases_begin_where_its_stage_changes_and_are_compared_at_the_last_both_began() {
+        // Stages of 9 actions: phase 0 for 3, phase 1 for 2, phase 2 for 4.
+        assert_eq!(phase_starts(&[0, 0, 0, 1, 1, 2, 2, 2, 2]), vec![4, 6]);
+        assert_eq!(phase_starts(&[0, 0]), Vec::<usize>::new());
+        let with = |phase_starts: Vec<usize>| Walked {
+            phase_starts,
+            ..walk(false, 0.24)
+        };
+        let sim = with(vec![4, 6, 11]);
+        assert_eq!(with(vec![5, 8]).actions_behind(&sim), Some(2));
+        assert_eq!(with(vec![4, 6, 10, 13]).actions_behind(&sim), Some(-1));
+        assert_eq!(with(Vec::new()).actions_behind(&sim), None);
     }
 
     #[test]

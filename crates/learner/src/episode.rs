@@ -126,7 +126,7 @@ pub enum Policy {
 
 /// Runs one episode of at most `max_steps` actions from `env`'s present
 /// state; `rng` draws the random actions. With `record_zmp` the record keeps
-/// every ZMP the controller saw.
+/// every ZMP the controller saw and the stage of every action.
 ///
 /// # Errors
 /// As [`Environment::act`].
@@ -148,6 +148,7 @@ pub fn run_episode<E: Environment + ?Sized>(
         steps_to_center: None,
         steps_in_center_after: 0,
         zmp: Vec::new(),
+        stages: Vec::new(),
         walk: None,
     };
     if record_zmp {
@@ -166,6 +167,9 @@ pub fn run_episode<E: Environment + ?Sized>(
             Policy::Greedy => own,
             Policy::Random => rng.random_range(0..table.values.ncols()),
         };
+        if record_zmp {
+            record.stages.push(now.stage);
+        }
         let reached = env.act(action)?;
         if let (Policy::Learn { .. }, Some(effects), Some(from), Some(to)) =
             (policy, table.effects.as_mut(), now.zmp, reached.zmp)

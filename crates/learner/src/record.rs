@@ -25,6 +25,10 @@ pub struct EpisodeRecord {
     /// The ZMP before the first action and after each (empty unless recorded).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub zmp: Vec<Zmp>,
+    /// The stage each action was taken in (walking: the learned phase;
+    /// empty unless the ZMP is recorded).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<usize>,
     /// The walking measures, in a walking task.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub walk: Option<WalkRecord>,

@@ -286,6 +286,7 @@ fn stability_is_the_first_episode_after_the_last_bad_window() {
         steps_to_center: None,
         steps_in_center_after: 0,
         zmp: vec![],
+        stages: Vec::new(),
         walk: None,
     };
     // Falls at episodes 0..10 and one at 150: windows of 100 with at most 2 falls.
@@ -310,6 +311,7 @@ fn greedy_stability_needs_every_later_check_to_walk_on_through_its_cycles() {
             steps_to_center: None,
             steps_in_center_after: 0,
             zmp: vec![],
+            stages: Vec::new(),
             walk: Some(WalkRecord {
                 cycles,
                 distance_m,
@@ -728,6 +730,10 @@ fn a_shield_that_always_acts_walks_as_the_centring_table_and_one_that_never_does
     };
     let centring = walk_with(&mut centring_table(&task));
     assert_eq!(centring.steps, 16, "the centring table walks on");
+    // A recorded walk keeps each action's stage: it goes on through phases.
+    assert_eq!(centring.stages.len(), 16);
+    let changes = centring.stages.windows(2).filter(|w| w[0] != w[1]).count();
+    assert!(changes >= 2, "{:?}", centring.stages);
     // A fresh table, the shield acting in every state (no state is
     // updated u32::MAX times): the centring table's walk, ZMP for ZMP.
     let mut shielded = QTable::filled(walk.encoder().state_count(), actions::ACTION_COUNT, -2.0);

@@ -138,6 +138,7 @@ fn a_run_that_keeps_falling_explores_in_proportion_to_its_recent_falls() {
         steps_to_center: None,
         steps_in_center_after: 0,
         zmp: Vec::new(),
+        stages: Vec::new(),
         walk: None,
     };
     let epsilon = |config: &TrainConfig, earlier: &[crate::record::EpisodeRecord]| match config
