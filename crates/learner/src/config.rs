@@ -336,7 +336,9 @@ pub struct Randomize {
     #[serde(skip_serializing_if = "is_zero")]
     pub hardware_channel: f64,
     /// Draws in the first this many learning episodes only, the rest
-    /// learning on the scene as it is; 0 draws in every episode.
+    /// learning on the scene as it is; 0 draws in every episode. A
+    /// transfer that continues its table's schedule counts them from the
+    /// table's first episode ([`Randomize::continued_from`]).
     #[serde(skip_serializing_if = "is_no_limit")]
     pub episodes: usize,
 }
@@ -364,6 +366,22 @@ impl Randomize {
     /// Whether learning episode `episode` (from 0) draws a world.
     pub fn draws_in(&self, episode: usize) -> bool {
         !self.is_off() && (self.episodes == 0 || episode < self.episodes)
+    }
+
+    /// These draws for a run whose exploration schedule starts at episode
+    /// `schedule_start` (a transfer that continues its table's schedule,
+    /// [`TrainConfig::schedule_start`]): a limit counts from the table's
+    /// first episode, so draws that ended while the table learned stay
+    /// ended.
+    pub fn continued_from(&self, schedule_start: usize) -> Randomize {
+        match self.episodes.checked_sub(schedule_start) {
+            _ if self.episodes == 0 => *self,
+            Some(left) if left > 0 => Randomize {
+                episodes: left,
+                ..*self
+            },
+            _ => Randomize::default(),
+        }
     }
 
     /// The robot of one episode: `base` with this table's draws from `rng`

@@ -86,6 +86,10 @@ pub fn train_seed<S: Simulated, E: From<S::Error>>(
     record_zmp: bool,
     mut after_episode: impl FnMut(&SeedRun) -> Result<(), E>,
 ) -> Result<(), E> {
+    let config = &TrainConfig {
+        randomize: config.randomize.continued_from(run.schedule_start),
+        ..config.clone()
+    };
     for episode in run.records.len()..config.episodes {
         let policy = config.learning_policy(&run.records, run.schedule_start);
         let record = scenario.run(

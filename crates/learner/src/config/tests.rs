@@ -237,6 +237,13 @@ fn randomize_draws_only_in_its_first_episodes_when_limited() {
         ..Randomize::default()
     };
     assert!(nothing.is_off() && !nothing.draws_in(0));
+    // A transfer that continues a table's schedule continues its draws.
+    assert_eq!(limited.continued_from(0), limited);
+    let continued = limited.continued_from(500);
+    assert!(continued.draws_in(299) && !continued.draws_in(300));
+    assert!(limited.continued_from(800).is_off());
+    assert!(limited.continued_from(1200).is_off());
+    assert_eq!(always.continued_from(1200), always);
 }
 
 #[test]
