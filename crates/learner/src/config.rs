@@ -374,13 +374,15 @@ impl Randomize {
     /// first episode, so draws that ended while the table learned stay
     /// ended.
     pub fn continued_from(&self, schedule_start: usize) -> Randomize {
-        match self.episodes.checked_sub(schedule_start) {
-            _ if self.episodes == 0 => *self,
-            Some(left) if left > 0 => Randomize {
+        if self.episodes == 0 {
+            return *self;
+        }
+        match self.episodes.saturating_sub(schedule_start) {
+            0 => Randomize::default(),
+            left => Randomize {
                 episodes: left,
                 ..*self
             },
-            _ => Randomize::default(),
         }
     }
 
