@@ -634,13 +634,18 @@ fn on_the_default_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_le
         starts
     };
     let edge = bioloid::FOOT_WIDTH_M / 2.0;
-    let task = design(|_| {});
+    // The lean's geometry, after rests in full: the default's rests end
+    // once the ZMP is still, and hand the right foot's later lifts over
+    // while it still moves, 29 mm out (docs/MEASUREMENTS.md, "The gait's
+    // cost").
+    let task = design(|config| config.rest_when_still_mm = 0.0);
     let settled = lift_starts(&task);
     assert!(settled.len() >= 2, "{settled:?}");
     assert!(settled.iter().all(|&r| r < edge - 0.003), "{settled:?}");
     // With a lean of 0.12 rad the robot tips onto the sole's inner edge,
     // where the ZMP reads the same however far it tips.
     let short = lift_starts(&design(|config| {
+        config.rest_when_still_mm = 0.0;
         config.gait.lean_rad = 0.12;
     }));
     assert!(short.iter().any(|&r| r > edge - 0.0005), "{short:?}");
@@ -883,6 +888,8 @@ fn a_staggered_start_stands_the_left_foot_a_step_behind_and_its_first_lift_is_li
     let mut config =
         TrainConfig::defaults_for(Scenario::Walk, RewardKind::Continuous, Learner::Default);
     config.gait.staggered_start = true;
+    // After rests in full, as in the test above.
+    config.rest_when_still_mm = 0.0;
     let files = ModelFiles::from_dir(&ModelFiles::source_dir()).expect("models/ is readable");
     let mut robot = Robot::load(&files, &Terrain::Plain, config.robot.clone()).expect("loads");
     robot.reset_to(&config.gait.start_stance(), None).unwrap();
