@@ -608,7 +608,7 @@ fn on_the_fine_design_few_single_actions_topple_the_centring_table_unless_the_ac
 }
 
 #[test]
-fn on_the_default_design_later_lifts_leave_the_zmp_inside_the_sole_unless_the_lean_is_short() {
+fn after_rests_in_full_later_lifts_leave_the_zmp_inside_the_sole_unless_the_lean_is_short() {
     use learner::centring::centring_table;
     // How far across the stance sole the ZMP reads as each lift after the
     // first one hands over to its learned phase, over the centring
