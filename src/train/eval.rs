@@ -255,6 +255,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
         }
         value["board_swing_deg"] = json!(record.board_swing_deg);
         value["crossed_pivot"] = json!(record.crossed_pivot);
+        value["heading_change_deg"] = json!(record.heading_change_deg);
         value["retries"] = json!(greedy
             .iter()
             .filter_map(|e| e.walk)
@@ -282,7 +283,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
             return Ok(done(value, text));
         }
         let text = format!(
-                "walked greedily on {} for {} actions{}: {:.3} m at {:.2} m/min, seesaw tilt up to {:.1} deg (swung {:.1} deg, {} the pivot)\nrandom policy: {:.3} m",
+                "walked greedily on {} for {} actions{}: {:.3} m at {:.2} m/min, turning {:.0} deg {}, seesaw tilt up to {:.1} deg (swung {:.1} deg, {} the pivot)\nrandom policy: {:.3} m",
                 config.terrain,
                 walked.steps,
                 match (walked.fell, finished) {
@@ -292,6 +293,8 @@ pub fn evaluate(args: &EvalArgs) -> Result<Evaluation> {
                 },
                 w.distance_m,
                 w.speed_m_per_min,
+                record.heading_change_deg.abs(),
+                if record.heading_change_deg < 0.0 { "right" } else { "left" },
                 w.max_board_tilt_deg,
                 record.board_swing_deg,
                 if record.crossed_pivot { "past" } else { "not past" },

@@ -13,6 +13,9 @@ pub const DEFAULT_CONTROL_INTERVAL_S: f64 = 0.3;
 pub struct GroundTruth {
     /// The torso's position along the walking direction (m, world frame).
     pub torso_x_m: f64,
+    /// The torso's heading about the vertical (degrees, counter-clockwise
+    /// seen from above, 0 facing the walking direction), in (-180, 180].
+    pub torso_heading_deg: f64,
     /// The seesaw board's tilt (degrees), on a scene with one.
     pub seesaw_tilt_deg: Option<f64>,
     /// Where the seesaw's hinge lies along the walking direction (m).

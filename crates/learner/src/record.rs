@@ -79,6 +79,12 @@ pub struct WalkRecord {
     /// Time spent resting after the scripted motions and the retries (s).
     #[serde(default)]
     pub rest_s: f64,
+    /// How far the torso turned about the vertical over the walk
+    /// (degrees, counter-clockwise seen from above; 0 without a position
+    /// sensor). Neither the gait nor the actions move the hips' yaw, so a
+    /// turn is the feet slipping.
+    #[serde(default)]
+    pub heading_change_deg: f64,
 }
 
 /// The most actions a walk may take per metre: the coarsest the paper's

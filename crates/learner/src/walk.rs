@@ -321,6 +321,7 @@ impl<S> Walk<S> {
     pub fn episode_on<B: Backend>(&self, robot: B, open_loop: bool) -> WalkEpisode<'_, B, S> {
         WalkEpisode {
             start_x: robot.ground_truth().map(|g| g.torso_x_m),
+            last_heading_deg: robot.ground_truth().map(|g| g.torso_heading_deg),
             start_time: robot.time_s(),
             fell: robot.fallen(),
             decisions_in_phase: 0,

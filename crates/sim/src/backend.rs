@@ -73,6 +73,7 @@ impl Backend for Robot {
     fn ground_truth(&self) -> Option<GroundTruth> {
         Some(GroundTruth {
             torso_x_m: self.torso_position()[0],
+            torso_heading_deg: self.torso_heading_deg(),
             seesaw_tilt_deg: self.seesaw_tilt_deg(),
             seesaw_pivot_x_m: self.seesaw_pivot_x(),
             past_finish: self.past_finish(),

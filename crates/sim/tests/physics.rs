@@ -252,3 +252,31 @@ fn a_tilted_ground_loads_the_feet_as_a_slope_of_that_angle_does() {
         }
     }
 }
+
+#[test]
+fn turning_both_hips_toward_the_left_turns_the_standing_torso_right() {
+    use bioloid::{posture::Side, Backend};
+    let mut robot = robot(Terrain::Plain);
+    robot.wait(1.0).unwrap();
+    let heading = |robot: &Robot| robot.ground_truth().unwrap().torso_heading_deg;
+    assert!(
+        heading(&robot).abs() < 0.5,
+        "standing at {} degrees",
+        heading(&robot)
+    );
+    // Both toes 0.2 rad (11.5 degrees) to the left of the pelvis: with the
+    // feet held by friction the pelvis turns right, by at most that much
+    // (the feet, light, give a little of it back: about 7.7 degrees).
+    let mut turned = HOME;
+    for foot in Foot::BOTH {
+        turned[Side::of(foot).hip_yaw] = 0.2;
+    }
+    robot.set_goal(&turned);
+    robot.wait(1.0).unwrap();
+    assert!(!robot.fallen());
+    let turn = heading(&robot);
+    assert!(
+        (-11.5..=-5.75).contains(&turn),
+        "the torso turned {turn} degrees, not 5.75 to 11.5 to the right"
+    );
+}

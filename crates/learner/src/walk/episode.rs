@@ -13,6 +13,13 @@ use bioloid::{Backend, Foot, Zmp, FOOT_LENGTH_M, FOOT_WIDTH_M};
 /// of a foot tipped onto two sensors on the line between them.
 const EDGE_M: f64 = 0.0005;
 
+/// The turn from heading `before` to `now` (degrees, each in (-180, 180]),
+/// the shorter way round: summed over a walk's control intervals, a walk
+/// that turns round counts all of its turn.
+fn turn_deg(before: f64, now: f64) -> f64 {
+    (now - before + 180.0).rem_euclid(360.0) - 180.0
+}
+
 /// One walking episode of a [`Walk`] placed on `S`: a robot of its own (on
 /// a simulation, a copy of the start).
 #[derive(Clone)]
@@ -23,6 +30,8 @@ pub struct WalkEpisode<'a, B, S = B> {
     /// Where the torso and the clock stood at the start, for the distance
     /// and the time (no distance on hardware: it has no position sensor).
     pub(super) start_x: Option<f64>,
+    /// The torso's heading when last noted (degrees), for the turn.
+    pub(super) last_heading_deg: Option<f64>,
     pub(super) start_time: f64,
     pub(super) phase: Phase,
     /// Sum of the action angles taken in the present stance, as applied
@@ -57,10 +66,15 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
         record
     }
 
-    fn note_tilt(&mut self) {
+    /// Notes what the simulation knows every control interval: how far
+    /// the torso turned, and the seesaw's tilt and pivot.
+    fn note_ground_truth(&mut self) {
         let Some(now) = self.robot.ground_truth() else {
             return;
         };
+        if let Some(before) = self.last_heading_deg.replace(now.torso_heading_deg) {
+            self.record.heading_change_deg += turn_deg(before, now.torso_heading_deg);
+        }
         let (Some(tilt), Some(rest)) = (now.seesaw_tilt_deg, self.scenario.board_rest_deg) else {
             return;
         };
@@ -145,7 +159,7 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
             self.hold(self.robot.motion_steps_per_control(), 0, bound)?;
         } else {
             self.robot.step_control()?;
-            self.note_tilt();
+            self.note_ground_truth();
             self.fell |= self.robot.fallen();
         }
         self.record.decision_s += self.robot.time_s() - start;
@@ -173,7 +187,7 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
             if counted % every != 0 && k != steps {
                 continue;
             }
-            self.note_tilt();
+            self.note_ground_truth();
             if self.robot.fallen() {
                 self.fell = true;
                 return Ok(());
@@ -232,7 +246,7 @@ impl<B: Backend, S> WalkEpisode<'_, B, S> {
             self.robot.set_goal(&goal);
             self.robot.step_motion()?;
             if k % per_check == 0 || (k == steps && rest == 0) {
-                self.note_tilt();
+                self.note_ground_truth();
                 if self.robot.fallen() {
                     self.fell = true;
                     return Ok(());
@@ -386,5 +400,19 @@ impl<B: Backend, S> Environment for WalkEpisode<'_, B, S> {
 
     fn walk_record(&self) -> Option<WalkRecord> {
         Some(self.record())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::turn_deg;
+
+    #[test]
+    fn a_turn_across_the_back_counts_the_shorter_way() {
+        assert!((turn_deg(10.0, 25.0) - 15.0).abs() < 1e-12);
+        assert!((turn_deg(25.0, 10.0) + 15.0).abs() < 1e-12);
+        // From 170 to -170 is 20 degrees on, not 340 back.
+        assert!((turn_deg(170.0, -170.0) - 20.0).abs() < 1e-12);
+        assert!((turn_deg(-170.0, 170.0) + 20.0).abs() < 1e-12);
     }
 }

@@ -14,6 +14,14 @@ impl Robot {
         self.data.subtree_com(self.layout.torso).into()
     }
 
+    /// The torso's heading about the vertical (degrees, counter-clockwise
+    /// seen from above, 0 with its forward axis along +x, the walking
+    /// direction): the direction of that axis in the horizontal plane.
+    pub fn torso_heading_deg(&self) -> f64 {
+        let r = self.data.xmat(self.layout.torso);
+        r[3].atan2(r[0]).to_degrees()
+    }
+
     /// Cosine of the torso's tilt from the vertical (1 upright).
     pub fn torso_uprightness(&self) -> f64 {
         self.data.xmat(self.layout.torso)[8]
