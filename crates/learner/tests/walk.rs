@@ -3,7 +3,7 @@
 
 use bioloid::actions::{self, Direction};
 use bioloid::gait::{Gait, Phase};
-use bioloid::{Foot, RobotConfig, Terrain};
+use bioloid::{Backend, Foot, RobotConfig, Terrain};
 use learner::config::Grain;
 use learner::episode::{run_episode, Environment, Policy};
 use learner::train::{greedy_stable_from, walked, GreedyCheck};
@@ -156,6 +156,10 @@ fn the_scripted_gait_falls_in_its_first_step_and_east_actions_unload_the_free_fo
 fn the_default_gait_needs_balance_actions_and_walks_with_them() {
     let walk = walk(Terrain::Plain);
     let mut episode = walk.episode(false);
+    let heading = |episode: &learner::walk::WalkEpisode<'_, Robot>| {
+        episode.robot.ground_truth().unwrap().torso_heading_deg
+    };
+    let start_heading = heading(&episode);
     // On one foot the key posture leaves the ZMP off the centre region,
     // toward the free foot.
     let start = episode.observe();
@@ -187,6 +191,14 @@ fn the_default_gait_needs_balance_actions_and_walks_with_them() {
     assert!(
         record.distance_m > 0.8 * 2.0 * step * record.cycles as f64,
         "the robot walked {record:?}"
+    );
+    // The turn the walk counted is the torso's, start to end: over these
+    // first cycles under a degree (0.02).
+    let turned = heading(&episode) - start_heading;
+    assert!(
+        (record.heading_change_deg - turned).abs() < 1e-9 && turned.abs() < 1.0,
+        "counted {} degrees, the torso turned {turned}",
+        record.heading_change_deg
     );
 }
 
