@@ -6,7 +6,7 @@ mod common;
 use common::*;
 
 use serde_json::Value;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -1158,6 +1158,46 @@ fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
         !refused.join("paper").exists(),
         "a refused comparison trained"
     );
+}
+
+#[test]
+fn every_learner_file_of_the_docs_trains_with_exactly_its_values() {
+    let docs = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("docs")
+        .join("learners");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&docs)
+        .unwrap()
+        .map(|entry| entry.unwrap().path())
+        .filter(|path| path.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 3, "{files:?}");
+    let dir = scratch("learner-files");
+    for file in files {
+        let stem = file.file_stem().unwrap().to_string_lossy().into_owned();
+        let out = dir.join(&stem);
+        let config = file.to_str().unwrap();
+        train_one_seed(&out, 2, 5, &["--scenario", "walk", "--config", config]);
+        let wrote: toml::Table = toml::from_str(&read(&out.join("config.toml"))).unwrap();
+        let own: toml::Table = toml::from_str(&read(&file)).unwrap();
+        assert_eq!(wrote["learner"].as_str(), Some("custom"), "{stem}");
+        for (key, value) in own {
+            match (key.as_str(), value) {
+                // The run's own episode count is the one given here.
+                ("episodes", _) => {}
+                ("randomize", toml::Value::Table(own)) => {
+                    // A tilt of 0 draws nothing, and is written as none.
+                    let tilt = wrote.get("randomize").and_then(|r| r.get("tilt_deg"));
+                    assert_eq!(own["tilt_deg"].as_float(), Some(0.0), "{stem}");
+                    assert!(
+                        tilt.is_none_or(|t| t.as_float() == Some(0.0)),
+                        "{stem}: {tilt:?}"
+                    );
+                }
+                (key, value) => assert_eq!(wrote.get(key), Some(&value), "{stem}: {key}"),
+            }
+        }
+    }
 }
 
 #[test]
