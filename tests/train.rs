@@ -1089,6 +1089,8 @@ fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
         "2",
         "--walks",
         "2",
+        "--threads",
+        "2",
         "--json",
     ];
     let report = json(&args);
@@ -1110,13 +1112,16 @@ fn compare_sets_learners_side_by_side_and_refuses_bad_ones_first() {
         // Every other action at each of 2 decisions (or fewer, if the walk fell).
         assert!(tested["probe_trials"].as_u64().unwrap() <= 46, "{tested}");
         assert_eq!(tested["walks"], 2, "{tested}");
+        assert!(tested["seconds"].as_f64().unwrap() > 0.0, "{tested}");
         assert!(
             r["physics_steps_per_decision"].as_f64().unwrap() > 10.0,
             "{r}"
         );
     }
     assert!(out.join("learning_curves.png").exists());
-    assert!(read(&out.join("compare.md")).contains("| averaged (custom) | 2 |"));
+    let text = read(&out.join("compare.md"));
+    assert!(text.contains("| averaged (custom) | 2 |"), "{text}");
+    assert!(text.contains("; on 2 threads about "), "{text}");
     // The file's learning parameters are in its run's configuration.
     assert!(read(&out.join("averaged").join("config.toml")).contains("model_prior = true"));
     // Started again it reuses every run and test (bar the timings).

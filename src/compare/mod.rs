@@ -25,6 +25,7 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// The exploration rate the tables are walked at (the tolerance
 /// test: a learner's table should survive a random action now and then).
@@ -94,6 +95,10 @@ struct TableTests {
     walk_falls: usize,
     /// Those walks.
     walks: usize,
+    /// Time the probe and the walks took on one thread (s); none in a
+    /// cache written before it was kept.
+    #[serde(default)]
+    seconds: Option<f64>,
 }
 
 /// One learner's row.
@@ -123,8 +128,14 @@ struct LearnerRow {
     walking_pace_m_per_min: Option<f64>,
     /// Physics steps per decision over the last 100 episodes.
     physics_steps_per_decision: Option<f64>,
-    /// CPU time of the training, summed over the seeds (s).
+    /// Time of the training, summed over the seeds and the invocations
+    /// that worked on it (s).
     seed_seconds: f64,
+    /// Time of the final tables' tests, summed over the tables that
+    /// kept it (s).
+    test_seconds: f64,
+    /// The tables whose tests' time is known.
+    tests_timed: usize,
     per_seed: Vec<TableTests>,
 }
 
@@ -307,6 +318,7 @@ fn table_tests(args: &CompareArgs, dir: &Path, seed: u64) -> Result<TableTests> 
             }
         }
     }
+    let started = Instant::now();
     let path = dir.join("qtables").join(format!("seed-{seed:04}.json"));
     let file = QFile::load_any(&path)?;
     let config: TrainConfig = file.config.clone();
@@ -339,6 +351,7 @@ fn table_tests(args: &CompareArgs, dir: &Path, seed: u64) -> Result<TableTests> 
         probe_trials: probed,
         walk_falls: walks.iter().filter(|r| r.fell).count(),
         walks: args.walks,
+        seconds: Some(started.elapsed().as_secs_f64()),
     };
     std::fs::create_dir_all(cache.parent().context("a directory")?)?;
     write_atomic(&cache, serde_json::to_string(&done)?.as_bytes())?;
@@ -398,8 +411,20 @@ fn row(
         walking_pace_m_per_min: summary.mean.walk.walking_speed_m_per_min,
         physics_steps_per_decision: (actions > 0).then(|| seconds / timestep / actions as f64),
         seed_seconds: summary.seed_seconds_total,
+        test_seconds: per_seed.iter().filter_map(|t| t.seconds).sum(),
+        tests_timed: per_seed.iter().filter(|t| t.seconds.is_some()).count(),
         per_seed,
     })
+}
+
+/// A row's tests' time, with how many tables kept none.
+fn tests_time(row: &LearnerRow) -> String {
+    let untimed = row.per_seed.len() - row.tests_timed;
+    match (row.tests_timed, untimed) {
+        (0, _) => "-".into(),
+        (_, 0) => format!("{:.0}", row.test_seconds),
+        (timed, _) => format!("{:.0} ({timed} tables)", row.test_seconds),
+    }
 }
 
 fn report(rows: &[LearnerRow], args: &CompareArgs) -> String {
@@ -417,10 +442,10 @@ fn report(rows: &[LearnerRow], args: &CompareArgs) -> String {
         crate::reproduce::machine(),
     );
     text += "Stable: every later 100 episodes with at most 2 falls (ours); the paper's: the 100-episode mean of the actions survived, over the seeds, at least 99 from then on (its Figure 21). Probe: single actions in place of the greedy one along its walk, each followed by 20 greedy decisions, that fall. Walks: falls of each final table walked at epsilon 0.05, the table fixed.\n\n";
-    text += "| learner | episodes | seeds stable and walking | mean episode to stable | the paper's measure | falls in training | probe: fatal % mean (max) | walks at 0.05: falls mean (max) | actions per metre | pace (m/min) | physics steps per decision | CPU (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    text += "| learner | episodes | seeds stable and walking | mean episode to stable | the paper's measure | falls in training | probe: fatal % mean (max) | walks at 0.05: falls mean (max) | actions per metre | pace (m/min) | physics steps per decision | training (s) | tests (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for r in rows {
         text += &format!(
-            "| {} ({}) | {} | {} of {} | {} | {} | {} | {:.1} ({:.1}) | {:.1} ({}) | {} | {} | {} | {:.0} |\n",
+            "| {} ({}) | {} | {} of {} | {} | {} | {} | {:.1} ({:.1}) | {:.1} ({}) | {} | {} | {} | {:.0} | {} |\n",
             r.label,
             r.learner,
             r.episodes,
@@ -437,8 +462,24 @@ fn report(rows: &[LearnerRow], args: &CompareArgs) -> String {
             or_dash(r.walking_pace_m_per_min.map(|p| format!("{p:.2}"))),
             or_dash(r.physics_steps_per_decision.map(|p| format!("{p:.1}"))),
             r.seed_seconds,
+            tests_time(r),
         );
     }
+    let training: f64 = rows.iter().map(|r| r.seed_seconds).sum();
+    let tests: f64 = rows.iter().map(|r| r.test_seconds).sum();
+    let untimed: usize = rows.iter().map(|r| r.per_seed.len() - r.tests_timed).sum();
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    text += &format!(
+        "\nTime, each seed's and table's summed: training {training:.0} s, tests {tests:.0} s{}; on {threads} threads about {:.1} hours.\n",
+        if untimed > 0 {
+            format!(" ({untimed} tables' tests untimed, cached before their time was kept)")
+        } else {
+            String::new()
+        },
+        (training + tests) / threads as f64 / 3600.0,
+    );
     text += "\n![learning curves](learning_curves.png)\n";
     text
 }

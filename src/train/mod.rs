@@ -366,12 +366,16 @@ fn run_training(args: &TrainArgs) -> Result<String> {
         elapsed,
         actions as f64 / elapsed.max(1e-9),
     )?;
+    // A resumed run trains only what was left: say so, and give the
+    // seeds' time over every invocation, which is the run's cost.
+    let seed_seconds: f64 = runs.iter().map(|r| r.seconds).sum();
     let mut report = format!(
-        "trained {} seeds x {} episodes in {:.0} s ({:.0} actions/s); results in {}\n",
+        "trained {} seeds x {} episodes: this invocation {:.0} s ({:.0} actions/s), the seeds' time over every invocation {:.0} s; results in {}\n",
         config.seeds,
         config.episodes,
         elapsed,
         actions as f64 / elapsed.max(1e-9),
+        seed_seconds,
         dir.0.display()
     );
     report += &format!("  summary: {}\n", dir.file("summary.json").display());
