@@ -1182,7 +1182,10 @@ fn every_learner_file_of_the_docs_trains_with_exactly_its_values() {
         let stem = file.file_stem().unwrap().to_string_lossy().into_owned();
         let out = dir.join(&stem);
         let config = file.to_str().unwrap();
-        train_one_seed(&out, 2, 5, &["--scenario", "walk", "--config", config]);
+        let args = ["--scenario", "walk", "--config", config];
+        train_one_seed(&out, 2, 5, &args);
+        // It resumes (as `biped lab compare` resumes it) with what it wrote.
+        train_one_seed(&out, 2, 5, &[&args[..], &["--resume"]].concat());
         let wrote: toml::Table = toml::from_str(&read(&out.join("config.toml"))).unwrap();
         let own: toml::Table = toml::from_str(&read(&file)).unwrap();
         assert_eq!(wrote["learner"].as_str(), Some("custom"), "{stem}");

@@ -291,6 +291,11 @@ impl ParamArgs {
         if let Some(path) = &self.init_q {
             config.init_q = Some(path.clone());
         }
+        // Drawing nothing, a limit on the draws' episodes means nothing:
+        // dropped, as `config.toml` drops it, so that the run resumes.
+        if config.randomize.is_off() {
+            config.randomize = learner::config::Randomize::default();
+        }
         config.learner = Learner::naming(learner, &config);
         config.validate()?;
         match &config.init_q {

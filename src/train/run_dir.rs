@@ -164,13 +164,18 @@ pub(crate) fn differing_fields<T: Serialize>(a: &T, b: &T) -> Vec<String> {
     pub(super) fn walk(prefix: &str, a: &Value, b: &Value, out: &mut Vec<String>) {
         match (a, b) {
             (Value::Object(x), Value::Object(y)) => {
-                for (key, value) in x {
+                // Keys of either side: a table one side lacks differs too.
+                let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+                for key in keys {
                     let name = if prefix.is_empty() {
                         key.clone()
                     } else {
                         format!("{prefix}.{key}")
                     };
-                    walk(&name, value, y.get(key).unwrap_or(&Value::Null), out);
+                    let side = |map: &'_ serde_json::Map<String, Value>| {
+                        map.get(key.as_str()).unwrap_or(&Value::Null).clone()
+                    };
+                    walk(&name, &side(x), &side(y), out);
                 }
             }
             _ if a != b => out.push(format!("{prefix}: {a} then, {b} now")),
@@ -179,4 +184,24 @@ pub(crate) fn differing_fields<T: Serialize>(a: &T, b: &T) -> Vec<String> {
     }
     walk("", &a, &b, &mut fields);
     fields
+}
+
+#[cfg(test)]
+mod tests {
+    use super::differing_fields;
+
+    #[test]
+    fn a_table_on_one_side_only_is_named() {
+        let a = serde_json::json!({"alpha": 0.9});
+        let b = serde_json::json!({"alpha": 0.9, "randomize": {"tilt_deg": 0.0}});
+        assert_eq!(
+            differing_fields(&a, &b),
+            ["randomize: null then, {\"tilt_deg\":0.0} now"]
+        );
+        assert_eq!(
+            differing_fields(&b, &a),
+            ["randomize: {\"tilt_deg\":0.0} then, null now"]
+        );
+        assert!(differing_fields(&a, &a).is_empty());
+    }
 }
