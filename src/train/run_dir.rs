@@ -172,10 +172,14 @@ pub(crate) fn differing_fields<T: Serialize>(a: &T, b: &T) -> Vec<String> {
                     } else {
                         format!("{prefix}.{key}")
                     };
-                    let side = |map: &'_ serde_json::Map<String, Value>| {
-                        map.get(key.as_str()).unwrap_or(&Value::Null).clone()
-                    };
-                    walk(&name, &side(x), &side(y), out);
+                    let missing = Value::Null;
+                    let (then, now) = (x.get(key), y.get(key));
+                    walk(
+                        &name,
+                        then.unwrap_or(&missing),
+                        now.unwrap_or(&missing),
+                        out,
+                    );
                 }
             }
             _ if a != b => out.push(format!("{prefix}: {a} then, {b} now")),
